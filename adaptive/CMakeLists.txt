@@ -1,0 +1,10 @@
+# adaptive/: the direct model-reference adaptive controller, its reference model, metrics, regions and the
+# antenna loop. Depends on plants/ and config/.
+add_library(adaptune_adaptive
+  antenna_loop.cc
+  metrics.cc
+  mrac.cc
+  reference_model.cc
+  region.cc)
+target_include_directories(adaptune_adaptive PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(adaptune_adaptive PUBLIC adaptune_plants adaptune_config)

@@ -1,0 +1,200 @@
+#include "adaptive/region.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace adaptune::adaptive {
+namespace {
+
+void RequirePositive(config::Archive* a, const char* key, double value) {
+  if (!(value > 0.0) || !std::isfinite(value)) a->Fail(key, "must be a positive number, got " + std::to_string(value));
+}
+void RequireNonNegative(config::Archive* a, const char* key, double value) {
+  if (!(value >= 0.0) || !std::isfinite(value)) a->Fail(key, "must be >= 0, got " + std::to_string(value));
+}
+void RequireFinite(config::Archive* a, const char* key, double value) {
+  if (!std::isfinite(value)) a->Fail(key, "must be a finite number");
+}
+
+void SerializeMode(config::Archive* a, plants::StructuralMode* m) {
+  a->Visit("frequency", &m->frequency, "omega_i, rad/s");
+  a->Visit("damping", &m->damping, "zeta_i");
+  a->Visit("gain", &m->gain, "b_i, colocated actuator / sensor participation");
+  a->Visit("q0", &m->q0, "initial modal displacement");
+  a->Visit("qdot0", &m->qdot0, "initial modal velocity");
+  RequirePositive(a, "frequency", m->frequency);
+  RequireNonNegative(a, "damping", m->damping);
+  RequireFinite(a, "gain", m->gain);
+  RequireFinite(a, "q0", m->q0);
+  RequireFinite(a, "qdot0", m->qdot0);
+}
+
+void SerializeStructure(config::Archive* a, plants::FlexibleStructureModel* s) {
+  a->Visit("rate_blend", &s->rate_blend, "s; y = sum b_i (q_i + rate_blend q_i')");
+  RequireNonNegative(a, "rate_blend", s->rate_blend);
+  a->VisitArray<plants::StructuralMode>("modes", &s->modes, &SerializeMode,
+                                        "one table per boom-dish mode (plants/flexible_structure.h)");
+  if (s->modes.empty()) a->Fail("modes", "needs at least one [[structure.modes]] table");
+}
+
+}  // namespace
+
+void ControllerParameters::Serialize(config::Archive* a) {
+  a->Visit("sigma1", &sigma1, "leak of K_I, 1/s (Gao et al. eq. 3)");
+  a->Visit("sigma2", &sigma2, "leak of K_P, 1/s (eq. 4)");
+  a->Visit("L", &L, "adaptation rate of K_I (eq. 3)");
+  a->Visit("Ltilde", &Ltilde, "adaptation rate of K_P (eq. 4)");
+  for (const auto& name : Names()) RequireFinite(a, name.c_str(), Get(name));
+}
+
+const std::vector<std::string>& ControllerParameters::Names() {
+  static const std::vector<std::string> names = {"sigma1", "sigma2", "L", "Ltilde"};
+  return names;
+}
+
+double ControllerParameters::Get(const std::string& name) const {
+  if (name == "sigma1") return sigma1;
+  if (name == "sigma2") return sigma2;
+  if (name == "L") return L;
+  if (name == "Ltilde") return Ltilde;
+  throw std::invalid_argument("unknown parameter '" + name + "' (expected sigma1, sigma2, L or Ltilde)");
+}
+
+void ControllerParameters::Set(const std::string& name, double value) {
+  if (name == "sigma1") {
+    sigma1 = value;
+  } else if (name == "sigma2") {
+    sigma2 = value;
+  } else if (name == "L") {
+    L = value;
+  } else if (name == "Ltilde") {
+    Ltilde = value;
+  } else {
+    Get(name);  // throws with the list of names
+  }
+}
+
+void ControllerSettings::Serialize(config::Archive* a) {
+  a->Visit("sample_period", &sample_period, "s, the digital controller's period h");
+  a->Visit("T", &T, "diagonal of T (eq. 3), weights of r~ = [e_y, y_m, y_m', u_m]");
+  a->Visit("Tbar", &Tbar, "diagonal of Tbar (eq. 4)");
+  RequirePositive(a, "sample_period", sample_period);
+  for (const char* key : {"T", "Tbar"}) {
+    const auto& v = std::string(key) == "T" ? T : Tbar;
+    if (v.size() != 4) a->Fail(key, "needs 4 entries (one per entry of r~), got " + std::to_string(v.size()));
+    for (double w : v) {
+      if (!(w >= 0.0) || !std::isfinite(w)) a->Fail(key, "entries must be >= 0");
+    }
+  }
+}
+
+void ReferenceSettings::Serialize(config::Archive* a) {
+  a->Visit("omega", &omega, "natural frequency of the reference model, rad/s");
+  a->Visit("zeta", &zeta, "damping ratio (Gao et al.: 1.0)");
+  a->Visit("y0", &y0, "initial output y_m(0)");
+  a->Visit("ydot0", &ydot0, "initial rate y_m'(0)");
+  a->Visit("command", &command, "u_m, a constant command (0: regulation)");
+  RequirePositive(a, "omega", omega);
+  RequirePositive(a, "zeta", zeta);
+  RequireFinite(a, "y0", y0);
+  RequireFinite(a, "ydot0", ydot0);
+  RequireFinite(a, "command", command);
+}
+
+void PerformanceSettings::Serialize(config::Archive* a) {
+  a->Visit("settling_fraction", &settling.fraction, "ST band = fraction * the reference's transition");
+  a->Visit("settling_hold", &settling.hold, "s; y_p must stay in the band this long to count as settled");
+  if (!(settling.fraction > 0.0 && settling.fraction < 1.0)) {
+    a->Fail("settling_fraction", "must be in (0, 1)");
+  }
+  RequireNonNegative(a, "settling_hold", settling.hold);
+  struct Weights {
+    PerformanceWeights* w;
+    void Serialize(config::Archive* a) {
+      a->Visit("rms", &w->rms, "w1 (Gao et al. eq. 5)");
+      a->Visit("me", &w->me, "w2");
+      a->Visit("st", &w->st, "w3");
+      RequireNonNegative(a, "rms", w->rms);
+      RequireNonNegative(a, "me", w->me);
+      RequireNonNegative(a, "st", w->st);
+    }
+  } weights_view{&weights};
+  a->VisitTable("weights", &weights_view, "PI = rms RMS + me ME + st ST");
+}
+
+void SimulationSettings::Serialize(config::Archive* a) {
+  a->Visit("horizon", &horizon, "s, length of one run");
+  a->Visit("method", &method, "auto | exact (matrix exponential, linear plants) | cvode");
+  a->Visit("integrator", &integrator, "CVODE method: bdf | adams");
+  a->Visit("rtol", &rtol, "CVODE relative tolerance");
+  a->Visit("atol", &atol, "CVODE absolute tolerance");
+  a->Visit("divergence_limit", &divergence_limit, "a state above this ends the run as diverged");
+  RequirePositive(a, "horizon", horizon);
+  if (method != "auto" && method != "exact" && method != "cvode") {
+    a->Fail("method", "must be \"auto\", \"exact\" or \"cvode\", got \"" + method + "\"");
+  }
+  if (integrator != "bdf" && integrator != "adams") {
+    a->Fail("integrator", "must be \"bdf\" or \"adams\", got \"" + integrator + "\"");
+  }
+  RequirePositive(a, "rtol", rtol);
+  RequirePositive(a, "atol", atol);
+  RequirePositive(a, "divergence_limit", divergence_limit);
+}
+
+void Region::Serialize(config::Archive* a) {
+  a->Visit("name", &name, "the operating region's name (the database key)");
+  a->Visit("description", &description, "free text");
+  a->Visit("plant", &plant, "plant variant: antenna");
+  a->Visit("disturbance", &disturbance, "disturbance type: none");
+  if (name.empty()) a->Fail("name", "must not be empty");
+  if (plant != "antenna") a->Fail("plant", "must be \"antenna\", got \"" + plant + "\"");
+  if (disturbance != "none") a->Fail("disturbance", "must be \"none\", got \"" + disturbance + "\"");
+  a->VisitTable("parameters", &parameters, "S = {sigma1, sigma2, L, Ltilde}, the tuned set");
+  a->VisitTable("controller", &controller, "fixed parts of the direct MRAC (adaptive/mrac.h)");
+  a->VisitTable("reference", &reference, "second-order reference model (adaptive/reference_model.h)");
+  struct StructureView {
+    plants::FlexibleStructureModel* s;
+    void Serialize(config::Archive* a) { SerializeStructure(a, s); }
+  } structure_view{&structure};
+  a->VisitTable("structure", &structure_view, "the flexible structure (plants/flexible_structure.h)");
+  a->VisitTable("performance", &performance, "metrics (adaptive/metrics.h)");
+  a->VisitTable("simulation", &simulation, "how one run is simulated");
+  if (controller.sample_period > simulation.horizon) {
+    a->Fail("simulation", "horizon must be longer than controller.sample_period");
+  }
+}
+
+Region DefaultAntennaRegion() {
+  Region r;
+  r.description =
+      "Gao, Peek & Antsaklis (1988) section 5: initial deflection regulation of one 12th-order "
+      "boom-dish subsystem of a large space antenna, reference model with zeta = 1.0";
+  // T = Tbar = 3200 I: with L = Ltilde = 50 this makes the adaptation fast enough for the closed loop to
+  // settle in about four seconds, as in Gao et al. Table 1 (calibration: docs/antenna.md).
+  r.controller.T = {3200.0, 3200.0, 3200.0, 3200.0};
+  r.controller.Tbar = {3200.0, 3200.0, 3200.0, 3200.0};
+  r.structure = plants::DefaultAntennaModel();
+  return r;
+}
+
+Region ParseRegion(const std::string& toml_text, const std::string& source) {
+  Region r = DefaultAntennaRegion();
+  config::ReadToml(toml_text, source, [&r](config::Archive* a) { r.Serialize(a); });
+  return r;
+}
+
+Region LoadRegionFile(const std::string& path) {
+  Region r = DefaultAntennaRegion();
+  config::ReadTomlFile(path, [&r](config::Archive* a) { r.Serialize(a); });
+  return r;
+}
+
+std::string RegionToToml(const Region& region) {
+  Region copy = region;
+  return "# adaptune operating region (adaptune simulate --region FILE)\n" +
+         config::WriteToml([&copy](config::Archive* a) { copy.Serialize(a); });
+}
+
+void ValidateRegion(const Region& region) { RegionToToml(region); }
+
+}  // namespace adaptune::adaptive

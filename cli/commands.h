@@ -1,0 +1,26 @@
+#pragma once
+// The subcommands of the adaptune program. Each registers its options on the CLI11 app and returns the
+// action to run once the command line is parsed; the action returns the exit status (0, 1 or 2).
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+
+namespace adaptune::cli {
+
+/// Options every subcommand shares.
+struct GlobalOptions {
+  std::string db;  // --db PATH, default $ADAPTUNE_DB or adaptune.sqlite
+  bool json = false;
+};
+
+/// Bad usage or input: the message names the option, file, line or key; exit status 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+using Action = std::function<int()>;
+
+Action RegisterSimulate(CLI::App* app, GlobalOptions* global);
+
+}  // namespace adaptune::cli

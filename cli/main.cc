@@ -1,0 +1,52 @@
+// adaptune: learns how to tune an adaptive controller, remembers it per operating region, uses it online.
+
+#include <cstdlib>
+#include <iostream>
+
+#include "cli/commands.h"
+#include "config/archive.h"
+
+int main(int argc, char** argv) {
+  using namespace adaptune::cli;
+  CLI::App app{"adaptune: an expert system that learns to tune a model-reference adaptive controller"};
+  app.require_subcommand(1);
+  GlobalOptions global;
+  const char* env_db = std::getenv("ADAPTUNE_DB");
+  global.db = env_db != nullptr && *env_db != '\0' ? env_db : "adaptune.sqlite";
+  app.add_option("--db", global.db, "knowledge database (SQLite file); default $ADAPTUNE_DB or adaptune.sqlite");
+  app.add_flag("--version", [](int64_t) {
+    std::cout << "adaptune 0.1.0\n";
+    std::exit(0);
+  }, "print the version");
+
+  Action action;
+  CLI::App* simulate = app.add_subcommand("simulate", "run one closed-loop (or open-loop) experiment");
+  Action simulate_action = RegisterSimulate(simulate, &global);
+  simulate->callback([&] { action = simulate_action; });
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "adaptune: " << e.what() << "\n";
+    return 2;
+  }
+  try {
+    return action ? action() : 2;
+  } catch (const UsageError& e) {
+    std::cerr << "adaptune: " << e.what() << "\n";
+    return 2;
+  } catch (const adaptune::config::ConfigError& e) {
+    std::cerr << "adaptune: " << e.what() << "\n";
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "adaptune: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "adaptune: error: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,320 @@
+#include <charconv>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "config/archive.h"
+
+namespace adaptune::config {
+namespace {
+
+std::string Join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
+
+// Strict reader: every key of a table must be one the struct visits.
+class TomlReader final : public Archive {
+ public:
+  TomlReader(const toml::table& root, std::string source) : source_(std::move(source)) {
+    frames_.push_back({&root, "", {}});
+  }
+  bool is_reader() const override { return true; }
+
+  void Visit(const char* key, double* value, const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    if (auto f = node->value<double>(); f && (node->is_floating_point() || node->is_integer())) {
+      *value = *f;
+    } else {
+      TypeError(key, *node, "a number");
+    }
+  }
+  void Visit(const char* key, int* value, const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    if (!node->is_integer()) TypeError(key, *node, "an integer");
+    const int64_t v = *node->value<int64_t>();
+    if (v < INT32_MIN || v > INT32_MAX) Fail(key, "is out of the integer range");
+    *value = static_cast<int>(v);
+  }
+  void Visit(const char* key, bool* value, const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    if (!node->is_boolean()) TypeError(key, *node, "true or false");
+    *value = *node->value<bool>();
+  }
+  void Visit(const char* key, std::string* value, const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    if (!node->is_string()) TypeError(key, *node, "a string");
+    *value = *node->value<std::string>();
+  }
+  void Visit(const char* key, std::vector<double>* value, const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    const toml::array* array = node->as_array();
+    if (array == nullptr) TypeError(key, *node, "an array of numbers");
+    std::vector<double> out;
+    for (const auto& element : *array) {
+      if (!(element.is_floating_point() || element.is_integer())) {
+        TypeError(key, element, "an array of numbers");
+      }
+      out.push_back(*element.value<double>());
+    }
+    *value = std::move(out);
+  }
+
+  [[noreturn]] void Fail(const std::string& key, const std::string& message) const override {
+    const Frame& f = frames_.back();
+    const toml::node* node = f.table != nullptr ? f.table->get(key) : nullptr;
+    throw ConfigError(Where(node != nullptr ? node->source() : f.table != nullptr ? f.table->source()
+                                                                                  : toml::source_region{}) +
+                      "key '" + Join(f.path, key) + "' " + message);
+  }
+
+  void CheckUnknownKeys() const {
+    const Frame& f = frames_.back();
+    if (f.table == nullptr) return;
+    for (const auto& [k, v] : *f.table) {
+      const std::string key(k.str());
+      if (f.known.count(key) != 0) continue;
+      std::string known;
+      for (const auto& name : f.known) known += (known.empty() ? "" : ", ") + name;
+      throw ConfigError(Where(v.source()) + "unknown key '" + Join(f.path, key) + "'" +
+                        (known.empty() ? std::string() : " (expected one of: " + known + ")"));
+    }
+  }
+
+ protected:
+  bool BeginTable(const char* key, const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    const toml::table* table = nullptr;
+    if (node != nullptr) {
+      table = node->as_table();
+      if (table == nullptr) TypeError(key, *node, "a table");
+    }
+    frames_.push_back({table, Join(frames_.back().path, key), {}});
+    return table != nullptr;
+  }
+  void EndTable() override {
+    CheckUnknownKeys();
+    frames_.pop_back();
+  }
+  int BeginArray(const char* key, int /*size*/, const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    array_ = nullptr;
+    array_path_ = Join(frames_.back().path, key);
+    if (node == nullptr) return -1;
+    array_ = node->as_array();
+    if (array_ == nullptr || !array_->is_array_of_tables()) {
+      TypeError(key, *node, "an array of tables ([[" + array_path_ + "]])");
+    }
+    arrays_.push_back({array_, array_path_});
+    return static_cast<int>(array_->size());
+  }
+  void BeginElement(int index) override {
+    const auto& [array, path] = arrays_.back();
+    frames_.push_back({array->get(static_cast<size_t>(index))->as_table(),
+                       path + "[" + std::to_string(index + 1) + "]",
+                       {}});
+  }
+  void EndElement() override { EndTable(); }
+  void EndArray() override {
+    if (array_ != nullptr && !arrays_.empty()) arrays_.pop_back();
+    array_ = nullptr;
+  }
+
+ private:
+  struct Frame {
+    const toml::table* table;  // null: the table is absent, keep defaults
+    std::string path;
+    std::set<std::string> known;
+  };
+
+  const toml::node* Find(const char* key) {
+    Frame& f = frames_.back();
+    f.known.insert(key);
+    return f.table != nullptr ? f.table->get(key) : nullptr;
+  }
+  std::string Where(const toml::source_region& region) const {
+    std::ostringstream out;
+    out << source_;
+    if (region.begin.line > 0) out << ":" << region.begin.line << ":" << region.begin.column;
+    out << ": ";
+    return out.str();
+  }
+  [[noreturn]] void TypeError(const char* key, const toml::node& node, const std::string& expected) const {
+    std::ostringstream found;
+    found << node.type();
+    throw ConfigError(Where(node.source()) + "key '" + Join(frames_.back().path, key) + "' must be " +
+                      expected + ", found " + found.str());
+  }
+
+  std::string source_;
+  std::vector<Frame> frames_;
+  std::vector<std::pair<const toml::array*, std::string>> arrays_;
+  const toml::array* array_ = nullptr;
+  std::string array_path_;
+};
+
+std::string FormatDouble(double v) {
+  char buffer[64];
+  auto [end, ec] = std::to_chars(buffer, buffer + sizeof(buffer), v);
+  std::string text(buffer, end);
+  if (text.find_first_of(".eEn") == std::string::npos) text += ".0";  // keep it a TOML float
+  return text;
+}
+
+std::string Quote(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (c == '\n') {
+      out += "\\n";
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+// Commented writer: keeps the visit order; a table's scalars are printed before its sub-tables, as TOML
+// requires.
+class TomlWriter final : public Archive {
+ public:
+  struct Node {
+    std::string path;
+    std::string doc;
+    bool is_array_element = false;
+    std::vector<std::string> lines;
+    std::vector<std::unique_ptr<Node>> children;
+  };
+
+  TomlWriter() { stack_.push_back(&root_); }
+  bool is_reader() const override { return false; }
+
+  void Visit(const char* key, double* value, const char* doc) override {
+    Line(key, FormatDouble(*value), doc);
+  }
+  void Visit(const char* key, int* value, const char* doc) override {
+    Line(key, std::to_string(*value), doc);
+  }
+  void Visit(const char* key, bool* value, const char* doc) override {
+    Line(key, *value ? "true" : "false", doc);
+  }
+  void Visit(const char* key, std::string* value, const char* doc) override {
+    Line(key, Quote(*value), doc);
+  }
+  void Visit(const char* key, std::vector<double>* value, const char* doc) override {
+    std::string text = "[";
+    for (size_t i = 0; i < value->size(); ++i) text += (i ? ", " : "") + FormatDouble((*value)[i]);
+    Line(key, text + "]", doc);
+  }
+  [[noreturn]] void Fail(const std::string& key, const std::string& message) const override {
+    throw ConfigError("key '" + Join(stack_.back()->path, key) + "' " + message);
+  }
+
+  std::string Text() const {
+    std::string out;
+    Print(root_, &out);
+    return out;
+  }
+
+ protected:
+  bool BeginTable(const char* key, const char* doc) override {
+    Push(key, doc, false);
+    return true;
+  }
+  void EndTable() override { stack_.pop_back(); }
+  int BeginArray(const char* key, int size, const char* doc) override {
+    array_path_ = Join(stack_.back()->path, key);
+    array_doc_ = doc;
+    return size;
+  }
+  void BeginElement(int index) override {
+    auto node = std::make_unique<Node>();
+    node->path = array_path_;
+    node->doc = index == 0 ? array_doc_ : "";
+    node->is_array_element = true;
+    Node* raw = node.get();
+    stack_.back()->children.push_back(std::move(node));
+    stack_.push_back(raw);
+  }
+  void EndElement() override { stack_.pop_back(); }
+  void EndArray() override {}
+
+ private:
+  void Line(const char* key, const std::string& value, const char* doc) {
+    std::string line = std::string(key) + " = " + value;
+    if (doc != nullptr && *doc != '\0') {
+      if (line.size() < 28) line.resize(28, ' ');
+      line += "  # " + std::string(doc);
+    }
+    stack_.back()->lines.push_back(line);
+  }
+  void Push(const char* key, const char* doc, bool element) {
+    auto node = std::make_unique<Node>();
+    node->path = Join(stack_.back()->path, key);
+    node->doc = doc != nullptr ? doc : "";
+    node->is_array_element = element;
+    Node* raw = node.get();
+    stack_.back()->children.push_back(std::move(node));
+    stack_.push_back(raw);
+  }
+  static void Print(const Node& node, std::string* out) {
+    if (!node.path.empty()) {
+      *out += "\n";
+      if (!node.doc.empty()) *out += "# " + node.doc + "\n";
+      *out += node.is_array_element ? "[[" + node.path + "]]\n" : "[" + node.path + "]\n";
+    }
+    for (const auto& line : node.lines) *out += line + "\n";
+    for (const auto& child : node.children) Print(*child, out);
+  }
+
+  Node root_;
+  std::vector<Node*> stack_;
+  std::string array_path_;
+  const char* array_doc_ = "";
+};
+
+}  // namespace
+
+void ReadToml(const std::string& text, const std::string& source,
+              const std::function<void(Archive*)>& serialize) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream out;
+    out << source << ":" << e.source().begin.line << ":" << e.source().begin.column << ": "
+        << e.description();
+    throw ConfigError(out.str());
+  }
+  TomlReader reader(root, source);
+  serialize(&reader);
+  reader.CheckUnknownKeys();
+}
+
+void ReadTomlFile(const std::string& path, const std::function<void(Archive*)>& serialize) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path + ": cannot open the file for reading");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ConfigError(path + ": read error");
+  ReadToml(text.str(), path, serialize);
+}
+
+std::string WriteToml(const std::function<void(Archive*)>& serialize) {
+  TomlWriter writer;
+  serialize(&writer);
+  return writer.Text();
+}
+
+}  // namespace adaptune::config

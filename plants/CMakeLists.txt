@@ -1,0 +1,11 @@
+# plants/: blocks, diagrams and the simulator. Depends on Eigen, SUNDIALS (CVODE) and Boost.Graph only.
+add_library(adaptune_plants
+  block.cc
+  cvode_integrator.cc
+  diagram.cc
+  flexible_structure.cc
+  mechanical.cc
+  primitives.cc
+  simulator.cc)
+target_include_directories(adaptune_plants PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(adaptune_plants PUBLIC Eigen3::Eigen PRIVATE SUNDIALS::cvode Boost::boost)

@@ -1,0 +1,30 @@
+#pragma once
+// The run-time state of a diagram: time, the stacked continuous and discrete states, each block's
+// parameters and the value of every output port. Made by Diagram::CreateDefaultContext(); a tuner changes
+// parameters here, never in the blocks.
+
+#include <Eigen/Core>
+#include <vector>
+
+namespace adaptune::plants {
+
+class Context {
+ public:
+  double time = 0.0;
+  Eigen::VectorXd continuous_state;
+  Eigen::VectorXd discrete_state;
+  std::vector<Eigen::VectorXd> parameters;  // one vector per block, in the diagram's block order
+  Eigen::VectorXd signals;                  // every output port, stacked
+  Eigen::VectorXd discrete_scratch;         // work space for simultaneous discrete updates
+};
+
+/// Where one block's pieces sit in a Context.
+struct BlockLayout {
+  int block = 0;
+  int x_offset = 0, x_size = 0;
+  int xd_offset = 0, xd_size = 0;
+  std::vector<int> input_offset, input_size;    // into Context::signals
+  std::vector<int> output_offset, output_size;  // into Context::signals
+};
+
+}  // namespace adaptune::plants

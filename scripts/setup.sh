@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Installs adaptune's dependencies from Debian packages and builds it into build/.
+# Usage: scripts/setup.sh [--no-install] [--build-dir DIR] [--sanitize]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+install=1
+build_dir=build
+cmake_extra=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --no-install) install=0 ;;
+    --build-dir) build_dir="$2"; shift ;;
+    --sanitize) cmake_extra+=(-DADAPTUNE_SANITIZE=ON) ;;
+    *) echo "setup.sh: unknown option '$1'" >&2; exit 2 ;;
+  esac
+  shift
+done
+
+packages=(
+  cmake g++ make pkg-config
+  libeigen3-dev            # linear algebra, matrix exponential (unsupported/MatrixFunctions)
+  libsundials-dev          # CVODE
+  libboost-graph-dev       # topological sort, strong components of the block diagram
+  libclips-dev             # the rule engine (6.30)
+  libsqlite3-dev           # the knowledge database
+  libtomlplusplus-dev      # region / scenario files
+  nlohmann-json3-dev       # --json documents, process protocol
+  libcli11-dev             # command line
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+
+if [ "$install" = 1 ]; then
+  missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    sudo_cmd=()
+    [ "$(id -u)" = 0 ] || sudo_cmd=(sudo)
+    "${sudo_cmd[@]}" apt-get update
+    DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y --no-install-recommends "${missing[@]}"
+  fi
+fi
+
+cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release "${cmake_extra[@]}" >/dev/null
+cmake --build "$build_dir" -j "$(nproc)"
