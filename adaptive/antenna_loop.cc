@@ -6,24 +6,29 @@
 
 namespace adaptune::adaptive {
 
-AntennaLoop::AntennaLoop(const Region& region, bool open_loop) : region_(region), open_loop_(open_loop) {
+AntennaLoop::AntennaLoop(const Region& region, bool open_loop)
+    : region_(region), open_loop_(open_loop) {
   ValidateRegion(region_);
   plants::DiagramBuilder builder;
   builder.AddBlock<plants::Constant>("command", region_.reference.command);
-  builder.AddBlock<ReferenceModel>("reference", region_.reference.omega, region_.reference.zeta,
-                                   region_.reference.y0, region_.reference.ydot0);
+  builder.AddBlock<ReferenceModel>("reference", region_.reference.omega,
+                                   region_.reference.zeta, region_.reference.y0,
+                                   region_.reference.ydot0);
   builder.AddBlock<plants::FlexibleStructure>("antenna", region_.structure);
   builder.Connect("command", "y", "reference", "u_m");
   if (open_loop_) {
-    // u_p = 0 held at the controller's rate, so both loops share one sample grid.
-    builder.AddBlock<plants::SampledSignal>("zero_input", region_.controller.sample_period, 1,
-                                            [](double, Eigen::Ref<Eigen::VectorXd> y) { y.setZero(); });
+    // u_p = 0 held at the controller's rate, so both loops share one sample
+    // grid.
+    builder.AddBlock<plants::SampledSignal>(
+        "zero_input", region_.controller.sample_period, 1,
+        [](double, Eigen::Ref<Eigen::VectorXd> y) { y.setZero(); });
     builder.Connect("zero_input", "y", "antenna", "u");
   } else {
     const auto& S = region_.parameters;
-    builder.AddBlock<DirectMrac>("controller", 2, region_.controller.sample_period,
-                                 MracWeights{region_.controller.T, region_.controller.Tbar}, S.sigma1,
-                                 S.sigma2, S.L, S.Ltilde);
+    builder.AddBlock<DirectMrac>(
+        "controller", 2, region_.controller.sample_period,
+        MracWeights{region_.controller.T, region_.controller.Tbar}, S.sigma1,
+        S.sigma2, S.L, S.Ltilde);
     builder.Connect("antenna", "y", "controller", "y_p");
     builder.Connect("reference", "y_m", "controller", "y_m");
     builder.Connect("reference", "x_m", "controller", "x_m");
@@ -51,8 +56,10 @@ plants::SimulatorOptions AntennaLoop::simulator_options() const {
   return o;
 }
 
-RunResult AntennaLoop::Run(const ControllerParameters& S, bool record_trace,
-                           std::optional<plants::SimulationMethod> method) const {
+RunResult AntennaLoop::Run(
+    const ControllerParameters& S,
+    bool record_trace,
+    std::optional<plants::SimulationMethod> method) const {
   RunResult result;
   result.params = S;
   plants::Context context = diagram_->CreateDefaultContext();
@@ -65,7 +72,9 @@ RunResult AntennaLoop::Run(const ControllerParameters& S, bool record_trace,
   if (method) options.method = *method;
 
   ErrorHistory history;
-  const auto expected = static_cast<size_t>(options.t_final / region_.controller.sample_period) + 2;
+  const auto expected =
+      static_cast<size_t>(options.t_final / region_.controller.sample_period) +
+      2;
   history.t.reserve(expected);
   history.e.reserve(expected);
   history.y_m.reserve(expected);
@@ -92,8 +101,10 @@ RunResult AntennaLoop::Run(const ControllerParameters& S, bool record_trace,
   };
   result.summary = plants::Simulate(*diagram_, options, &context, observer);
   if (result.summary.ok() && history.t.size() >= 2) {
-    history.y_final = region_.reference.command;  // unit DC gain of the reference model
-    result.metrics = ComputeMetrics(history, region_.performance.settling, region_.performance.weights);
+    history.y_final =
+        region_.reference.command;  // unit DC gain of the reference model
+    result.metrics = ComputeMetrics(history, region_.performance.settling,
+                                    region_.performance.weights);
   }
   return result;
 }

@@ -1,12 +1,15 @@
 #pragma once
 // The closed loop of Gao et al. Figure 1, built as a diagram:
 //
-//   command (u_m) --> reference model --y_m, x_m--> controller (direct MRAC, sampled) --u_p--> antenna
-//         \______________________________________/^                                         |
-//                                                  \__________________ y_p ___________________/
+//   command (u_m) --> reference model --y_m, x_m--> controller (direct MRAC,
+//   sampled) --u_p--> antenna
+//         \______________________________________/^ |
+//                                                  \__________________ y_p
+//                                                  ___________________/
 //
-// and the open loop (antenna with u_p = 0, beside the same reference model). One run = one experiment:
-// set S in the context, simulate the horizon, measure RMS / ME / ST / PI of e_y = y_m - y_p.
+// and the open loop (antenna with u_p = 0, beside the same reference model).
+// One run = one experiment: set S in the context, simulate the horizon, measure
+// RMS / ME / ST / PI of e_y = y_m - y_p.
 
 #include <memory>
 #include <optional>
@@ -33,14 +36,16 @@ struct TraceSample {
 struct RunResult {
   ControllerParameters params;
   plants::SimulatorSummary summary;
-  std::optional<Metrics> metrics;  // absent when the run diverged or the solver failed
+  std::optional<Metrics>
+      metrics;  // absent when the run diverged or the solver failed
   std::vector<TraceSample> trace;  // filled when asked for
   bool ok() const { return metrics.has_value(); }
 };
 
 class AntennaLoop {
  public:
-  /// Builds the diagram for `region` (validated first; throws config::ConfigError when invalid).
+  /// Builds the diagram for `region` (validated first; throws
+  /// config::ConfigError when invalid).
   explicit AntennaLoop(const Region& region, bool open_loop = false);
   AntennaLoop(const AntennaLoop&) = delete;
   AntennaLoop& operator=(const AntennaLoop&) = delete;
@@ -50,9 +55,12 @@ class AntennaLoop {
   const plants::Diagram& diagram() const { return *diagram_; }
   plants::SimulatorOptions simulator_options() const;
 
-  /// Runs one experiment with the parameters S. `method` overrides the region's simulation method.
-  RunResult Run(const ControllerParameters& S, bool record_trace = false,
-                std::optional<plants::SimulationMethod> method = std::nullopt) const;
+  /// Runs one experiment with the parameters S. `method` overrides the region's
+  /// simulation method.
+  RunResult Run(
+      const ControllerParameters& S,
+      bool record_trace = false,
+      std::optional<plants::SimulationMethod> method = std::nullopt) const;
 
  private:
   Region region_;

@@ -5,8 +5,10 @@
 
 namespace adaptune::adaptive {
 
-double RootMeanSquare(const std::vector<double>& t, const std::vector<double>& e) {
-  if (t.size() < 2 || t.size() != e.size()) throw std::invalid_argument("RMS needs two or more samples");
+double RootMeanSquare(const std::vector<double>& t,
+                      const std::vector<double>& e) {
+  if (t.size() < 2 || t.size() != e.size())
+    throw std::invalid_argument("RMS needs two or more samples");
   double integral = 0.0;
   for (size_t k = 1; k < t.size(); ++k) {
     integral += 0.5 * (e[k - 1] * e[k - 1] + e[k] * e[k]) * (t[k] - t[k - 1]);
@@ -20,9 +22,13 @@ double MaximumAbsolute(const std::vector<double>& e) {
   return m;
 }
 
-double SettlingTime(const std::vector<double>& t, const std::vector<double>& x, double band, double hold,
+double SettlingTime(const std::vector<double>& t,
+                    const std::vector<double>& x,
+                    double band,
+                    double hold,
                     bool* settled) {
-  if (t.size() < 2 || t.size() != x.size()) throw std::invalid_argument("ST needs two or more samples");
+  if (t.size() < 2 || t.size() != x.size())
+    throw std::invalid_argument("ST needs two or more samples");
   const double horizon = t.back() - t.front();
   size_t k = t.size() - 1;
   if (std::abs(x[k]) > band) {
@@ -41,17 +47,23 @@ double SettlingTime(const std::vector<double>& t, const std::vector<double>& x, 
   return *settled ? st : horizon;
 }
 
-double PerformanceIndex(double rms, double me, double st, const PerformanceWeights& w) {
+double PerformanceIndex(double rms,
+                        double me,
+                        double st,
+                        const PerformanceWeights& w) {
   return w.rms * rms + w.me * me + w.st * st;
 }
 
-Metrics ComputeMetrics(const ErrorHistory& h, const SettlingRule& rule, const PerformanceWeights& w) {
+Metrics ComputeMetrics(const ErrorHistory& h,
+                       const SettlingRule& rule,
+                       const PerformanceWeights& w) {
   Metrics m;
   m.rms = RootMeanSquare(h.t, h.e);
   m.me = MaximumAbsolute(h.e);
   std::vector<double> deviation(h.y_p.size());
   double scale = 0.0;
-  for (size_t k = 0; k < h.y_m.size(); ++k) scale = std::max(scale, std::abs(h.y_m[k] - h.y_final));
+  for (size_t k = 0; k < h.y_m.size(); ++k)
+    scale = std::max(scale, std::abs(h.y_m[k] - h.y_final));
   for (size_t k = 0; k < h.y_p.size(); ++k) deviation[k] = h.y_p[k] - h.y_final;
   if (scale == 0.0) scale = MaximumAbsolute(deviation);
   m.band = rule.fraction * scale;

@@ -1,17 +1,21 @@
 #pragma once
-// The direct model-reference adaptive controller of Gao et al. eqs. 1-4, as a sampled (digital) block:
-//   r~ = [e_y, x_m, u_m],  e_y = y_m - y_p,  u_p = K r~,  K = K_P + K_I              (eqs. 1, 2)
-//   dK_I/dt = -sigma1 K_I + L      e_y r~^T T                                        (eq. 3)
-//   dK_P/dt = -sigma2 K_P + Ltilde e_y r~^T Tbar                                     (eq. 4)
-// K, K_I, K_P are rows of length r + 2 (r = order of the reference model); T and Tbar are fixed diagonal
-// weightings. Like Gao et al. (section 4.2), adaptune discretises eqs. 3-4 by backward differences with
-// the sample period h:
+// The direct model-reference adaptive controller of Gao et al. eqs. 1-4, as a
+// sampled (digital) block:
+//   r~ = [e_y, x_m, u_m],  e_y = y_m - y_p,  u_p = K r~,  K = K_P + K_I (eqs.
+//   1, 2) dK_I/dt = -sigma1 K_I + L      e_y r~^T T (eq. 3) dK_P/dt = -sigma2
+//   K_P + Ltilde e_y r~^T Tbar                                     (eq. 4)
+// K, K_I, K_P are rows of length r + 2 (r = order of the reference model); T
+// and Tbar are fixed diagonal weightings. Like Gao et al. (section 4.2),
+// adaptune discretises eqs. 3-4 by backward differences with the sample period
+// h:
 //   K_I[k] = (K_I[k-1] + h L      e_y[k] r~[k]^T T)    / (1 + h sigma1)
 //   K_P[k] = (K_P[k-1] + h Ltilde e_y[k] r~[k]^T Tbar) / (1 + h sigma2)
-//   u_p[k] = (K_I[k] + K_P[k]) r~[k], held until the next sample (zero-order hold).
-// The leak terms are implicit, so the discrete gains stay bounded for any sigma >= 0 (a forward
-// difference needs h sigma < 2); the data term uses the sample just measured, as a digital controller
-// does. The discrete state is [K_I[k-1], K_P[k-1]].
+//   u_p[k] = (K_I[k] + K_P[k]) r~[k], held until the next sample (zero-order
+//   hold).
+// The leak terms are implicit, so the discrete gains stay bounded for any sigma
+// >= 0 (a forward difference needs h sigma < 2); the data term uses the sample
+// just measured, as a digital controller does. The discrete state is [K_I[k-1],
+// K_P[k-1]].
 
 #include <vector>
 
@@ -24,22 +28,37 @@ struct MracWeights {
   std::vector<double> Tbar;  // diagonal of Tbar, length r + 2
 };
 
-/// Block "controller". Inputs "y_p", "y_m", "x_m" (r), "u_m"; outputs "u_p", "e_y" and "K" = [K_I; K_P]
-/// (the gains used at this sample). Parameters "sigma1", "sigma2", "L", "Ltilde" (the set S).
+/// Block "controller". Inputs "y_p", "y_m", "x_m" (r), "u_m"; outputs "u_p",
+/// "e_y" and "K" = [K_I; K_P] (the gains used at this sample). Parameters
+/// "sigma1", "sigma2", "L", "Ltilde" (the set S).
 class DirectMrac final : public plants::Block {
  public:
   static constexpr int kMaxRegressor = 8;
-  DirectMrac(std::string name, int model_order, double period, const MracWeights& weights,
-             double sigma1, double sigma2, double L, double Ltilde);
+  DirectMrac(std::string name,
+             int model_order,
+             double period,
+             const MracWeights& weights,
+             double sigma1,
+             double sigma2,
+             double L,
+             double Ltilde);
   int regressor_size() const { return n_; }
   bool HasDirectFeedthrough(int input_port) const override;
-  void CalcOutput(const plants::BlockContext& context, int port, Eigen::Ref<Eigen::VectorXd> y) const override;
-  void CalcUpdate(const plants::BlockContext& context, Eigen::Ref<Eigen::VectorXd> xd_next) const override;
+  void CalcOutput(const plants::BlockContext& context,
+                  int port,
+                  Eigen::Ref<Eigen::VectorXd> y) const override;
+  void CalcUpdate(const plants::BlockContext& context,
+                  Eigen::Ref<Eigen::VectorXd> xd_next) const override;
 
  private:
   using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRegressor, 1>;
-  // Gains at this sample (eqs. 3-4 by backward differences), the regressor r~ and e_y.
-  void Gains(const plants::BlockContext& context, Vec* KI, Vec* KP, Vec* r, double* e) const;
+  // Gains at this sample (eqs. 3-4 by backward differences), the regressor r~
+  // and e_y.
+  void Gains(const plants::BlockContext& context,
+             Vec* KI,
+             Vec* KP,
+             Vec* r,
+             double* e) const;
   int n_;
   Vec T_, Tbar_;
 };

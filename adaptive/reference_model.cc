@@ -2,7 +2,8 @@
 
 namespace adaptune::adaptive {
 
-ReferenceModel::ReferenceModel(std::string name, double omega, double zeta, double y0, double ydot0)
+ReferenceModel::ReferenceModel(
+    std::string name, double omega, double zeta, double y0, double ydot0)
     : Block(std::move(name)) {
   DeclareInputPort("u_m");
   DeclareOutputPort("y_m");
@@ -12,9 +13,12 @@ ReferenceModel::ReferenceModel(std::string name, double omega, double zeta, doub
   DeclareContinuousState(Eigen::Vector2d(y0, ydot0));
 }
 
-bool ReferenceModel::HasDirectFeedthrough(int /*input_port*/) const { return false; }
+bool ReferenceModel::HasDirectFeedthrough(int /*input_port*/) const {
+  return false;
+}
 
-void ReferenceModel::CalcOutput(const plants::BlockContext& context, int port,
+void ReferenceModel::CalcOutput(const plants::BlockContext& context,
+                                int port,
                                 Eigen::Ref<Eigen::VectorXd> y) const {
   if (port == 0) {
     y[0] = context.continuous_state()[0];
@@ -31,7 +35,8 @@ void ReferenceModel::CalcDerivatives(const plants::BlockContext& context,
   xdot[1] = w * w * (context.scalar_input(0) - x[0]) - 2.0 * z * w * x[1];
 }
 
-bool ReferenceModel::GetLinearModel(const Eigen::VectorXd& p, plants::LinearModel* model) const {
+bool ReferenceModel::GetLinearModel(const Eigen::VectorXd& p,
+                                    plants::LinearModel* model) const {
   const double w = p[0], z = p[1];
   model->A = (Eigen::Matrix2d() << 0.0, 1.0, -w * w, -2.0 * z * w).finished();
   model->B = Eigen::Vector2d(0.0, w * w);

@@ -7,10 +7,12 @@ namespace adaptune::adaptive {
 namespace {
 
 void RequirePositive(config::Archive* a, const char* key, double value) {
-  if (!(value > 0.0) || !std::isfinite(value)) a->Fail(key, "must be a positive number, got " + std::to_string(value));
+  if (!(value > 0.0) || !std::isfinite(value))
+    a->Fail(key, "must be a positive number, got " + std::to_string(value));
 }
 void RequireNonNegative(config::Archive* a, const char* key, double value) {
-  if (!(value >= 0.0) || !std::isfinite(value)) a->Fail(key, "must be >= 0, got " + std::to_string(value));
+  if (!(value >= 0.0) || !std::isfinite(value))
+    a->Fail(key, "must be >= 0, got " + std::to_string(value));
 }
 void RequireFinite(config::Archive* a, const char* key, double value) {
   if (!std::isfinite(value)) a->Fail(key, "must be a finite number");
@@ -30,11 +32,14 @@ void SerializeMode(config::Archive* a, plants::StructuralMode* m) {
 }
 
 void SerializeStructure(config::Archive* a, plants::FlexibleStructureModel* s) {
-  a->Visit("rate_blend", &s->rate_blend, "s; y = sum b_i (q_i + rate_blend q_i')");
+  a->Visit("rate_blend", &s->rate_blend,
+           "s; y = sum b_i (q_i + rate_blend q_i')");
   RequireNonNegative(a, "rate_blend", s->rate_blend);
-  a->VisitArray<plants::StructuralMode>("modes", &s->modes, &SerializeMode,
-                                        "one table per boom-dish mode (plants/flexible_structure.h)");
-  if (s->modes.empty()) a->Fail("modes", "needs at least one [[structure.modes]] table");
+  a->VisitArray<plants::StructuralMode>(
+      "modes", &s->modes, &SerializeMode,
+      "one table per boom-dish mode (plants/flexible_structure.h)");
+  if (s->modes.empty())
+    a->Fail("modes", "needs at least one [[structure.modes]] table");
 }
 
 }  // namespace
@@ -48,7 +53,8 @@ void ControllerParameters::Serialize(config::Archive* a) {
 }
 
 const std::vector<std::string>& ControllerParameters::Names() {
-  static const std::vector<std::string> names = {"sigma1", "sigma2", "L", "Ltilde"};
+  static const std::vector<std::string> names = {"sigma1", "sigma2", "L",
+                                                 "Ltilde"};
   return names;
 }
 
@@ -57,7 +63,8 @@ double ControllerParameters::Get(const std::string& name) const {
   if (name == "sigma2") return sigma2;
   if (name == "L") return L;
   if (name == "Ltilde") return Ltilde;
-  throw std::invalid_argument("unknown parameter '" + name + "' (expected sigma1, sigma2, L or Ltilde)");
+  throw std::invalid_argument("unknown parameter '" + name +
+                              "' (expected sigma1, sigma2, L or Ltilde)");
 }
 
 void ControllerParameters::Set(const std::string& name, double value) {
@@ -75,15 +82,20 @@ void ControllerParameters::Set(const std::string& name, double value) {
 }
 
 void ControllerSettings::Serialize(config::Archive* a) {
-  a->Visit("sample_period", &sample_period, "s, the digital controller's period h");
-  a->Visit("T", &T, "diagonal of T (eq. 3), weights of r~ = [e_y, y_m, y_m', u_m]");
+  a->Visit("sample_period", &sample_period,
+           "s, the digital controller's period h");
+  a->Visit("T", &T,
+           "diagonal of T (eq. 3), weights of r~ = [e_y, y_m, y_m', u_m]");
   a->Visit("Tbar", &Tbar, "diagonal of Tbar (eq. 4)");
   RequirePositive(a, "sample_period", sample_period);
   for (const char* key : {"T", "Tbar"}) {
     const auto& v = std::string(key) == "T" ? T : Tbar;
-    if (v.size() != 4) a->Fail(key, "needs 4 entries (one per entry of r~), got " + std::to_string(v.size()));
+    if (v.size() != 4)
+      a->Fail(key, "needs 4 entries (one per entry of r~), got " +
+                       std::to_string(v.size()));
     for (double w : v) {
-      if (!(w >= 0.0) || !std::isfinite(w)) a->Fail(key, "entries must be >= 0");
+      if (!(w >= 0.0) || !std::isfinite(w))
+        a->Fail(key, "entries must be >= 0");
     }
   }
 }
@@ -102,8 +114,10 @@ void ReferenceSettings::Serialize(config::Archive* a) {
 }
 
 void PerformanceSettings::Serialize(config::Archive* a) {
-  a->Visit("settling_fraction", &settling.fraction, "ST band = fraction * the reference's transition");
-  a->Visit("settling_hold", &settling.hold, "s; y_p must stay in the band this long to count as settled");
+  a->Visit("settling_fraction", &settling.fraction,
+           "ST band = fraction * the reference's transition");
+  a->Visit("settling_hold", &settling.hold,
+           "s; y_p must stay in the band this long to count as settled");
   if (!(settling.fraction > 0.0 && settling.fraction < 1.0)) {
     a->Fail("settling_fraction", "must be in (0, 1)");
   }
@@ -124,17 +138,21 @@ void PerformanceSettings::Serialize(config::Archive* a) {
 
 void SimulationSettings::Serialize(config::Archive* a) {
   a->Visit("horizon", &horizon, "s, length of one run");
-  a->Visit("method", &method, "auto | exact (matrix exponential, linear plants) | cvode");
+  a->Visit("method", &method,
+           "auto | exact (matrix exponential, linear plants) | cvode");
   a->Visit("integrator", &integrator, "CVODE method: bdf | adams");
   a->Visit("rtol", &rtol, "CVODE relative tolerance");
   a->Visit("atol", &atol, "CVODE absolute tolerance");
-  a->Visit("divergence_limit", &divergence_limit, "a state above this ends the run as diverged");
+  a->Visit("divergence_limit", &divergence_limit,
+           "a state above this ends the run as diverged");
   RequirePositive(a, "horizon", horizon);
   if (method != "auto" && method != "exact" && method != "cvode") {
-    a->Fail("method", "must be \"auto\", \"exact\" or \"cvode\", got \"" + method + "\"");
+    a->Fail("method",
+            "must be \"auto\", \"exact\" or \"cvode\", got \"" + method + "\"");
   }
   if (integrator != "bdf" && integrator != "adams") {
-    a->Fail("integrator", "must be \"bdf\" or \"adams\", got \"" + integrator + "\"");
+    a->Fail("integrator",
+            "must be \"bdf\" or \"adams\", got \"" + integrator + "\"");
   }
   RequirePositive(a, "rtol", rtol);
   RequirePositive(a, "atol", atol);
@@ -147,30 +165,40 @@ void Region::Serialize(config::Archive* a) {
   a->Visit("plant", &plant, "plant variant: antenna");
   a->Visit("disturbance", &disturbance, "disturbance type: none");
   if (name.empty()) a->Fail("name", "must not be empty");
-  if (plant != "antenna") a->Fail("plant", "must be \"antenna\", got \"" + plant + "\"");
-  if (disturbance != "none") a->Fail("disturbance", "must be \"none\", got \"" + disturbance + "\"");
-  a->VisitTable("parameters", &parameters, "S = {sigma1, sigma2, L, Ltilde}, the tuned set");
-  a->VisitTable("controller", &controller, "fixed parts of the direct MRAC (adaptive/mrac.h)");
-  a->VisitTable("reference", &reference, "second-order reference model (adaptive/reference_model.h)");
+  if (plant != "antenna")
+    a->Fail("plant", "must be \"antenna\", got \"" + plant + "\"");
+  if (disturbance != "none")
+    a->Fail("disturbance", "must be \"none\", got \"" + disturbance + "\"");
+  a->VisitTable("parameters", &parameters,
+                "S = {sigma1, sigma2, L, Ltilde}, the tuned set");
+  a->VisitTable("controller", &controller,
+                "fixed parts of the direct MRAC (adaptive/mrac.h)");
+  a->VisitTable("reference", &reference,
+                "second-order reference model (adaptive/reference_model.h)");
   struct StructureView {
     plants::FlexibleStructureModel* s;
     void Serialize(config::Archive* a) { SerializeStructure(a, s); }
   } structure_view{&structure};
-  a->VisitTable("structure", &structure_view, "the flexible structure (plants/flexible_structure.h)");
+  a->VisitTable("structure", &structure_view,
+                "the flexible structure (plants/flexible_structure.h)");
   a->VisitTable("performance", &performance, "metrics (adaptive/metrics.h)");
   a->VisitTable("simulation", &simulation, "how one run is simulated");
   if (controller.sample_period > simulation.horizon) {
-    a->Fail("simulation", "horizon must be longer than controller.sample_period");
+    a->Fail("simulation",
+            "horizon must be longer than controller.sample_period");
   }
 }
 
 Region DefaultAntennaRegion() {
   Region r;
   r.description =
-      "Gao, Peek & Antsaklis (1988) section 5: initial deflection regulation of one 12th-order "
-      "boom-dish subsystem of a large space antenna, reference model with zeta = 1.0";
-  // T = Tbar = 3200 I: with L = Ltilde = 50 this makes the adaptation fast enough for the closed loop to
-  // settle in about four seconds, as in Gao et al. Table 1 (calibration: docs/antenna.md).
+      "Gao, Peek & Antsaklis (1988) section 5: initial deflection regulation "
+      "of one 12th-order "
+      "boom-dish subsystem of a large space antenna, reference model with zeta "
+      "= 1.0";
+  // T = Tbar = 3200 I: with L = Ltilde = 50 this makes the adaptation fast
+  // enough for the closed loop to settle in about four seconds, as in Gao et
+  // al. Table 1 (calibration: docs/antenna.md).
   r.controller.T = {3200.0, 3200.0, 3200.0, 3200.0};
   r.controller.Tbar = {3200.0, 3200.0, 3200.0, 3200.0};
   r.structure = plants::DefaultAntennaModel();
@@ -179,7 +207,8 @@ Region DefaultAntennaRegion() {
 
 Region ParseRegion(const std::string& toml_text, const std::string& source) {
   Region r = DefaultAntennaRegion();
-  config::ReadToml(toml_text, source, [&r](config::Archive* a) { r.Serialize(a); });
+  config::ReadToml(toml_text, source,
+                   [&r](config::Archive* a) { r.Serialize(a); });
   return r;
 }
 

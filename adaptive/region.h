@@ -1,7 +1,8 @@
 #pragma once
-// An operating region of the antenna experiment: everything one closed-loop run needs, and the knowledge
-// key the database will file frames under. It reads and writes TOML through one visitor (Serialize), so
-// the built-in default, `adaptune simulate --print-region` and `--region FILE` share one definition.
+// An operating region of the antenna experiment: everything one closed-loop run
+// needs, and the knowledge key the database will file frames under. It reads
+// and writes TOML through one visitor (Serialize), so the built-in default,
+// `adaptune simulate --print-region` and `--region FILE` share one definition.
 
 #include <string>
 #include <vector>
@@ -12,7 +13,8 @@
 
 namespace adaptune::adaptive {
 
-/// The set S of Gao et al.: the four tunable parameters of the adaptive laws (eqs. 3-4).
+/// The set S of Gao et al.: the four tunable parameters of the adaptive laws
+/// (eqs. 3-4).
 struct ControllerParameters {
   double sigma1 = 0.5;   // leak of the integral gain K_I, 1/s
   double sigma2 = 6.0;   // leak of the proportional gain K_P, 1/s
@@ -28,29 +30,33 @@ struct ControllerParameters {
 
 struct ControllerSettings {
   double sample_period = 0.01;  // s; the digital controller's period h
-  std::vector<double> T;        // diagonal of T (eq. 3), one weight per entry of r~ = [e_y, x_m, u_m]
-  std::vector<double> Tbar;     // diagonal of Tbar (eq. 4)
+  std::vector<double>
+      T;  // diagonal of T (eq. 3), one weight per entry of r~ = [e_y, x_m, u_m]
+  std::vector<double> Tbar;  // diagonal of Tbar (eq. 4)
   void Serialize(config::Archive* a);
 };
 
 struct ReferenceSettings {
-  double omega = 1.3;    // rad/s; settles (2 %) in 4.5 s on its own
-  double zeta = 1.0;     // Gao et al. section 5: highly damped
-  double y0 = 0.1;       // initial output
-  double ydot0 = 0.0;    // initial rate
-  double command = 0.0;  // u_m, constant (0: regulation of the initial deflection)
+  double omega = 1.3;  // rad/s; settles (2 %) in 4.5 s on its own
+  double zeta = 1.0;   // Gao et al. section 5: highly damped
+  double y0 = 0.1;     // initial output
+  double ydot0 = 0.0;  // initial rate
+  double command =
+      0.0;  // u_m, constant (0: regulation of the initial deflection)
   void Serialize(config::Archive* a);
 };
 
 struct PerformanceSettings {
   PerformanceWeights weights;
-  SettlingRule settling;  // band and hold of the settling time (adaptive/metrics.h)
+  SettlingRule
+      settling;  // band and hold of the settling time (adaptive/metrics.h)
   void Serialize(config::Archive* a);
 };
 
 struct SimulationSettings {
-  double horizon = 24.5;          // s (Gao et al. Table 1: the open loop's ST is the horizon, 24.5 s)
-  std::string method = "auto";    // auto | exact | cvode
+  double horizon = 24.5;  // s (Gao et al. Table 1: the open loop's ST is the
+                          // horizon, 24.5 s)
+  std::string method = "auto";     // auto | exact | cvode
   std::string integrator = "bdf";  // CVODE's method: bdf | adams
   double rtol = 1e-8;
   double atol = 1e-10;
@@ -61,9 +67,11 @@ struct SimulationSettings {
 struct Region {
   std::string name = "antenna-initial-deflection";
   std::string description;
-  std::string plant = "antenna";     // the plant variant; "antenna" is the built-in flexible structure
+  std::string plant = "antenna";     // the plant variant; "antenna" is the
+                                     // built-in flexible structure
   std::string disturbance = "none";  // the disturbance type of the region
-  ControllerParameters parameters;   // S, the starting point of a learning session
+  ControllerParameters
+      parameters;  // S, the starting point of a learning session
   ControllerSettings controller;
   ReferenceSettings reference;
   plants::FlexibleStructureModel structure;
@@ -72,10 +80,11 @@ struct Region {
   void Serialize(config::Archive* a);
 };
 
-/// Gao et al.'s experiment ("initial deflection regulation") on the built-in antenna.
+/// Gao et al.'s experiment ("initial deflection regulation") on the built-in
+/// antenna.
 Region DefaultAntennaRegion();
-/// Strict read: unknown keys, wrong types and values out of range throw config::ConfigError naming
-/// the file, line and key.
+/// Strict read: unknown keys, wrong types and values out of range throw
+/// config::ConfigError naming the file, line and key.
 Region LoadRegionFile(const std::string& path);
 Region ParseRegion(const std::string& toml_text, const std::string& source);
 std::string RegionToToml(const Region& region);

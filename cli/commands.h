@@ -1,6 +1,7 @@
 #pragma once
-// The subcommands of the adaptune program. Each registers its options on the CLI11 app and returns the
-// action to run once the command line is parsed; the action returns the exit status (0, 1 or 2).
+// The subcommands of the adaptune program. Each registers its options on the
+// CLI11 app and returns the action to run once the command line is parsed; the
+// action returns the exit status (0, 1 or 2).
 
 #include <CLI/CLI.hpp>
 #include <functional>
@@ -14,7 +15,8 @@ struct GlobalOptions {
   bool json = false;
 };
 
-/// Bad usage or input: the message names the option, file, line or key; exit status 2.
+/// Bad usage or input: the message names the option, file, line or key; exit
+/// status 2.
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };

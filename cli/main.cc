@@ -1,4 +1,5 @@
-// adaptune: learns how to tune an adaptive controller, remembers it per operating region, uses it online.
+// adaptune: learns how to tune an adaptive controller, remembers it per
+// operating region, uses it online.
 
 #include <cstdlib>
 #include <iostream>
@@ -8,19 +9,27 @@
 
 int main(int argc, char** argv) {
   using namespace adaptune::cli;
-  CLI::App app{"adaptune: an expert system that learns to tune a model-reference adaptive controller"};
+  CLI::App app{
+      "adaptune: an expert system that learns to tune a model-reference "
+      "adaptive controller"};
   app.require_subcommand(1);
   GlobalOptions global;
   const char* env_db = std::getenv("ADAPTUNE_DB");
   global.db = env_db != nullptr && *env_db != '\0' ? env_db : "adaptune.sqlite";
-  app.add_option("--db", global.db, "knowledge database (SQLite file); default $ADAPTUNE_DB or adaptune.sqlite");
-  app.add_flag("--version", [](int64_t) {
-    std::cout << "adaptune 0.1.0\n";
-    std::exit(0);
-  }, "print the version");
+  app.add_option("--db", global.db,
+                 "knowledge database (SQLite file); default $ADAPTUNE_DB or "
+                 "adaptune.sqlite");
+  app.add_flag(
+      "--version",
+      [](int64_t) {
+        std::cout << "adaptune 0.1.0\n";
+        std::exit(0);
+      },
+      "print the version");
 
   Action action;
-  CLI::App* simulate = app.add_subcommand("simulate", "run one closed-loop (or open-loop) experiment");
+  CLI::App* simulate = app.add_subcommand(
+      "simulate", "run one closed-loop (or open-loop) experiment");
   Action simulate_action = RegisterSimulate(simulate, &global);
   simulate->callback([&] { action = simulate_action; });
 

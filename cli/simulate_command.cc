@@ -1,4 +1,5 @@
-// adaptune simulate: one experiment on a region (the built-in antenna region by default).
+// adaptune simulate: one experiment on a region (the built-in antenna region by
+// default).
 
 #include <chrono>
 #include <cmath>
@@ -33,7 +34,8 @@ void ApplySet(const std::string& text, adaptive::ControllerParameters* S) {
   while (std::getline(items, item, ',')) {
     if (item.empty()) continue;
     const auto eq = item.find('=');
-    if (eq == std::string::npos) throw UsageError("--set: expected NAME=VALUE, got '" + item + "'");
+    if (eq == std::string::npos)
+      throw UsageError("--set: expected NAME=VALUE, got '" + item + "'");
     const std::string name = item.substr(0, eq), value = item.substr(eq + 1);
     try {
       S->Get(name);
@@ -42,14 +44,17 @@ void ApplySet(const std::string& text, adaptive::ControllerParameters* S) {
     }
     char* end = nullptr;
     const double v = std::strtod(value.c_str(), &end);
-    if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(v)) {
-      throw UsageError("--set: the value of '" + name + "' must be a finite number, got '" + value + "'");
+    if (value.empty() || end != value.c_str() + value.size() ||
+        !std::isfinite(v)) {
+      throw UsageError("--set: the value of '" + name +
+                       "' must be a finite number, got '" + value + "'");
     }
     S->Set(name, v);
   }
 }
 
-nlohmann::json Nullable(const std::optional<adaptive::Metrics>& m, double adaptive::Metrics::*field) {
+nlohmann::json Nullable(const std::optional<adaptive::Metrics>& m,
+                        double adaptive::Metrics::*field) {
   return m ? nlohmann::json((*m).*field) : nlohmann::json(nullptr);
 }
 
@@ -57,21 +62,26 @@ std::string TraceCsv(const adaptive::RunResult& r) {
   std::ostringstream out;
   out.precision(10);
   out << "t,y_p,y_m,e_y,u_p,deflection";
-  const int n = r.trace.empty() ? 0 : static_cast<int>(r.trace.front().K.size()) / 2;
+  const int n =
+      r.trace.empty() ? 0 : static_cast<int>(r.trace.front().K.size()) / 2;
   const char* names[] = {"e_y", "y_m", "ydot_m", "u_m"};
   for (const char* part : {"KI", "KP"}) {
-    for (int i = 0; i < n; ++i) out << "," << part << "_" << (n == 4 ? names[i] : std::to_string(i).c_str());
+    for (int i = 0; i < n; ++i)
+      out << "," << part << "_"
+          << (n == 4 ? names[i] : std::to_string(i).c_str());
   }
   out << "\n";
   for (const auto& s : r.trace) {
-    out << s.t << "," << s.y_p << "," << s.y_m << "," << s.e_y << "," << s.u_p << "," << s.deflection;
+    out << s.t << "," << s.y_p << "," << s.y_m << "," << s.e_y << "," << s.u_p
+        << "," << s.deflection;
     for (int i = 0; i < s.K.size(); ++i) out << "," << s.K[i];
     out << "\n";
   }
   return out.str();
 }
 
-std::string ResponsePlot(const adaptive::RunResult& r, const std::string& title) {
+std::string ResponsePlot(const adaptive::RunResult& r,
+                         const std::string& title) {
   report::Figure f;
   f.title = title;
   f.x_label = "time (s)";
@@ -92,8 +102,9 @@ std::string ResponsePlot(const adaptive::RunResult& r, const std::string& title)
 }
 
 int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
-  adaptive::Region region =
-      o.region_file.empty() ? adaptive::DefaultAntennaRegion() : adaptive::LoadRegionFile(o.region_file);
+  adaptive::Region region = o.region_file.empty()
+                                ? adaptive::DefaultAntennaRegion()
+                                : adaptive::LoadRegionFile(o.region_file);
   if (!o.set.empty()) ApplySet(o.set, &region.parameters);
   if (!o.method.empty()) region.simulation.method = o.method;
   if (o.horizon > 0.0) region.simulation.horizon = o.horizon;
@@ -109,54 +120,63 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
   const bool record = !o.trace_file.empty() || !o.plot_file.empty();
   const auto start = std::chrono::steady_clock::now();
   const adaptive::RunResult r = loop.Run(region.parameters, record);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
 
-  if (!o.trace_file.empty()) report::WriteFileAtomically(o.trace_file, TraceCsv(r));
+  if (!o.trace_file.empty())
+    report::WriteFileAtomically(o.trace_file, TraceCsv(r));
   if (!o.plot_file.empty()) {
     report::WriteFileAtomically(
-        o.plot_file, ResponsePlot(r, region.name + (o.open_loop ? " (open loop)" : " (closed loop)")));
+        o.plot_file,
+        ResponsePlot(r, region.name +
+                            (o.open_loop ? " (open loop)" : " (closed loop)")));
   }
 
   const auto& m = r.metrics;
   if (global.json) {
     nlohmann::json params;
-    for (const auto& name : adaptive::ControllerParameters::Names()) params[name] = r.params.Get(name);
-    nlohmann::json doc = {
-        {"region", region.name},
-        {"open_loop", o.open_loop},
-        {"params", params},
-        {"rms", Nullable(m, &adaptive::Metrics::rms)},
-        {"me", Nullable(m, &adaptive::Metrics::me)},
-        {"st", Nullable(m, &adaptive::Metrics::st)},
-        {"pi", Nullable(m, &adaptive::Metrics::pi)},
-        {"settled", m ? m->settled : false},
-        {"band", Nullable(m, &adaptive::Metrics::band)},
-        {"horizon", region.simulation.horizon},
-        {"status", plants::ToString(r.summary.termination)},
-        {"message", r.summary.message},
-        {"simulation",
-         {{"method", plants::ToString(r.summary.method)},
-          {"t_end", r.summary.t_end},
-          {"sample_hits", r.summary.sample_hits},
-          {"steps", r.summary.steps},
-          {"rhs_evaluations", r.summary.rhs_evaluations},
-          {"wall_seconds", wall}}}};
+    for (const auto& name : adaptive::ControllerParameters::Names())
+      params[name] = r.params.Get(name);
+    nlohmann::json doc = {{"region", region.name},
+                          {"open_loop", o.open_loop},
+                          {"params", params},
+                          {"rms", Nullable(m, &adaptive::Metrics::rms)},
+                          {"me", Nullable(m, &adaptive::Metrics::me)},
+                          {"st", Nullable(m, &adaptive::Metrics::st)},
+                          {"pi", Nullable(m, &adaptive::Metrics::pi)},
+                          {"settled", m ? m->settled : false},
+                          {"band", Nullable(m, &adaptive::Metrics::band)},
+                          {"horizon", region.simulation.horizon},
+                          {"status", plants::ToString(r.summary.termination)},
+                          {"message", r.summary.message},
+                          {"simulation",
+                           {{"method", plants::ToString(r.summary.method)},
+                            {"t_end", r.summary.t_end},
+                            {"sample_hits", r.summary.sample_hits},
+                            {"steps", r.summary.steps},
+                            {"rhs_evaluations", r.summary.rhs_evaluations},
+                            {"wall_seconds", wall}}}};
     std::cout << doc.dump(2) << "\n";
     return 0;
   }
 
-  std::printf("region      %s%s\n", region.name.c_str(), o.open_loop ? "  (open loop: u_p = 0)" : "");
-  std::printf("parameters  sigma1 = %g, sigma2 = %g, L = %g, Ltilde = %g\n", r.params.sigma1, r.params.sigma2,
-              r.params.L, r.params.Ltilde);
+  std::printf("region      %s%s\n", region.name.c_str(),
+              o.open_loop ? "  (open loop: u_p = 0)" : "");
+  std::printf("parameters  sigma1 = %g, sigma2 = %g, L = %g, Ltilde = %g\n",
+              r.params.sigma1, r.params.sigma2, r.params.L, r.params.Ltilde);
   std::printf("simulation  %s\n", r.summary.BriefReport().c_str());
   if (!m) {
-    std::printf("\nno metrics: the run %s (%s)\n", plants::ToString(r.summary.termination).c_str(),
+    std::printf("\nno metrics: the run %s (%s)\n",
+                plants::ToString(r.summary.termination).c_str(),
                 r.summary.message.c_str());
     return 0;
   }
   const bool builtin = o.region_file.empty();
-  // Gao et al. Table 1, for comparison in form (their antenna model is not published).
-  const double paper_open[] = {9.61, 0.058, 0.139, 24.5}, paper_closed[] = {1.82, 0.012, 0.021, 4.35};
+  // Gao et al. Table 1, for comparison in form (their antenna model is not
+  // published).
+  const double paper_open[] = {9.61, 0.058, 0.139, 24.5},
+               paper_closed[] = {1.82, 0.012, 0.021, 4.35};
   const double* paper = o.open_loop ? paper_open : paper_closed;
   std::printf("\n  %-6s %12s", "metric", "adaptune");
   if (builtin) std::printf(" %14s", "Gao Table 1");
@@ -169,7 +189,8 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
     std::printf("\n");
   }
   std::printf("\n%s (y_p within +/- %.4g of its final value, horizon %.4g s)\n",
-              m->settled ? "settled" : "did not settle: ST is the horizon", m->band, region.simulation.horizon);
+              m->settled ? "settled" : "did not settle: ST is the horizon",
+              m->band, region.simulation.horizon);
   return 0;
 }
 
@@ -177,18 +198,29 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
 
 Action RegisterSimulate(CLI::App* app, GlobalOptions* global) {
   auto o = std::make_shared<SimulateOptions>();
-  app->add_option("--region", o->region_file, "operating region (TOML); default: the built-in antenna region")
+  app->add_option(
+         "--region", o->region_file,
+         "operating region (TOML); default: the built-in antenna region")
       ->check(CLI::ExistingFile);
-  app->add_flag("--print-region", o->print_region, "write the region (after --set) as TOML and exit");
-  app->add_option("--set", o->set, "override parameters: sigma1=..,sigma2=..,L=..,Ltilde=..");
-  app->add_flag("--open-loop", o->open_loop, "run without the controller (u_p = 0)");
-  app->add_option("--trace", o->trace_file, "write t, y_p, y_m, e_y, u_p, deflection and the gains (CSV)");
+  app->add_flag("--print-region", o->print_region,
+                "write the region (after --set) as TOML and exit");
+  app->add_option("--set", o->set,
+                  "override parameters: sigma1=..,sigma2=..,L=..,Ltilde=..");
+  app->add_flag("--open-loop", o->open_loop,
+                "run without the controller (u_p = 0)");
+  app->add_option(
+      "--trace", o->trace_file,
+      "write t, y_p, y_m, e_y, u_p, deflection and the gains (CSV)");
   app->add_option("--plot", o->plot_file, "draw the response (SVG)");
-  app->add_option("--method", o->method, "simulation path: auto, exact or cvode (overrides the region)")
+  app->add_option(
+         "--method", o->method,
+         "simulation path: auto, exact or cvode (overrides the region)")
       ->check(CLI::IsMember({"auto", "exact", "cvode"}));
-  app->add_option("--horizon", o->horizon, "simulated time, s (overrides the region)")
+  app->add_option("--horizon", o->horizon,
+                  "simulated time, s (overrides the region)")
       ->check(CLI::PositiveNumber);
-  app->add_flag("--json", global->json, "print one JSON document on standard output");
+  app->add_flag("--json", global->json,
+                "print one JSON document on standard output");
   return [o, global] { return RunSimulate(*o, *global); };
 }
 

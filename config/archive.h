@@ -1,10 +1,12 @@
 #pragma once
-// One visitor per config struct (Drake's Serialize(Archive*)): a struct lists its fields once, with a line
-// of documentation each, and every archive (strict TOML reader, commented TOML writer, ...) walks it.
+// One visitor per config struct (Drake's Serialize(Archive*)): a struct lists
+// its fields once, with a line of documentation each, and every archive (strict
+// TOML reader, commented TOML writer, ...) walks it.
 //
 //   struct Reference {
 //     double omega = 2.0;
-//     void Serialize(Archive* a) { a->Visit("omega", &omega, "natural frequency, rad/s"); }
+//     void Serialize(Archive* a) { a->Visit("omega", &omega, "natural
+//     frequency, rad/s"); }
 //   };
 
 #include <functional>
@@ -14,7 +16,8 @@
 
 namespace adaptune::config {
 
-/// Bad user input in a config file: names the file, line and key. The CLI exits with status 2.
+/// Bad user input in a config file: names the file, line and key. The CLI exits
+/// with status 2.
 class ConfigError : public std::runtime_error {
  public:
   explicit ConfigError(const std::string& what) : std::runtime_error(what) {}
@@ -29,7 +32,9 @@ class Archive {
   virtual void Visit(const char* key, int* value, const char* doc) = 0;
   virtual void Visit(const char* key, bool* value, const char* doc) = 0;
   virtual void Visit(const char* key, std::string* value, const char* doc) = 0;
-  virtual void Visit(const char* key, std::vector<double>* value, const char* doc) = 0;
+  virtual void Visit(const char* key,
+                     std::vector<double>* value,
+                     const char* doc) = 0;
 
   /// A nested table [key]; absent in a file, the struct keeps its defaults.
   template <class S>
@@ -38,9 +43,12 @@ class Archive {
     EndTable();
   }
 
-  /// An array of tables [[key]]; present in a file, it replaces the default elements.
+  /// An array of tables [[key]]; present in a file, it replaces the default
+  /// elements.
   template <class S>
-  void VisitArray(const char* key, std::vector<S>* values, const std::function<void(Archive*, S*)>& visit,
+  void VisitArray(const char* key,
+                  std::vector<S>* values,
+                  const std::function<void(Archive*, S*)>& visit,
                   const char* doc) {
     const int n = BeginArray(key, static_cast<int>(values->size()), doc);
     if (n >= 0) {
@@ -54,25 +62,35 @@ class Archive {
     EndArray();
   }
 
-  /// Throws ConfigError naming the key (and its file and line, where the archive knows them).
-  [[noreturn]] virtual void Fail(const std::string& key, const std::string& message) const = 0;
+  /// Throws ConfigError naming the key (and its file and line, where the
+  /// archive knows them).
+  [[noreturn]] virtual void Fail(const std::string& key,
+                                 const std::string& message) const = 0;
 
  protected:
-  virtual bool BeginTable(const char* key, const char* doc) = 0;  // false: nothing to visit
+  virtual bool BeginTable(const char* key,
+                          const char* doc) = 0;  // false: nothing to visit
   virtual void EndTable() = 0;
-  virtual int BeginArray(const char* key, int size, const char* doc) = 0;  // -1: absent
+  virtual int BeginArray(const char* key,
+                         int size,
+                         const char* doc) = 0;  // -1: absent
   virtual void BeginElement(int index) = 0;
   virtual void EndElement() = 0;
   virtual void EndArray() = 0;
 };
 
-/// Reads `text` (named `source` in messages) strictly into `value`: unknown keys, wrong types and
-/// malformed TOML throw ConfigError with source:line:column and the key.
-void ReadToml(const std::string& text, const std::string& source,
+/// Reads `text` (named `source` in messages) strictly into `value`: unknown
+/// keys, wrong types and malformed TOML throw ConfigError with
+/// source:line:column and the key.
+void ReadToml(const std::string& text,
+              const std::string& source,
               const std::function<void(Archive*)>& serialize);
-/// Reads the file at `path`; a missing or unreadable file throws ConfigError naming it.
-void ReadTomlFile(const std::string& path, const std::function<void(Archive*)>& serialize);
-/// Writes the struct as commented TOML (fields in visit order, docs as comments).
+/// Reads the file at `path`; a missing or unreadable file throws ConfigError
+/// naming it.
+void ReadTomlFile(const std::string& path,
+                  const std::function<void(Archive*)>& serialize);
+/// Writes the struct as commented TOML (fields in visit order, docs as
+/// comments).
 std::string WriteToml(const std::function<void(Archive*)>& serialize);
 
 }  // namespace adaptune::config

@@ -1,10 +1,11 @@
+#include <toml++/toml.h>
+
 #include <charconv>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <set>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "config/archive.h"
 
@@ -18,7 +19,8 @@ std::string Join(const std::string& path, const std::string& key) {
 // Strict reader: every key of a table must be one the struct visits.
 class TomlReader final : public Archive {
  public:
-  TomlReader(const toml::table& root, std::string source) : source_(std::move(source)) {
+  TomlReader(const toml::table& root, std::string source)
+      : source_(std::move(source)) {
     frames_.push_back({&root, "", {}});
   }
   bool is_reader() const override { return true; }
@@ -26,7 +28,8 @@ class TomlReader final : public Archive {
   void Visit(const char* key, double* value, const char* /*doc*/) override {
     const toml::node* node = Find(key);
     if (node == nullptr) return;
-    if (auto f = node->value<double>(); f && (node->is_floating_point() || node->is_integer())) {
+    if (auto f = node->value<double>();
+        f && (node->is_floating_point() || node->is_integer())) {
       *value = *f;
     } else {
       TypeError(key, *node, "a number");
@@ -37,7 +40,8 @@ class TomlReader final : public Archive {
     if (node == nullptr) return;
     if (!node->is_integer()) TypeError(key, *node, "an integer");
     const int64_t v = *node->value<int64_t>();
-    if (v < INT32_MIN || v > INT32_MAX) Fail(key, "is out of the integer range");
+    if (v < INT32_MIN || v > INT32_MAX)
+      Fail(key, "is out of the integer range");
     *value = static_cast<int>(v);
   }
   void Visit(const char* key, bool* value, const char* /*doc*/) override {
@@ -46,13 +50,17 @@ class TomlReader final : public Archive {
     if (!node->is_boolean()) TypeError(key, *node, "true or false");
     *value = *node->value<bool>();
   }
-  void Visit(const char* key, std::string* value, const char* /*doc*/) override {
+  void Visit(const char* key,
+             std::string* value,
+             const char* /*doc*/) override {
     const toml::node* node = Find(key);
     if (node == nullptr) return;
     if (!node->is_string()) TypeError(key, *node, "a string");
     *value = *node->value<std::string>();
   }
-  void Visit(const char* key, std::vector<double>* value, const char* /*doc*/) override {
+  void Visit(const char* key,
+             std::vector<double>* value,
+             const char* /*doc*/) override {
     const toml::node* node = Find(key);
     if (node == nullptr) return;
     const toml::array* array = node->as_array();
@@ -67,11 +75,13 @@ class TomlReader final : public Archive {
     *value = std::move(out);
   }
 
-  [[noreturn]] void Fail(const std::string& key, const std::string& message) const override {
+  [[noreturn]] void Fail(const std::string& key,
+                         const std::string& message) const override {
     const Frame& f = frames_.back();
     const toml::node* node = f.table != nullptr ? f.table->get(key) : nullptr;
-    throw ConfigError(Where(node != nullptr ? node->source() : f.table != nullptr ? f.table->source()
-                                                                                  : toml::source_region{}) +
+    throw ConfigError(Where(node != nullptr      ? node->source()
+                            : f.table != nullptr ? f.table->source()
+                                                 : toml::source_region{}) +
                       "key '" + Join(f.path, key) + "' " + message);
   }
 
@@ -82,9 +92,12 @@ class TomlReader final : public Archive {
       const std::string key(k.str());
       if (f.known.count(key) != 0) continue;
       std::string known;
-      for (const auto& name : f.known) known += (known.empty() ? "" : ", ") + name;
-      throw ConfigError(Where(v.source()) + "unknown key '" + Join(f.path, key) + "'" +
-                        (known.empty() ? std::string() : " (expected one of: " + known + ")"));
+      for (const auto& name : f.known)
+        known += (known.empty() ? "" : ", ") + name;
+      throw ConfigError(Where(v.source()) + "unknown key '" +
+                        Join(f.path, key) + "'" +
+                        (known.empty() ? std::string()
+                                       : " (expected one of: " + known + ")"));
     }
   }
 
@@ -142,15 +155,19 @@ class TomlReader final : public Archive {
   std::string Where(const toml::source_region& region) const {
     std::ostringstream out;
     out << source_;
-    if (region.begin.line > 0) out << ":" << region.begin.line << ":" << region.begin.column;
+    if (region.begin.line > 0)
+      out << ":" << region.begin.line << ":" << region.begin.column;
     out << ": ";
     return out.str();
   }
-  [[noreturn]] void TypeError(const char* key, const toml::node& node, const std::string& expected) const {
+  [[noreturn]] void TypeError(const char* key,
+                              const toml::node& node,
+                              const std::string& expected) const {
     std::ostringstream found;
     found << node.type();
-    throw ConfigError(Where(node.source()) + "key '" + Join(frames_.back().path, key) + "' must be " +
-                      expected + ", found " + found.str());
+    throw ConfigError(Where(node.source()) + "key '" +
+                      Join(frames_.back().path, key) + "' must be " + expected +
+                      ", found " + found.str());
   }
 
   std::string source_;
@@ -164,7 +181,8 @@ std::string FormatDouble(double v) {
   char buffer[64];
   auto [end, ec] = std::to_chars(buffer, buffer + sizeof(buffer), v);
   std::string text(buffer, end);
-  if (text.find_first_of(".eEn") == std::string::npos) text += ".0";  // keep it a TOML float
+  if (text.find_first_of(".eEn") == std::string::npos)
+    text += ".0";  // keep it a TOML float
   return text;
 }
 
@@ -183,8 +201,8 @@ std::string Quote(const std::string& s) {
   return out + "\"";
 }
 
-// Commented writer: keeps the visit order; a table's scalars are printed before its sub-tables, as TOML
-// requires.
+// Commented writer: keeps the visit order; a table's scalars are printed before
+// its sub-tables, as TOML requires.
 class TomlWriter final : public Archive {
  public:
   struct Node {
@@ -210,13 +228,18 @@ class TomlWriter final : public Archive {
   void Visit(const char* key, std::string* value, const char* doc) override {
     Line(key, Quote(*value), doc);
   }
-  void Visit(const char* key, std::vector<double>* value, const char* doc) override {
+  void Visit(const char* key,
+             std::vector<double>* value,
+             const char* doc) override {
     std::string text = "[";
-    for (size_t i = 0; i < value->size(); ++i) text += (i ? ", " : "") + FormatDouble((*value)[i]);
+    for (size_t i = 0; i < value->size(); ++i)
+      text += (i ? ", " : "") + FormatDouble((*value)[i]);
     Line(key, text + "]", doc);
   }
-  [[noreturn]] void Fail(const std::string& key, const std::string& message) const override {
-    throw ConfigError("key '" + Join(stack_.back()->path, key) + "' " + message);
+  [[noreturn]] void Fail(const std::string& key,
+                         const std::string& message) const override {
+    throw ConfigError("key '" + Join(stack_.back()->path, key) + "' " +
+                      message);
   }
 
   std::string Text() const {
@@ -270,7 +293,8 @@ class TomlWriter final : public Archive {
     if (!node.path.empty()) {
       *out += "\n";
       if (!node.doc.empty()) *out += "# " + node.doc + "\n";
-      *out += node.is_array_element ? "[[" + node.path + "]]\n" : "[" + node.path + "]\n";
+      *out += node.is_array_element ? "[[" + node.path + "]]\n"
+                                    : "[" + node.path + "]\n";
     }
     for (const auto& line : node.lines) *out += line + "\n";
     for (const auto& child : node.children) Print(*child, out);
@@ -284,15 +308,16 @@ class TomlWriter final : public Archive {
 
 }  // namespace
 
-void ReadToml(const std::string& text, const std::string& source,
+void ReadToml(const std::string& text,
+              const std::string& source,
               const std::function<void(Archive*)>& serialize) {
   toml::table root;
   try {
     root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     std::ostringstream out;
-    out << source << ":" << e.source().begin.line << ":" << e.source().begin.column << ": "
-        << e.description();
+    out << source << ":" << e.source().begin.line << ":"
+        << e.source().begin.column << ": " << e.description();
     throw ConfigError(out.str());
   }
   TomlReader reader(root, source);
@@ -300,9 +325,11 @@ void ReadToml(const std::string& text, const std::string& source,
   reader.CheckUnknownKeys();
 }
 
-void ReadTomlFile(const std::string& path, const std::function<void(Archive*)>& serialize) {
+void ReadTomlFile(const std::string& path,
+                  const std::function<void(Archive*)>& serialize) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a file");
+  if (std::filesystem::is_directory(path, ec))
+    throw ConfigError(path + ": is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path + ": cannot open the file for reading");
   std::ostringstream text;

@@ -8,7 +8,8 @@ namespace adaptune::plants {
 
 double BlockContext::time() const { return context_->time; }
 
-Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::continuous_state() const {
+Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::continuous_state()
+    const {
   return context_->continuous_state.segment(layout_->x_offset, layout_->x_size);
 }
 
@@ -21,27 +22,34 @@ const Eigen::VectorXd& BlockContext::parameters() const {
 }
 
 Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::input(int port) const {
-  return context_->signals.segment(layout_->input_offset[port], layout_->input_size[port]);
+  return context_->signals.segment(layout_->input_offset[port],
+                                   layout_->input_size[port]);
 }
 
 Block::Block(std::string name) : name_(std::move(name)) {
-  if (name_.empty()) throw std::invalid_argument("a block needs a non-empty name");
+  if (name_.empty())
+    throw std::invalid_argument("a block needs a non-empty name");
 }
 
 namespace {
-int FindPort(const std::vector<PortSpec>& ports, std::string_view port, const std::string& block,
+int FindPort(const std::vector<PortSpec>& ports,
+             std::string_view port,
+             const std::string& block,
              const char* kind) {
   for (size_t i = 0; i < ports.size(); ++i) {
     if (ports[i].name == port) return static_cast<int>(i);
   }
   std::string choices;
   for (const auto& p : ports) choices += (choices.empty() ? "" : ", ") + p.name;
-  throw std::invalid_argument("block '" + block + "' has no " + kind + " port '" + std::string(port) +
-                              "' (it has: " + (choices.empty() ? "none" : choices) + ")");
+  throw std::invalid_argument(
+      "block '" + block + "' has no " + kind + " port '" + std::string(port) +
+      "' (it has: " + (choices.empty() ? "none" : choices) + ")");
 }
 }  // namespace
 
-int Block::InputIndex(std::string_view port) const { return FindPort(inputs_, port, name_, "input"); }
+int Block::InputIndex(std::string_view port) const {
+  return FindPort(inputs_, port, name_, "input");
+}
 
 int Block::OutputIndex(std::string_view port) const {
   return FindPort(outputs_, port, name_, "output");
@@ -51,20 +59,24 @@ int Block::ParameterIndex(std::string_view parameter) const {
   for (size_t i = 0; i < parameter_names_.size(); ++i) {
     if (parameter_names_[i] == parameter) return static_cast<int>(i);
   }
-  throw std::invalid_argument("block '" + name_ + "' has no parameter '" + std::string(parameter) + "'");
+  throw std::invalid_argument("block '" + name_ + "' has no parameter '" +
+                              std::string(parameter) + "'");
 }
 
 bool Block::HasDirectFeedthrough(int /*input_port*/) const { return true; }
 
-void Block::CalcDerivatives(const BlockContext& /*context*/, Eigen::Ref<Eigen::VectorXd> xdot) const {
+void Block::CalcDerivatives(const BlockContext& /*context*/,
+                            Eigen::Ref<Eigen::VectorXd> xdot) const {
   xdot.setZero();
 }
 
-void Block::CalcUpdate(const BlockContext& context, Eigen::Ref<Eigen::VectorXd> xd_next) const {
+void Block::CalcUpdate(const BlockContext& context,
+                       Eigen::Ref<Eigen::VectorXd> xd_next) const {
   xd_next = context.discrete_state();
 }
 
-bool Block::GetLinearModel(const Eigen::VectorXd& /*parameters*/, LinearModel* /*model*/) const {
+bool Block::GetLinearModel(const Eigen::VectorXd& /*parameters*/,
+                           LinearModel* /*model*/) const {
   return false;
 }
 
@@ -87,7 +99,8 @@ void Block::DeclareDiscreteState(const Eigen::VectorXd& xd0, double period) {
 
 void Block::DeclarePeriod(double period) {
   if (!(period > 0.0)) {
-    throw std::invalid_argument("block '" + name_ + "': a sample period must be positive");
+    throw std::invalid_argument("block '" + name_ +
+                                "': a sample period must be positive");
   }
   period_ = period;
 }

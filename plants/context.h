@@ -1,7 +1,8 @@
 #pragma once
-// The run-time state of a diagram: time, the stacked continuous and discrete states, each block's
-// parameters and the value of every output port. Made by Diagram::CreateDefaultContext(); a tuner changes
-// parameters here, never in the blocks.
+// The run-time state of a diagram: time, the stacked continuous and discrete
+// states, each block's parameters and the value of every output port. Made by
+// Diagram::CreateDefaultContext(); a tuner changes parameters here, never in
+// the blocks.
 
 #include <Eigen/Core>
 #include <vector>
@@ -13,9 +14,11 @@ class Context {
   double time = 0.0;
   Eigen::VectorXd continuous_state;
   Eigen::VectorXd discrete_state;
-  std::vector<Eigen::VectorXd> parameters;  // one vector per block, in the diagram's block order
-  Eigen::VectorXd signals;                  // every output port, stacked
-  Eigen::VectorXd discrete_scratch;         // work space for simultaneous discrete updates
+  std::vector<Eigen::VectorXd>
+      parameters;  // one vector per block, in the diagram's block order
+  Eigen::VectorXd signals;  // every output port, stacked
+  Eigen::VectorXd
+      discrete_scratch;  // work space for simultaneous discrete updates
 };
 
 /// Where one block's pieces sit in a Context.

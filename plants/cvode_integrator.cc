@@ -13,7 +13,9 @@
 
 namespace adaptune::plants {
 
-std::string ToString(CvodeMethod method) { return method == CvodeMethod::kBdf ? "bdf" : "adams"; }
+std::string ToString(CvodeMethod method) {
+  return method == CvodeMethod::kBdf ? "bdf" : "adams";
+}
 
 bool FromString(const std::string& text, CvodeMethod* method) {
   if (text == "bdf") {
@@ -38,7 +40,8 @@ struct CvodeIntegrator::Impl {
   SUNNonlinearSolver NLS = nullptr;
   double t = 0.0;
   bool started = false;
-  long steps_before = 0, rhs_before = 0, etf_before = 0;  // counters of earlier resets
+  long steps_before = 0, rhs_before = 0,
+       etf_before = 0;  // counters of earlier resets
   std::string last_error;
   std::string handler_message;
 
@@ -51,7 +54,10 @@ struct CvodeIntegrator::Impl {
     if (sunctx != nullptr) SUNContext_Free(&sunctx);
   }
 
-  static int RhsCallback(sunrealtype t, N_Vector y, N_Vector ydot, void* user_data) {
+  static int RhsCallback(sunrealtype t,
+                         N_Vector y,
+                         N_Vector ydot,
+                         void* user_data) {
     auto* self = static_cast<Impl*>(user_data);
     try {
       return self->rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
@@ -60,7 +66,10 @@ struct CvodeIntegrator::Impl {
     }
   }
 
-  static void ErrorHandler(int /*code*/, const char* /*module*/, const char* function, char* msg,
+  static void ErrorHandler(int /*code*/,
+                           const char* /*module*/,
+                           const char* function,
+                           char* msg,
                            void* user_data) {
     auto* self = static_cast<Impl*>(user_data);
     self->handler_message = std::string(function) + ": " + msg;
@@ -83,13 +92,17 @@ struct CvodeIntegrator::Impl {
 
 namespace {
 void Check(int flag, const char* what) {
-  if (flag < 0) throw std::runtime_error(std::string("CVODE set-up failed in ") + what);
+  if (flag < 0)
+    throw std::runtime_error(std::string("CVODE set-up failed in ") + what);
 }
 }  // namespace
 
-CvodeIntegrator::CvodeIntegrator(int num_states, Rhs rhs, const CvodeOptions& options)
+CvodeIntegrator::CvodeIntegrator(int num_states,
+                                 Rhs rhs,
+                                 const CvodeOptions& options)
     : impl_(std::make_unique<Impl>()) {
-  if (num_states <= 0) throw std::invalid_argument("CVODE needs at least one continuous state");
+  if (num_states <= 0)
+    throw std::invalid_argument("CVODE needs at least one continuous state");
   Impl& s = *impl_;
   s.n = num_states;
   s.rhs = std::move(rhs);
@@ -98,30 +111,38 @@ CvodeIntegrator::CvodeIntegrator(int num_states, Rhs rhs, const CvodeOptions& op
   s.y = N_VNew_Serial(num_states, s.sunctx);
   if (s.y == nullptr) throw std::runtime_error("CVODE: N_VNew_Serial failed");
   N_VConst(0.0, s.y);
-  s.mem = CVodeCreate(options.method == CvodeMethod::kBdf ? CV_BDF : CV_ADAMS, s.sunctx);
+  s.mem = CVodeCreate(options.method == CvodeMethod::kBdf ? CV_BDF : CV_ADAMS,
+                      s.sunctx);
   if (s.mem == nullptr) throw std::runtime_error("CVODE: CVodeCreate failed");
-  Check(CVodeSetErrHandlerFn(s.mem, &Impl::ErrorHandler, &s), "CVodeSetErrHandlerFn");
+  Check(CVodeSetErrHandlerFn(s.mem, &Impl::ErrorHandler, &s),
+        "CVodeSetErrHandlerFn");
   Check(CVodeInit(s.mem, &Impl::RhsCallback, 0.0, s.y), "CVodeInit");
   Check(CVodeSetUserData(s.mem, &s), "CVodeSetUserData");
-  Check(CVodeSStolerances(s.mem, options.rtol, options.atol), "CVodeSStolerances");
-  Check(CVodeSetMaxNumSteps(s.mem, options.max_num_steps), "CVodeSetMaxNumSteps");
-  if (options.max_step > 0) Check(CVodeSetMaxStep(s.mem, options.max_step), "CVodeSetMaxStep");
+  Check(CVodeSStolerances(s.mem, options.rtol, options.atol),
+        "CVodeSStolerances");
+  Check(CVodeSetMaxNumSteps(s.mem, options.max_num_steps),
+        "CVodeSetMaxNumSteps");
+  if (options.max_step > 0)
+    Check(CVodeSetMaxStep(s.mem, options.max_step), "CVodeSetMaxStep");
   if (options.method == CvodeMethod::kBdf) {
     s.A = SUNDenseMatrix(num_states, num_states, s.sunctx);
     s.LS = SUNLinSol_Dense(s.y, s.A, s.sunctx);
-    if (s.A == nullptr || s.LS == nullptr) throw std::runtime_error("CVODE: dense solver failed");
+    if (s.A == nullptr || s.LS == nullptr)
+      throw std::runtime_error("CVODE: dense solver failed");
     Check(CVodeSetLinearSolver(s.mem, s.LS, s.A), "CVodeSetLinearSolver");
   } else {
     // Adams for non-stiff models: a fixed-point iteration needs no Jacobian.
     s.NLS = SUNNonlinSol_FixedPoint(s.y, 0, s.sunctx);
-    if (s.NLS == nullptr) throw std::runtime_error("CVODE: fixed-point solver failed");
+    if (s.NLS == nullptr)
+      throw std::runtime_error("CVODE: fixed-point solver failed");
     Check(CVodeSetNonlinearSolver(s.mem, s.NLS), "CVodeSetNonlinearSolver");
   }
 }
 
 CvodeIntegrator::~CvodeIntegrator() = default;
 CvodeIntegrator::CvodeIntegrator(CvodeIntegrator&&) noexcept = default;
-CvodeIntegrator& CvodeIntegrator::operator=(CvodeIntegrator&&) noexcept = default;
+CvodeIntegrator& CvodeIntegrator::operator=(CvodeIntegrator&&) noexcept =
+    default;
 
 void CvodeIntegrator::Reset(double t0, const double* x0) {
   Impl& s = *impl_;
@@ -150,9 +171,10 @@ bool CvodeIntegrator::AdvanceTo(double t_stop, double* x) {
   std::memcpy(x, N_VGetArrayPointer(s.y), sizeof(double) * s.n);
   if (flag < 0) {
     char* name = CVodeGetReturnFlagName(flag);
-    s.last_error = std::string(name != nullptr ? name : "CV_UNKNOWN") + " at t = " +
-                   std::to_string(t_reached) +
-                   (s.handler_message.empty() ? "" : " (" + s.handler_message + ")");
+    s.last_error =
+        std::string(name != nullptr ? name : "CV_UNKNOWN") +
+        " at t = " + std::to_string(t_reached) +
+        (s.handler_message.empty() ? "" : " (" + s.handler_message + ")");
     std::free(name);
     return false;
   }
@@ -162,10 +184,14 @@ bool CvodeIntegrator::AdvanceTo(double t_stop, double* x) {
 long CvodeIntegrator::steps() const {
   return impl_->steps_before + impl_->Counter(&CVodeGetNumSteps);
 }
-long CvodeIntegrator::rhs_evaluations() const { return impl_->rhs_before + impl_->CurrentRhs(); }
+long CvodeIntegrator::rhs_evaluations() const {
+  return impl_->rhs_before + impl_->CurrentRhs();
+}
 long CvodeIntegrator::error_test_failures() const {
   return impl_->etf_before + impl_->Counter(&CVodeGetNumErrTestFails);
 }
-const std::string& CvodeIntegrator::last_error() const { return impl_->last_error; }
+const std::string& CvodeIntegrator::last_error() const {
+  return impl_->last_error;
+}
 
 }  // namespace adaptune::plants

@@ -15,9 +15,10 @@ int Diagram::BlockIndex(std::string_view name) const {
     if (blocks_[i]->name() == name) return i;
   }
   std::string names;
-  for (const auto& b : blocks_) names += (names.empty() ? "" : ", ") + b->name();
-  throw std::invalid_argument("the diagram has no block '" + std::string(name) + "' (it has: " + names +
-                              ")");
+  for (const auto& b : blocks_)
+    names += (names.empty() ? "" : ", ") + b->name();
+  throw std::invalid_argument("the diagram has no block '" + std::string(name) +
+                              "' (it has: " + names + ")");
 }
 
 Context Diagram::CreateDefaultContext() const {
@@ -28,59 +29,73 @@ Context Diagram::CreateDefaultContext() const {
   c.signals = Eigen::VectorXd::Zero(nsignals_);
   for (int i = 0; i < num_blocks(); ++i) {
     const auto& l = layouts_[i];
-    c.continuous_state.segment(l.x_offset, l.x_size) = blocks_[i]->default_continuous_state();
-    c.discrete_state.segment(l.xd_offset, l.xd_size) = blocks_[i]->default_discrete_state();
+    c.continuous_state.segment(l.x_offset, l.x_size) =
+        blocks_[i]->default_continuous_state();
+    c.discrete_state.segment(l.xd_offset, l.xd_size) =
+        blocks_[i]->default_discrete_state();
     c.parameters.push_back(blocks_[i]->default_parameters());
   }
   return c;
 }
 
-SignalRef Diagram::Signal(std::string_view block, std::string_view output_port) const {
+SignalRef Diagram::Signal(std::string_view block,
+                          std::string_view output_port) const {
   const int b = BlockIndex(block);
   const int p = blocks_[b]->OutputIndex(output_port);
   return {layouts_[b].output_offset[p], layouts_[b].output_size[p]};
 }
 
-void Diagram::SetParameter(Context* context, std::string_view block, std::string_view parameter,
+void Diagram::SetParameter(Context* context,
+                           std::string_view block,
+                           std::string_view parameter,
                            double value) const {
   const int b = BlockIndex(block);
   context->parameters[b][blocks_[b]->ParameterIndex(parameter)] = value;
 }
 
-double Diagram::GetParameter(const Context& context, std::string_view block,
+double Diagram::GetParameter(const Context& context,
+                             std::string_view block,
                              std::string_view parameter) const {
   const int b = BlockIndex(block);
   return context.parameters[b][blocks_[b]->ParameterIndex(parameter)];
 }
 
-void Diagram::CalcOutputs(Context* context, const std::vector<bool>* hit_by_block) const {
+void Diagram::CalcOutputs(Context* context,
+                          const std::vector<bool>* hit_by_block) const {
   for (int b : order_) {
     const Block& block = *blocks_[b];
-    if (block.is_discrete() && (hit_by_block == nullptr || !(*hit_by_block)[b])) continue;
+    if (block.is_discrete() && (hit_by_block == nullptr || !(*hit_by_block)[b]))
+      continue;
     const BlockLayout& l = layouts_[b];
     const BlockContext view(*context, l);
     for (size_t p = 0; p < l.output_offset.size(); ++p) {
-      block.CalcOutput(view, static_cast<int>(p),
-                       context->signals.segment(l.output_offset[p], l.output_size[p]));
+      block.CalcOutput(
+          view, static_cast<int>(p),
+          context->signals.segment(l.output_offset[p], l.output_size[p]));
     }
   }
 }
 
-void Diagram::CalcDerivatives(const Context& context, Eigen::Ref<Eigen::VectorXd> xdot) const {
+void Diagram::CalcDerivatives(const Context& context,
+                              Eigen::Ref<Eigen::VectorXd> xdot) const {
   for (int b = 0; b < num_blocks(); ++b) {
     const BlockLayout& l = layouts_[b];
     if (l.x_size == 0) continue;
-    blocks_[b]->CalcDerivatives(BlockContext(context, l), xdot.segment(l.x_offset, l.x_size));
+    blocks_[b]->CalcDerivatives(BlockContext(context, l),
+                                xdot.segment(l.x_offset, l.x_size));
   }
 }
 
-void Diagram::CalcDiscreteUpdates(Context* context, const std::vector<bool>& hit_by_block) const {
-  // Every block updates from the same instant: compute all next states first, then commit.
+void Diagram::CalcDiscreteUpdates(Context* context,
+                                  const std::vector<bool>& hit_by_block) const {
+  // Every block updates from the same instant: compute all next states first,
+  // then commit.
   for (int b = 0; b < num_blocks(); ++b) {
     const BlockLayout& l = layouts_[b];
     if (l.xd_size == 0 || !hit_by_block[b]) continue;
-    blocks_[b]->CalcUpdate(BlockContext(*context, l),
-                           context->discrete_scratch.segment(l.xd_offset, l.xd_size));
+    blocks_[b]->CalcUpdate(
+        BlockContext(*context, l),
+        context->discrete_scratch.segment(l.xd_offset, l.xd_size));
   }
   for (int b = 0; b < num_blocks(); ++b) {
     const BlockLayout& l = layouts_[b];
@@ -94,44 +109,52 @@ int DiagramBuilder::FindBlock(std::string_view name) const {
   for (size_t i = 0; i < blocks_.size(); ++i) {
     if (blocks_[i]->name() == name) return static_cast<int>(i);
   }
-  throw std::invalid_argument("connect: no block named '" + std::string(name) + "' was added");
+  throw std::invalid_argument("connect: no block named '" + std::string(name) +
+                              "' was added");
 }
 
 void DiagramBuilder::AddOwnedBlock(std::unique_ptr<Block> block) {
-  if (built_) throw std::logic_error("DiagramBuilder: Build() was already called");
+  if (built_)
+    throw std::logic_error("DiagramBuilder: Build() was already called");
   for (const auto& b : blocks_) {
     if (b->name() == block->name()) {
-      throw std::invalid_argument("two blocks are named '" + block->name() + "'");
+      throw std::invalid_argument("two blocks are named '" + block->name() +
+                                  "'");
     }
   }
   blocks_.push_back(std::move(block));
 }
 
-void DiagramBuilder::Connect(std::string_view from_block, std::string_view from_port,
-                             std::string_view to_block, std::string_view to_port) {
+void DiagramBuilder::Connect(std::string_view from_block,
+                             std::string_view from_port,
+                             std::string_view to_block,
+                             std::string_view to_port) {
   const int fb = FindBlock(from_block);
   const int tb = FindBlock(to_block);
   const int fp = blocks_[fb]->OutputIndex(from_port);
   const int tp = blocks_[tb]->InputIndex(to_port);
   for (const auto& c : connections_) {
     if (c.to_block == tb && c.to_port == tp) {
-      throw std::invalid_argument("input '" + std::string(to_block) + "." + std::string(to_port) +
+      throw std::invalid_argument("input '" + std::string(to_block) + "." +
+                                  std::string(to_port) +
                                   "' is already connected");
     }
   }
   const int from_size = blocks_[fb]->output_ports()[fp].size;
   const int to_size = blocks_[tb]->input_ports()[tp].size;
   if (from_size != to_size) {
-    throw std::invalid_argument("cannot connect '" + std::string(from_block) + "." +
-                                std::string(from_port) + "' (width " + std::to_string(from_size) +
-                                ") to '" + std::string(to_block) + "." + std::string(to_port) +
-                                "' (width " + std::to_string(to_size) + ")");
+    throw std::invalid_argument(
+        "cannot connect '" + std::string(from_block) + "." +
+        std::string(from_port) + "' (width " + std::to_string(from_size) +
+        ") to '" + std::string(to_block) + "." + std::string(to_port) +
+        "' (width " + std::to_string(to_size) + ")");
   }
   connections_.push_back({fb, fp, tb, tp});
 }
 
 std::unique_ptr<Diagram> DiagramBuilder::Build() {
-  if (built_) throw std::logic_error("DiagramBuilder: Build() was already called");
+  if (built_)
+    throw std::logic_error("DiagramBuilder: Build() was already called");
   const int n = static_cast<int>(blocks_.size());
   auto diagram = std::unique_ptr<Diagram>(new Diagram());
 
@@ -166,14 +189,16 @@ std::unique_ptr<Diagram> DiagramBuilder::Build() {
     for (size_t p = 0; p < l.input_offset.size(); ++p) {
       if (l.input_offset[p] < 0) {
         throw std::invalid_argument("input '" + blocks_[b]->name() + "." +
-                                    blocks_[b]->input_ports()[p].name + "' is not connected");
+                                    blocks_[b]->input_ports()[p].name +
+                                    "' is not connected");
       }
     }
   }
 
-  // Direct-feedthrough graph: an edge from a block to each block that reads its output at the same
-  // instant. A cycle there is an algebraic loop.
-  using Graph = boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS>;
+  // Direct-feedthrough graph: an edge from a block to each block that reads its
+  // output at the same instant. A cycle there is an algebraic loop.
+  using Graph =
+      boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS>;
   Graph g(n);
   std::vector<bool> self_loop(n, false);
   for (const auto& c : connections_) {
@@ -183,18 +208,21 @@ std::unique_ptr<Diagram> DiagramBuilder::Build() {
   }
   std::vector<int> component(n);
   boost::strong_components(
-      g, boost::make_iterator_property_map(component.begin(), boost::get(boost::vertex_index, g)));
+      g, boost::make_iterator_property_map(component.begin(),
+                                           boost::get(boost::vertex_index, g)));
   std::map<int, std::vector<int>> members;
   for (int b = 0; b < n; ++b) members[component[b]].push_back(b);
   std::string loops;
   for (const auto& [id, blocks] : members) {
     if (blocks.size() < 2 && !self_loop[blocks.front()]) continue;
     std::string names;
-    for (int b : blocks) names += (names.empty() ? "" : ", ") + blocks_[b]->name();
+    for (int b : blocks)
+      names += (names.empty() ? "" : ", ") + blocks_[b]->name();
     loops += (loops.empty() ? "" : "; ") + std::string("{") + names + "}";
   }
   if (!loops.empty()) {
-    throw std::invalid_argument("algebraic loop: direct-feedthrough blocks feed each other: " + loops);
+    throw std::invalid_argument(
+        "algebraic loop: direct-feedthrough blocks feed each other: " + loops);
   }
   std::vector<int> reversed;
   boost::topological_sort(g, std::back_inserter(reversed));
@@ -204,8 +232,9 @@ std::unique_ptr<Diagram> DiagramBuilder::Build() {
     if (b->is_discrete()) diagram->periods_.push_back(b->period());
   }
   std::sort(diagram->periods_.begin(), diagram->periods_.end());
-  diagram->periods_.erase(std::unique(diagram->periods_.begin(), diagram->periods_.end()),
-                          diagram->periods_.end());
+  diagram->periods_.erase(
+      std::unique(diagram->periods_.begin(), diagram->periods_.end()),
+      diagram->periods_.end());
   diagram->nx_ = nx;
   diagram->nxd_ = nxd;
   diagram->nsignals_ = ns;

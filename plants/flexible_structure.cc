@@ -4,34 +4,40 @@
 
 namespace adaptune::plants {
 
-// The built-in antenna subsystem. Gao et al. give no modal data for the large space antenna (their
-// ref. [8]), so adaptune chooses numbers typical of a deployable reflector on a boom, and documents the
-// choice and its calibration in docs/antenna.md:
-// - Frequencies: the first boom-dish mode near 0.2 Hz (1.2 rad/s) and five more up to 3 Hz, successive
+// The built-in antenna subsystem. Gao et al. give no modal data for the large
+// space antenna (their ref. [8]), so adaptune chooses numbers typical of a
+// deployable reflector on a boom, and documents the choice and its calibration
+// in docs/antenna.md:
+// - Frequencies: the first boom-dish mode near 0.2 Hz (1.2 rad/s) and five more
+// up to 3 Hz, successive
 //   ratios 1.7-1.75 as between the bending modes of a boom.
-// - Damping: 0.5 % of critical in every mode, the usual figure for a space structure without dampers.
-// - Gains b_i: actuator and sensor colocated at the hub, where the first mode dominates and the higher
+// - Damping: 0.5 % of critical in every mode, the usual figure for a space
+// structure without dampers.
+// - Gains b_i: actuator and sensor colocated at the hub, where the first mode
+// dominates and the higher
 //   ones participate little (b_i falling from 1 to 0.03).
-// - Initial condition ("initial deflection regulation"): the structure at rest, deflected in its first
+// - Initial condition ("initial deflection regulation"): the structure at rest,
+// deflected in its first
 //   mode so that the sensed output starts at 0.1 (the units of y).
-// - rate_blend = 0.5 s: the sensor adds half a second of rate to the deflection, the inner loop that
+// - rate_blend = 0.5 s: the sensor adds half a second of rate to the
+// deflection, the inner loop that
 //   makes the plant almost strictly positive real.
 FlexibleStructureModel DefaultAntennaModel() {
   FlexibleStructureModel m;
   m.rate_blend = 0.5;
   //           frequency  damping  gain   q0     qdot0
-  m.modes = {{1.20, 0.005, 1.00, 0.100, 0.0},
-             {2.10, 0.005, 0.15, 0.000, 0.0},
-             {3.70, 0.005, 0.10, 0.000, 0.0},
-             {6.30, 0.005, 0.07, 0.000, 0.0},
-             {10.9, 0.005, 0.05, 0.000, 0.0},
-             {18.8, 0.005, 0.03, 0.000, 0.0}};
+  m.modes = {{1.20, 0.005, 1.00, 0.100, 0.0}, {2.10, 0.005, 0.15, 0.000, 0.0},
+             {3.70, 0.005, 0.10, 0.000, 0.0}, {6.30, 0.005, 0.07, 0.000, 0.0},
+             {10.9, 0.005, 0.05, 0.000, 0.0}, {18.8, 0.005, 0.03, 0.000, 0.0}};
   return m;
 }
 
-FlexibleStructure::FlexibleStructure(std::string name, const FlexibleStructureModel& model)
+FlexibleStructure::FlexibleStructure(std::string name,
+                                     const FlexibleStructureModel& model)
     : Block(std::move(name)), num_modes_(static_cast<int>(model.modes.size())) {
-  if (num_modes_ == 0) throw std::invalid_argument("flexible structure '" + this->name() + "' has no mode");
+  if (num_modes_ == 0)
+    throw std::invalid_argument("flexible structure '" + this->name() +
+                                "' has no mode");
   DeclareInputPort("u");
   DeclareOutputPort("y");
   DeclareOutputPort("deflection");
@@ -49,20 +55,24 @@ FlexibleStructure::FlexibleStructure(std::string name, const FlexibleStructureMo
   DeclareContinuousState(x0);
 }
 
-bool FlexibleStructure::HasDirectFeedthrough(int /*input_port*/) const { return false; }
+bool FlexibleStructure::HasDirectFeedthrough(int /*input_port*/) const {
+  return false;
+}
 
-void FlexibleStructure::CalcOutput(const BlockContext& context, int port,
+void FlexibleStructure::CalcOutput(const BlockContext& context,
+                                   int port,
                                    Eigen::Ref<Eigen::VectorXd> y) const {
   const auto& p = context.parameters();
   const auto x = context.continuous_state();
   const double blend = port == 0 ? p[3 * num_modes_] : 0.0;
   double sum = 0.0;
-  for (int i = 0; i < num_modes_; ++i) sum += p[3 * i + 2] * (x[2 * i] + blend * x[2 * i + 1]);
+  for (int i = 0; i < num_modes_; ++i)
+    sum += p[3 * i + 2] * (x[2 * i] + blend * x[2 * i + 1]);
   y[0] = sum;
 }
 
-void FlexibleStructure::CalcDerivatives(const BlockContext& context,
-                                        Eigen::Ref<Eigen::VectorXd> xdot) const {
+void FlexibleStructure::CalcDerivatives(
+    const BlockContext& context, Eigen::Ref<Eigen::VectorXd> xdot) const {
   const auto& p = context.parameters();
   const auto x = context.continuous_state();
   const double u = context.scalar_input(0);
@@ -73,7 +83,8 @@ void FlexibleStructure::CalcDerivatives(const BlockContext& context,
   }
 }
 
-bool FlexibleStructure::GetLinearModel(const Eigen::VectorXd& p, LinearModel* model) const {
+bool FlexibleStructure::GetLinearModel(const Eigen::VectorXd& p,
+                                       LinearModel* model) const {
   const int n = 2 * num_modes_;
   model->A = Eigen::MatrixXd::Zero(n, n);
   model->B = Eigen::MatrixXd::Zero(n, 1);

@@ -6,16 +6,20 @@ namespace adaptune::plants {
 
 std::string ToString(MechanicalPlantKind kind) {
   switch (kind) {
-    case MechanicalPlantKind::kLinearMsd: return "linear-msd";
-    case MechanicalPlantKind::kNonlinearMsd: return "nonlinear-msd";
-    case MechanicalPlantKind::kPendulum: return "pendulum";
+    case MechanicalPlantKind::kLinearMsd:
+      return "linear-msd";
+    case MechanicalPlantKind::kNonlinearMsd:
+      return "nonlinear-msd";
+    case MechanicalPlantKind::kPendulum:
+      return "pendulum";
   }
   return "linear-msd";
 }
 
 bool FromString(const std::string& text, MechanicalPlantKind* kind) {
-  for (auto k : {MechanicalPlantKind::kLinearMsd, MechanicalPlantKind::kNonlinearMsd,
-                 MechanicalPlantKind::kPendulum}) {
+  for (auto k :
+       {MechanicalPlantKind::kLinearMsd, MechanicalPlantKind::kNonlinearMsd,
+        MechanicalPlantKind::kPendulum}) {
     if (ToString(k) == text) {
       *kind = k;
       return true;
@@ -24,7 +28,9 @@ bool FromString(const std::string& text, MechanicalPlantKind* kind) {
   return false;
 }
 
-MechanicalPlant::MechanicalPlant(std::string name, MechanicalPlantKind kind, double alpha0,
+MechanicalPlant::MechanicalPlant(std::string name,
+                                 MechanicalPlantKind kind,
+                                 double alpha0,
                                  double alphadot0)
     : Block(std::move(name)), kind_(kind) {
   DeclareInputPort("T");
@@ -42,9 +48,12 @@ MechanicalPlant::MechanicalPlant(std::string name, MechanicalPlantKind kind, dou
   DeclareContinuousState(Eigen::Vector2d(alpha0, alphadot0));
 }
 
-bool MechanicalPlant::HasDirectFeedthrough(int /*input_port*/) const { return false; }
+bool MechanicalPlant::HasDirectFeedthrough(int /*input_port*/) const {
+  return false;
+}
 
-void MechanicalPlant::CalcOutput(const BlockContext& context, int port,
+void MechanicalPlant::CalcOutput(const BlockContext& context,
+                                 int port,
                                  Eigen::Ref<Eigen::VectorXd> y) const {
   if (port == 0) {
     y[0] = context.continuous_state()[0];
@@ -75,7 +84,8 @@ void MechanicalPlant::CalcDerivatives(const BlockContext& context,
   }
 }
 
-bool MechanicalPlant::GetLinearModel(const Eigen::VectorXd& p, LinearModel* model) const {
+bool MechanicalPlant::GetLinearModel(const Eigen::VectorXd& p,
+                                     LinearModel* model) const {
   if (kind_ != MechanicalPlantKind::kLinearMsd) return false;
   const double m = p[0], c = p[1], k = p[2];
   model->A = (Eigen::Matrix2d() << 0.0, 1.0, -k / m, -c / m).finished();

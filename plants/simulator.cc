@@ -10,15 +10,19 @@ namespace adaptune::plants {
 
 std::string ToString(SimulationMethod method) {
   switch (method) {
-    case SimulationMethod::kAuto: return "auto";
-    case SimulationMethod::kCvode: return "cvode";
-    case SimulationMethod::kExactZoh: return "exact";
+    case SimulationMethod::kAuto:
+      return "auto";
+    case SimulationMethod::kCvode:
+      return "cvode";
+    case SimulationMethod::kExactZoh:
+      return "exact";
   }
   return "auto";
 }
 
 bool FromString(const std::string& text, SimulationMethod* method) {
-  for (auto m : {SimulationMethod::kAuto, SimulationMethod::kCvode, SimulationMethod::kExactZoh}) {
+  for (auto m : {SimulationMethod::kAuto, SimulationMethod::kCvode,
+                 SimulationMethod::kExactZoh}) {
     if (ToString(m) == text) {
       *method = m;
       return true;
@@ -29,17 +33,21 @@ bool FromString(const std::string& text, SimulationMethod* method) {
 
 std::string ToString(Termination termination) {
   switch (termination) {
-    case Termination::kNotRun: return "not_run";
-    case Termination::kFinished: return "finished";
-    case Termination::kDiverged: return "diverged";
-    case Termination::kSolverFailed: return "solver_failed";
+    case Termination::kNotRun:
+      return "not_run";
+    case Termination::kFinished:
+      return "finished";
+    case Termination::kDiverged:
+      return "diverged";
+    case Termination::kSolverFailed:
+      return "solver_failed";
   }
   return "not_run";
 }
 
 bool FromString(const std::string& text, Termination* termination) {
-  for (auto t : {Termination::kNotRun, Termination::kFinished, Termination::kDiverged,
-                 Termination::kSolverFailed}) {
+  for (auto t : {Termination::kNotRun, Termination::kFinished,
+                 Termination::kDiverged, Termination::kSolverFailed}) {
     if (ToString(t) == text) {
       *termination = t;
       return true;
@@ -53,20 +61,23 @@ bool SimulatorOptions::IsValid(std::string* why) const {
     if (why != nullptr) *why = text;
     return false;
   };
-  if (!(t_final > 0.0) || !std::isfinite(t_final)) return fail("t_final must be a positive number");
+  if (!(t_final > 0.0) || !std::isfinite(t_final))
+    return fail("t_final must be a positive number");
   if (!(output_period >= 0.0)) return fail("output_period must be >= 0");
-  if (!(cvode.rtol > 0.0) || !(cvode.atol > 0.0)) return fail("rtol and atol must be positive");
+  if (!(cvode.rtol > 0.0) || !(cvode.atol > 0.0))
+    return fail("rtol and atol must be positive");
   if (!(cvode.max_step >= 0.0)) return fail("max_step must be >= 0");
   if (cvode.max_num_steps <= 0) return fail("max_num_steps must be positive");
-  if (!(divergence_limit > 0.0)) return fail("divergence_limit must be positive");
+  if (!(divergence_limit > 0.0))
+    return fail("divergence_limit must be positive");
   return true;
 }
 
 std::string SimulatorSummary::BriefReport() const {
   std::ostringstream out;
-  out << "simulation " << ToString(termination) << " (" << ToString(method) << "), t = " << t_end
-      << " s, " << sample_hits << " sample hits, " << steps << " steps, " << rhs_evaluations
-      << " rhs evaluations";
+  out << "simulation " << ToString(termination) << " (" << ToString(method)
+      << "), t = " << t_end << " s, " << sample_hits << " sample hits, "
+      << steps << " steps, " << rhs_evaluations << " rhs evaluations";
   return out.str();
 }
 
@@ -96,10 +107,12 @@ int SourceBlock(const Diagram& diagram, int offset) {
   return -1;
 }
 
-double InfNorm(const Eigen::VectorXd& v) { return v.size() > 0 ? v.lpNorm<Eigen::Infinity>() : 0.0; }
+double InfNorm(const Eigen::VectorXd& v) {
+  return v.size() > 0 ? v.lpNorm<Eigen::Infinity>() : 0.0;
+}
 
-// Which outputs are constant between sample hits: those of discrete blocks, and of stateless blocks
-// whose inputs are all such outputs.
+// Which outputs are constant between sample hits: those of discrete blocks, and
+// of stateless blocks whose inputs are all such outputs.
 std::vector<bool> HeldBlocks(const Diagram& diagram) {
   const int n = diagram.num_blocks();
   std::vector<bool> held(n, false);
@@ -111,7 +124,8 @@ std::vector<bool> HeldBlocks(const Diagram& diagram) {
       bool all = true;
       for (int p = 0; p < static_cast<int>(block.input_ports().size()); ++p) {
         if (!block.HasDirectFeedthrough(p)) continue;
-        all = all && held[SourceBlock(diagram, diagram.layout(b).input_offset[p])];
+        all = all &&
+              held[SourceBlock(diagram, diagram.layout(b).input_offset[p])];
       }
       held[b] = all;
     }
@@ -121,7 +135,8 @@ std::vector<bool> HeldBlocks(const Diagram& diagram) {
 
 struct ExactBlock {
   int block = 0;
-  DiscretizedModel full, last;  // over the base period, and over a shorter final interval
+  DiscretizedModel full,
+      last;  // over the base period, and over a shorter final interval
   Eigen::VectorXd u;
 };
 
@@ -130,7 +145,8 @@ struct ExactBlock {
 bool SupportsExactZoh(const Diagram& diagram, std::string* why) {
   const auto held = HeldBlocks(diagram);
   if (diagram.sample_periods().empty() && diagram.num_continuous_states() > 0) {
-    if (why) *why = "the diagram has no sampled (discrete) block to hold the inputs";
+    if (why)
+      *why = "the diagram has no sampled (discrete) block to hold the inputs";
     return false;
   }
   for (int b = 0; b < diagram.num_blocks(); ++b) {
@@ -138,7 +154,8 @@ bool SupportsExactZoh(const Diagram& diagram, std::string* why) {
     if (block.num_continuous_states() == 0) continue;
     LinearModel model;
     if (!block.GetLinearModel(block.default_parameters(), &model)) {
-      if (why) *why = "block '" + block.name() + "' is not linear time-invariant";
+      if (why)
+        *why = "block '" + block.name() + "' is not linear time-invariant";
       return false;
     }
     for (size_t p = 0; p < block.input_ports().size(); ++p) {
@@ -146,7 +163,8 @@ bool SupportsExactZoh(const Diagram& diagram, std::string* why) {
       if (!held[src]) {
         if (why) {
           *why = "input '" + block.name() + "." + block.input_ports()[p].name +
-                 "' is not held between sample hits (it comes from '" + diagram.block(src).name() + "')";
+                 "' is not held between sample hits (it comes from '" +
+                 diagram.block(src).name() + "')";
         }
         return false;
       }
@@ -155,21 +173,27 @@ bool SupportsExactZoh(const Diagram& diagram, std::string* why) {
   return true;
 }
 
-SimulatorSummary Simulate(const Diagram& diagram, const SimulatorOptions& options, Context* context,
+SimulatorSummary Simulate(const Diagram& diagram,
+                          const SimulatorOptions& options,
+                          Context* context,
                           const SimulationObserver& observer) {
   std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("simulator options: " + why);
+  if (!options.IsValid(&why))
+    throw std::invalid_argument("simulator options: " + why);
   SimulatorSummary summary;
 
-  // The hit grid: the shortest sample period; every other period must be a multiple of it.
+  // The hit grid: the shortest sample period; every other period must be a
+  // multiple of it.
   double h = options.output_period;
   const auto& periods = diagram.sample_periods();
   if (!periods.empty()) {
     h = periods.front();
-    if (options.output_period > 0.0 && options.output_period < h) h = options.output_period;
+    if (options.output_period > 0.0 && options.output_period < h)
+      h = options.output_period;
   }
   if (!(h > 0.0)) {
-    throw std::invalid_argument("a diagram without discrete blocks needs options.output_period > 0");
+    throw std::invalid_argument(
+        "a diagram without discrete blocks needs options.output_period > 0");
   }
   const int n = diagram.num_blocks();
   std::vector<long> ratio(n, 0);
@@ -178,24 +202,30 @@ SimulatorSummary Simulate(const Diagram& diagram, const SimulatorOptions& option
     if (T <= 0.0) continue;
     ratio[b] = std::lround(T / h);
     if (ratio[b] < 1 || std::abs(ratio[b] * h - T) > 1e-9 * T) {
-      throw std::invalid_argument("block '" + diagram.block(b).name() + "': sample period " +
-                                  std::to_string(T) + " s is not a multiple of the base period " +
+      throw std::invalid_argument("block '" + diagram.block(b).name() +
+                                  "': sample period " + std::to_string(T) +
+                                  " s is not a multiple of the base period " +
                                   std::to_string(h) + " s");
     }
   }
 
   SimulationMethod method = options.method;
   if (method == SimulationMethod::kAuto) {
-    method = SupportsExactZoh(diagram, nullptr) ? SimulationMethod::kExactZoh : SimulationMethod::kCvode;
-  } else if (method == SimulationMethod::kExactZoh && !SupportsExactZoh(diagram, &why)) {
-    throw std::invalid_argument("the exact zero-order-hold path does not apply: " + why);
+    method = SupportsExactZoh(diagram, nullptr) ? SimulationMethod::kExactZoh
+                                                : SimulationMethod::kCvode;
+  } else if (method == SimulationMethod::kExactZoh &&
+             !SupportsExactZoh(diagram, &why)) {
+    throw std::invalid_argument(
+        "the exact zero-order-hold path does not apply: " + why);
   }
-  if (diagram.num_continuous_states() == 0) method = SimulationMethod::kExactZoh;
+  if (diagram.num_continuous_states() == 0)
+    method = SimulationMethod::kExactZoh;
   summary.method = method;
 
   const double t0 = context->time;
   const double tf = options.t_final;
-  const long intervals = std::max(0L, static_cast<long>(std::ceil((tf - t0) / h - 1e-9)));
+  const long intervals =
+      std::max(0L, static_cast<long>(std::ceil((tf - t0) / h - 1e-9)));
   const double last_h = tf - (t0 + (intervals - 1) * h);
 
   std::vector<ExactBlock> exact;
@@ -209,7 +239,9 @@ SimulatorSummary Simulate(const Diagram& diagram, const SimulatorOptions& option
       ExactBlock e;
       e.block = b;
       e.full = DiscretizeZeroOrderHold(model, h);
-      e.last = std::abs(last_h - h) > 1e-12 * h ? DiscretizeZeroOrderHold(model, last_h) : e.full;
+      e.last = std::abs(last_h - h) > 1e-12 * h
+                   ? DiscretizeZeroOrderHold(model, last_h)
+                   : e.full;
       e.u.resize(model.B.cols());
       exact.push_back(std::move(e));
     }
@@ -218,8 +250,8 @@ SimulatorSummary Simulate(const Diagram& diagram, const SimulatorOptions& option
         diagram.num_continuous_states(),
         [&diagram, context](double t, const double* x, double* xdot) {
           context->time = t;
-          context->continuous_state =
-              Eigen::Map<const Eigen::VectorXd>(x, diagram.num_continuous_states());
+          context->continuous_state = Eigen::Map<const Eigen::VectorXd>(
+              x, diagram.num_continuous_states());
           diagram.CalcOutputs(context, nullptr);
           Eigen::Map<Eigen::VectorXd> dx(xdot, diagram.num_continuous_states());
           diagram.CalcDerivatives(*context, dx);
@@ -252,7 +284,8 @@ SimulatorSummary Simulate(const Diagram& diagram, const SimulatorOptions& option
         const BlockLayout& l = diagram.layout(e.block);
         int at = 0;
         for (size_t p = 0; p < l.input_offset.size(); ++p) {
-          e.u.segment(at, l.input_size[p]) = context->signals.segment(l.input_offset[p], l.input_size[p]);
+          e.u.segment(at, l.input_size[p]) =
+              context->signals.segment(l.input_offset[p], l.input_size[p]);
           at += l.input_size[p];
         }
         const DiscretizedModel& d = last ? e.last : e.full;
@@ -276,13 +309,18 @@ SimulatorSummary Simulate(const Diagram& diagram, const SimulatorOptions& option
       }
     }
     context->time = t_next;
-    const bool finite = context->continuous_state.allFinite() && context->discrete_state.allFinite();
-    const double size = std::max(InfNorm(context->continuous_state), InfNorm(context->discrete_state));
+    const bool finite = context->continuous_state.allFinite() &&
+                        context->discrete_state.allFinite();
+    const double size = std::max(InfNorm(context->continuous_state),
+                                 InfNorm(context->discrete_state));
     if (!finite || size > options.divergence_limit) {
       summary.termination = Termination::kDiverged;
       summary.t_end = t_next;
-      summary.message = finite ? "a state exceeded the divergence limit at t = " + std::to_string(t_next)
-                               : "a state became NaN or infinite at t = " + std::to_string(t_next);
+      summary.message = finite
+                            ? "a state exceeded the divergence limit at t = " +
+                                  std::to_string(t_next)
+                            : "a state became NaN or infinite at t = " +
+                                  std::to_string(t_next);
       break;
     }
   }

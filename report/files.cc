@@ -30,14 +30,17 @@ void WriteFileAtomically(const std::string& path, const std::string& text) {
 void CheckWritable(const std::string& path, const std::string& option) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (fs::is_directory(path, ec)) throw std::invalid_argument(option + " " + path + ": is a directory");
+  if (fs::is_directory(path, ec))
+    throw std::invalid_argument(option + " " + path + ": is a directory");
   fs::path dir = fs::path(path).parent_path();
   if (dir.empty()) dir = ".";
   if (!fs::is_directory(dir, ec)) {
-    throw std::invalid_argument(option + " " + path + ": folder '" + dir.string() + "' does not exist");
+    throw std::invalid_argument(option + " " + path + ": folder '" +
+                                dir.string() + "' does not exist");
   }
   if (::access(dir.c_str(), W_OK) != 0) {
-    throw std::invalid_argument(option + " " + path + ": folder '" + dir.string() + "' is not writable");
+    throw std::invalid_argument(option + " " + path + ": folder '" +
+                                dir.string() + "' is not writable");
   }
 }
 

@@ -9,17 +9,27 @@
 namespace adaptune::report {
 namespace {
 
-const char* kPalette[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"};
+const char* kPalette[] = {"#1f77b4", "#d62728", "#2ca02c",
+                          "#ff7f0e", "#9467bd", "#8c564b"};
 
 std::string Escape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -31,15 +41,14 @@ std::string Num(double v) {
   return buffer;
 }
 
-double NiceNumber(double range, bool round) {
-  const double exponent = std::floor(std::log10(range));
-  const double fraction = range / std::pow(10.0, exponent);
-  double nice;
-  if (round) {
-    nice = fraction < 1.5 ? 1 : fraction < 3 ? 2 : fraction < 7 ? 5 : 10;
-  } else {
-    nice = fraction <= 1 ? 1 : fraction <= 2 ? 2 : fraction <= 5 ? 5 : 10;
-  }
+// The round number (1, 2 or 5 times a power of ten) nearest to `step`.
+double NiceNumber(double step) {
+  const double exponent = std::floor(std::log10(step));
+  const double fraction = step / std::pow(10.0, exponent);
+  const double nice = fraction < 1.5 ? 1
+                      : fraction < 3 ? 2
+                      : fraction < 7 ? 5
+                                     : 10;
   return nice * std::pow(10.0, exponent);
 }
 
@@ -51,25 +60,29 @@ std::vector<double> NiceTicks(double lo, double hi, int target) {
     lo -= pad;
     hi += pad;
   }
-  const double step = NiceNumber(NiceNumber(hi - lo, false) / std::max(1, target - 1), true);
+  const double step = NiceNumber((hi - lo) / std::max(1, target - 1));
+  const double first = std::floor(lo / step + 1e-9);
+  const double last = std::ceil(hi / step - 1e-9);
   std::vector<double> ticks;
-  for (double t = std::floor(lo / step) * step; t <= hi + 0.5 * step; t += step) {
-    ticks.push_back(std::abs(t) < 1e-12 * step ? 0.0 : t);
-  }
+  for (double k = first; k <= last + 0.5; k += 1.0)
+    ticks.push_back(k == 0.0 ? 0.0 : k * step);
   return ticks;
 }
 
 std::string RenderSvg(const Figure& f) {
-  const int left = 78, right = 24, top = f.title.empty() ? 16 : 40, gap = 36, bottom = 48;
+  const int left = 78, right = 24, top = f.title.empty() ? 16 : 40, gap = 36,
+            bottom = 48;
   const int plot_w = f.width - left - right;
   const int n = std::max<int>(1, static_cast<int>(f.panels.size()));
   const int height = top + n * f.panel_height + (n - 1) * gap + bottom;
   std::ostringstream s;
-  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << f.width << "\" height=\"" << height
-    << "\" viewBox=\"0 0 " << f.width << " " << height << "\" font-family=\"sans-serif\" font-size=\"12\">\n";
+  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << f.width
+    << "\" height=\"" << height << "\" viewBox=\"0 0 " << f.width << " "
+    << height << "\" font-family=\"sans-serif\" font-size=\"12\">\n";
   s << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
   if (!f.title.empty()) {
-    s << "<text x=\"" << f.width / 2 << "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">"
+    s << "<text x=\"" << f.width / 2
+      << "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">"
       << Escape(f.title) << "</text>\n";
   }
   // Shared x range.
@@ -77,7 +90,8 @@ std::string RenderSvg(const Figure& f) {
   for (const auto& p : f.panels) {
     for (const auto& se : p.series) {
       for (double x : se.x) {
-        if (std::isfinite(x)) x_lo = std::min(x_lo, x), x_hi = std::max(x_hi, x);
+        if (std::isfinite(x))
+          x_lo = std::min(x_lo, x), x_hi = std::max(x_hi, x);
       }
     }
   }
@@ -85,7 +99,9 @@ std::string RenderSvg(const Figure& f) {
   const auto xt = NiceTicks(x_lo, x_hi);
   x_lo = xt.front();
   x_hi = xt.back();
-  auto px = [&](double x) { return left + (x - x_lo) / (x_hi - x_lo) * plot_w; };
+  auto px = [&](double x) {
+    return left + (x - x_lo) / (x_hi - x_lo) * plot_w;
+  };
 
   for (int i = 0; i < static_cast<int>(f.panels.size()); ++i) {
     const Panel& p = f.panels[i];
@@ -102,35 +118,42 @@ std::string RenderSvg(const Figure& f) {
     if (!std::isfinite(y_lo)) y_lo = 0.0, y_hi = 1.0;
     std::vector<double> yt;
     if (p.log_y) {
-      for (double e = std::floor(y_lo); e <= std::ceil(y_hi); e += 1.0) yt.push_back(e);
+      for (double e = std::floor(y_lo); e <= std::ceil(y_hi); e += 1.0)
+        yt.push_back(e);
       if (yt.size() < 2) yt.push_back(yt.back() + 1.0);
     } else {
       yt = NiceTicks(y_lo, y_hi);
     }
     const double lo = yt.front(), hi = yt.back();
-    auto py = [&](double y) { return y0 + f.panel_height - (y - lo) / (hi - lo) * f.panel_height; };
-    s << "<rect x=\"" << left << "\" y=\"" << y0 << "\" width=\"" << plot_w << "\" height=\""
-      << f.panel_height << "\" fill=\"none\" stroke=\"#444\"/>\n";
+    auto py = [&](double y) {
+      return y0 + f.panel_height - (y - lo) / (hi - lo) * f.panel_height;
+    };
+    s << "<rect x=\"" << left << "\" y=\"" << y0 << "\" width=\"" << plot_w
+      << "\" height=\"" << f.panel_height
+      << "\" fill=\"none\" stroke=\"#444\"/>\n";
     for (double t : yt) {
-      s << "<line x1=\"" << left << "\" x2=\"" << left + plot_w << "\" y1=\"" << Num(py(t)) << "\" y2=\""
-        << Num(py(t)) << "\" stroke=\"#ddd\"/>\n";
-      s << "<text x=\"" << left - 6 << "\" y=\"" << Num(py(t) + 4) << "\" text-anchor=\"end\">"
-        << (p.log_y ? "1e" + Num(t) : Num(t)) << "</text>\n";
+      s << "<line x1=\"" << left << "\" x2=\"" << left + plot_w << "\" y1=\""
+        << Num(py(t)) << "\" y2=\"" << Num(py(t)) << "\" stroke=\"#ddd\"/>\n";
+      s << "<text x=\"" << left - 6 << "\" y=\"" << Num(py(t) + 4)
+        << "\" text-anchor=\"end\">" << (p.log_y ? "1e" + Num(t) : Num(t))
+        << "</text>\n";
     }
     for (double t : xt) {
-      s << "<line x1=\"" << Num(px(t)) << "\" x2=\"" << Num(px(t)) << "\" y1=\"" << y0 << "\" y2=\""
-        << y0 + f.panel_height << "\" stroke=\"#eee\"/>\n";
+      s << "<line x1=\"" << Num(px(t)) << "\" x2=\"" << Num(px(t)) << "\" y1=\""
+        << y0 << "\" y2=\"" << y0 + f.panel_height << "\" stroke=\"#eee\"/>\n";
       if (i + 1 == static_cast<int>(f.panels.size())) {
         s << "<text x=\"" << Num(px(t)) << "\" y=\"" << y0 + f.panel_height + 16
           << "\" text-anchor=\"middle\">" << Num(t) << "</text>\n";
       }
     }
     s << "<text transform=\"translate(16," << y0 + f.panel_height / 2
-      << ") rotate(-90)\" text-anchor=\"middle\">" << Escape(p.y_label) << "</text>\n";
+      << ") rotate(-90)\" text-anchor=\"middle\">" << Escape(p.y_label)
+      << "</text>\n";
     for (size_t k = 0; k < p.series.size(); ++k) {
       const Series& se = p.series[k];
       const std::string color = se.color.empty() ? kPalette[k % 6] : se.color;
-      s << "<polyline fill=\"none\" stroke=\"" << color << "\" stroke-width=\"1.5\""
+      s << "<polyline fill=\"none\" stroke=\"" << color
+        << "\" stroke-width=\"1.5\""
         << (se.dashed ? " stroke-dasharray=\"6 4\"" : "") << " points=\"";
       for (size_t j = 0; j < se.x.size() && j < se.y.size(); ++j) {
         if (!std::isfinite(se.y[j]) || (p.log_y && se.y[j] <= 0.0)) continue;
@@ -138,14 +161,16 @@ std::string RenderSvg(const Figure& f) {
       }
       s << "\"/>\n";
       const int ly = y0 + 16 + static_cast<int>(k) * 16;
-      s << "<line x1=\"" << left + plot_w - 150 << "\" x2=\"" << left + plot_w - 126 << "\" y1=\"" << ly - 4
-        << "\" y2=\"" << ly - 4 << "\" stroke=\"" << color << "\" stroke-width=\"2\""
+      s << "<line x1=\"" << left + plot_w - 150 << "\" x2=\""
+        << left + plot_w - 126 << "\" y1=\"" << ly - 4 << "\" y2=\"" << ly - 4
+        << "\" stroke=\"" << color << "\" stroke-width=\"2\""
         << (se.dashed ? " stroke-dasharray=\"6 4\"" : "") << "/>\n";
-      s << "<text x=\"" << left + plot_w - 120 << "\" y=\"" << ly << "\">" << Escape(se.label) << "</text>\n";
+      s << "<text x=\"" << left + plot_w - 120 << "\" y=\"" << ly << "\">"
+        << Escape(se.label) << "</text>\n";
     }
   }
-  s << "<text x=\"" << left + plot_w / 2 << "\" y=\"" << height - 12 << "\" text-anchor=\"middle\">"
-    << Escape(f.x_label) << "</text>\n";
+  s << "<text x=\"" << left + plot_w / 2 << "\" y=\"" << height - 12
+    << "\" text-anchor=\"middle\">" << Escape(f.x_label) << "</text>\n";
   s << "</svg>\n";
   return s.str();
 }

@@ -1,7 +1,8 @@
 #pragma once
-// Line charts as standalone SVG text. adaptune draws its own plots: SVG is plain text, so a plot needs no
-// plotting library, no display and no fonts at run time, opens in any browser, diffs in version control,
-// and a test can read it back. Panels are stacked vertically and share the x axis.
+// Line charts as standalone SVG text. adaptune draws its own plots: SVG is
+// plain text, so a plot needs no plotting library, no display and no fonts at
+// run time, opens in any browser, diffs in version control, and a test can read
+// it back. Panels are stacked vertically and share the x axis.
 
 #include <string>
 #include <vector>
@@ -31,7 +32,8 @@ struct Figure {
 
 std::string RenderSvg(const Figure& figure);
 
-/// Round tick positions covering [lo, hi], about `target` of them (the "nice numbers" rule).
+/// Round tick positions covering [lo, hi], about `target` of them (the "nice
+/// numbers" rule).
 std::vector<double> NiceTicks(double lo, double hi, int target = 6);
 
 }  // namespace adaptune::report
