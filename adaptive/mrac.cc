@@ -23,8 +23,10 @@ DirectMrac::DirectMrac(std::string name,
     throw std::invalid_argument("controller: T and Tbar need " +
                                 std::to_string(n_) + " diagonal entries");
   }
-  T_ = Eigen::Map<const Eigen::VectorXd>(weights.T.data(), n_);
-  Tbar_ = Eigen::Map<const Eigen::VectorXd>(weights.Tbar.data(), n_);
+  for (int i = 0; i < n_; ++i) {
+    T_[i] = weights.T[i];
+    Tbar_[i] = weights.Tbar[i];
+  }
   DeclareInputPort("y_p");
   DeclareInputPort("y_m");
   DeclareInputPort("x_m", model_order);
@@ -41,51 +43,55 @@ DirectMrac::DirectMrac(std::string name,
 
 bool DirectMrac::HasDirectFeedthrough(int /*input_port*/) const { return true; }
 
-void DirectMrac::Gains(const plants::BlockContext& context,
-                       Vec* KI,
-                       Vec* KP,
-                       Vec* r,
-                       double* e) const {
+void DirectMrac::Gains(const plants::BlockContext& context, Step* s) const {
   const auto& p = context.parameters();
   const double sigma1 = p[0], sigma2 = p[1], L = p[2], Ltilde = p[3];
   const double h = period();
-  *e = context.scalar_input(1) - context.scalar_input(0);
-  r->resize(n_);
-  (*r)[0] = *e;
-  r->segment(1, n_ - 2) = context.input(2);
-  (*r)[n_ - 1] = context.scalar_input(3);
+  s->e = context.scalar_input(1) - context.scalar_input(0);
+  const auto x_m = context.input(2);
+  s->r[0] = s->e;
+  for (int i = 1; i < n_ - 1; ++i) s->r[i] = x_m[i - 1];
+  s->r[n_ - 1] = context.scalar_input(3);
   const auto xd = context.discrete_state();
-  *KI = (xd.head(n_) + (h * L * *e) * r->cwiseProduct(T_)) / (1.0 + h * sigma1);
-  *KP = (xd.tail(n_) + (h * Ltilde * *e) * r->cwiseProduct(Tbar_)) /
-        (1.0 + h * sigma2);
+  const double a = h * L * s->e, b = h * Ltilde * s->e;
+  const double ci = 1.0 / (1.0 + h * sigma1), cp = 1.0 / (1.0 + h * sigma2);
+  s->u = 0.0;
+  for (int i = 0; i < n_; ++i) {
+    s->KI[i] = (xd[i] + a * s->r[i] * T_[i]) * ci;
+    s->KP[i] = (xd[n_ + i] + b * s->r[i] * Tbar_[i]) * cp;
+    s->u += (s->KI[i] + s->KP[i]) * s->r[i];
+  }
+}
+
+void DirectMrac::CalcOutputs(const plants::BlockContext& context,
+                             Eigen::Ref<Eigen::VectorXd> y) const {
+  Step s;
+  Gains(context, &s);
+  y[0] = s.u;
+  y[1] = s.e;
+  for (int i = 0; i < n_; ++i) {
+    y[2 + i] = s.KI[i];
+    y[2 + n_ + i] = s.KP[i];
+  }
 }
 
 void DirectMrac::CalcOutput(const plants::BlockContext& context,
                             int port,
                             Eigen::Ref<Eigen::VectorXd> y) const {
-  Vec KI, KP, r;
-  double e = 0.0;
-  Gains(context, &KI, &KP, &r, &e);
-  switch (port) {
-    case 0:
-      y[0] = (KI + KP).dot(r);
-      break;
-    case 1:
-      y[0] = e;
-      break;
-    default:
-      y.head(n_) = KI;
-      y.tail(n_) = KP;
-  }
+  Eigen::VectorXd all(2 + 2 * n_);
+  CalcOutputs(context, all);
+  const int offset[] = {0, 1, 2}, size[] = {1, 1, 2 * n_};
+  y = all.segment(offset[port], size[port]);
 }
 
 void DirectMrac::CalcUpdate(const plants::BlockContext& context,
                             Eigen::Ref<Eigen::VectorXd> xd_next) const {
-  Vec KI, KP, r;
-  double e = 0.0;
-  Gains(context, &KI, &KP, &r, &e);
-  xd_next.head(n_) = KI;
-  xd_next.tail(n_) = KP;
+  Step s;
+  Gains(context, &s);
+  for (int i = 0; i < n_; ++i) {
+    xd_next[i] = s.KI[i];
+    xd_next[n_ + i] = s.KP[i];
+  }
 }
 
 }  // namespace adaptune::adaptive

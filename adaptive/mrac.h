@@ -47,20 +47,20 @@ class DirectMrac final : public plants::Block {
   void CalcOutput(const plants::BlockContext& context,
                   int port,
                   Eigen::Ref<Eigen::VectorXd> y) const override;
+  void CalcOutputs(const plants::BlockContext& context,
+                   Eigen::Ref<Eigen::VectorXd> y) const override;
   void CalcUpdate(const plants::BlockContext& context,
                   Eigen::Ref<Eigen::VectorXd> xd_next) const override;
 
  private:
-  using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRegressor, 1>;
-  // Gains at this sample (eqs. 3-4 by backward differences), the regressor r~
-  // and e_y.
-  void Gains(const plants::BlockContext& context,
-             Vec* KI,
-             Vec* KP,
-             Vec* r,
-             double* e) const;
+  // One sample of eqs. 1-4: the gains (backward differences), r~, e_y, u_p.
+  struct Step {
+    double KI[kMaxRegressor], KP[kMaxRegressor], r[kMaxRegressor];
+    double e = 0.0, u = 0.0;
+  };
+  void Gains(const plants::BlockContext& context, Step* step) const;
   int n_;
-  Vec T_, Tbar_;
+  double T_[kMaxRegressor] = {}, Tbar_[kMaxRegressor] = {};
 };
 
 }  // namespace adaptune::adaptive

@@ -1,1 +1,2 @@
-
+add_executable(simulate_bench simulate_bench.cc)
+target_link_libraries(simulate_bench PRIVATE adaptune_adaptive benchmark::benchmark)

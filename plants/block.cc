@@ -65,6 +65,15 @@ int Block::ParameterIndex(std::string_view parameter) const {
 
 bool Block::HasDirectFeedthrough(int /*input_port*/) const { return true; }
 
+void Block::CalcOutputs(const BlockContext& context,
+                        Eigen::Ref<Eigen::VectorXd> y) const {
+  int at = 0;
+  for (size_t p = 0; p < outputs_.size(); ++p) {
+    CalcOutput(context, static_cast<int>(p), y.segment(at, outputs_[p].size));
+    at += outputs_[p].size;
+  }
+}
+
 void Block::CalcDerivatives(const BlockContext& /*context*/,
                             Eigen::Ref<Eigen::VectorXd> xdot) const {
   xdot.setZero();

@@ -84,6 +84,11 @@ class Block {
   virtual void CalcOutput(const BlockContext& context,
                           int port,
                           Eigen::Ref<Eigen::VectorXd> y) const = 0;
+  /// Writes every output port into y, the ports stacked in declaration order.
+  /// The diagram calls this; the default calls CalcOutput per port, and a block
+  /// whose ports share work overrides it.
+  virtual void CalcOutputs(const BlockContext& context,
+                           Eigen::Ref<Eigen::VectorXd> y) const;
   /// Continuous blocks: the state derivative.
   virtual void CalcDerivatives(const BlockContext& context,
                                Eigen::Ref<Eigen::VectorXd> xdot) const;

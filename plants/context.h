@@ -26,8 +26,11 @@ struct BlockLayout {
   int block = 0;
   int x_offset = 0, x_size = 0;
   int xd_offset = 0, xd_size = 0;
-  std::vector<int> input_offset, input_size;    // into Context::signals
-  std::vector<int> output_offset, output_size;  // into Context::signals
+  std::vector<int> input_offset, input_size;  // into Context::signals
+  std::vector<int> output_offset,
+      output_size;  // into Context::signals, contiguous per block
+  int outputs_offset = 0,
+      outputs_size = 0;  // all of the block's outputs together
 };
 
 }  // namespace adaptune::plants

@@ -64,15 +64,14 @@ void Diagram::CalcOutputs(Context* context,
                           const std::vector<bool>* hit_by_block) const {
   for (int b : order_) {
     const Block& block = *blocks_[b];
-    if (block.is_discrete() && (hit_by_block == nullptr || !(*hit_by_block)[b]))
+    if (block.is_discrete() &&
+        (hit_by_block == nullptr || !(*hit_by_block)[b])) {
       continue;
-    const BlockLayout& l = layouts_[b];
-    const BlockContext view(*context, l);
-    for (size_t p = 0; p < l.output_offset.size(); ++p) {
-      block.CalcOutput(
-          view, static_cast<int>(p),
-          context->signals.segment(l.output_offset[p], l.output_size[p]));
     }
+    const BlockLayout& l = layouts_[b];
+    block.CalcOutputs(
+        BlockContext(*context, l),
+        context->signals.segment(l.outputs_offset, l.outputs_size));
   }
 }
 
@@ -170,11 +169,13 @@ std::unique_ptr<Diagram> DiagramBuilder::Build() {
     l.xd_offset = nxd;
     l.xd_size = blocks_[b]->num_discrete_states();
     nxd += l.xd_size;
+    l.outputs_offset = ns;
     for (const auto& port : blocks_[b]->output_ports()) {
       l.output_offset.push_back(ns);
       l.output_size.push_back(port.size);
       ns += port.size;
     }
+    l.outputs_size = ns - l.outputs_offset;
     l.input_offset.assign(blocks_[b]->input_ports().size(), -1);
     l.input_size.assign(blocks_[b]->input_ports().size(), 0);
   }

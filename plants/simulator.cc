@@ -137,7 +137,7 @@ struct ExactBlock {
   int block = 0;
   DiscretizedModel full,
       last;  // over the base period, and over a shorter final interval
-  Eigen::VectorXd u;
+  Eigen::VectorXd u, next;  // work vectors, allocated once per run
 };
 
 }  // namespace
@@ -243,6 +243,7 @@ SimulatorSummary Simulate(const Diagram& diagram,
                    ? DiscretizeZeroOrderHold(model, last_h)
                    : e.full;
       e.u.resize(model.B.cols());
+      e.next.resize(model.A.rows());
       exact.push_back(std::move(e));
     }
   } else if (diagram.num_continuous_states() > 0) {
@@ -290,8 +291,9 @@ SimulatorSummary Simulate(const Diagram& diagram,
         }
         const DiscretizedModel& d = last ? e.last : e.full;
         auto xb = context->continuous_state.segment(l.x_offset, l.x_size);
-        const Eigen::VectorXd next = d.Ad * xb + d.Bd * e.u;
-        xb = next;
+        e.next.noalias() = d.Ad * xb;
+        e.next.noalias() += d.Bd * e.u;
+        xb = e.next;
       }
       ++summary.steps;
     } else if (cvode) {
