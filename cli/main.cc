@@ -7,7 +7,9 @@
 #include "cli/commands.h"
 #include "config/archive.h"
 
-int main(int argc, char** argv) {
+namespace {
+
+int Run(int argc, char** argv) {
   using namespace adaptune::cli;
   CLI::App app{
       "adaptune: an expert system that learns to tune a model-reference "
@@ -30,6 +32,7 @@ int main(int argc, char** argv) {
   Action action;
   CLI::App* simulate = app.add_subcommand(
       "simulate", "run one closed-loop (or open-loop) experiment");
+  simulate->fallthrough();  // global options (--db) may follow the subcommand
   Action simulate_action = RegisterSimulate(simulate, &global);
   simulate->callback([&] { action = simulate_action; });
 
@@ -58,4 +61,17 @@ int main(int argc, char** argv) {
     std::cerr << "adaptune: error: " << e.what() << "\n";
     return 1;
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return Run(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "adaptune: error: " << e.what() << "\n";
+  } catch (...) {
+    std::cerr << "adaptune: unknown error\n";
+  }
+  return 1;
 }

@@ -125,7 +125,7 @@ class TomlReader final : public Archive {
     if (array_ == nullptr || !array_->is_array_of_tables()) {
       TypeError(key, *node, "an array of tables ([[" + array_path_ + "]])");
     }
-    arrays_.push_back({array_, array_path_});
+    arrays_.emplace_back(array_, array_path_);
     return static_cast<int>(array_->size());
   }
   void BeginElement(int index) override {

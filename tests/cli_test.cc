@@ -159,6 +159,12 @@ TEST_F(Cli, TraceAndPlotFilesAreWritten) {
   EXPECT_THAT(svg, HasSubstr("polyline"));
 }
 
+TEST_F(Cli, TheDatabaseOptionIsAcceptedBeforeOrAfterTheSubcommand) {
+  EXPECT_EQ(Run("--db k.sqlite simulate --json").status, 0);
+  EXPECT_EQ(Run("simulate --db k.sqlite --json").status, 0);
+  EXPECT_FALSE(fs::exists(dir_ / "k.sqlite"));  // simulate writes nothing to the database
+}
+
 TEST_F(Cli, HelpExitsZero) {
   EXPECT_EQ(Run("--help").status, 0);
   const Result r = Run("simulate --help");
