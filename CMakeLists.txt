@@ -34,6 +34,8 @@ find_package(CLIPS REQUIRED)
 add_subdirectory(config)
 add_subdirectory(plants)
 add_subdirectory(adaptive)
+add_subdirectory(database)
+add_subdirectory(engine)
 add_subdirectory(report)
 add_subdirectory(cli)
 

@@ -24,5 +24,6 @@ struct UsageError : std::runtime_error {
 using Action = std::function<int()>;
 
 Action RegisterSimulate(CLI::App* app, GlobalOptions* global);
+Action RegisterQuery(CLI::App* app, GlobalOptions* global);
 
 }  // namespace adaptune::cli

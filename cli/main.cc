@@ -6,6 +6,7 @@
 
 #include "cli/commands.h"
 #include "config/archive.h"
+#include "database/knowledge_base.h"
 
 namespace {
 
@@ -36,6 +37,13 @@ int Run(int argc, char** argv) {
   Action simulate_action = RegisterSimulate(simulate, &global);
   simulate->callback([&] { action = simulate_action; });
 
+  CLI::App* query = app.add_subcommand(
+      "query",
+      "read the knowledge database (regions, frames, sessions, trials)");
+  query->fallthrough();
+  Action query_action = RegisterQuery(query, &global);
+  query->final_callback([&] { action = query_action; });
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -48,6 +56,9 @@ int Run(int argc, char** argv) {
   }
   try {
     return action ? action() : 2;
+  } catch (const adaptune::database::DatabaseError& e) {
+    std::cerr << "adaptune: " << e.what() << "\n";
+    return e.kind() == adaptune::database::ErrorKind::kBadInput ? 2 : 1;
   } catch (const UsageError& e) {
     std::cerr << "adaptune: " << e.what() << "\n";
     return 2;

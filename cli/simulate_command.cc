@@ -10,6 +10,8 @@
 
 #include "adaptive/antenna_loop.h"
 #include "cli/commands.h"
+#include "database/knowledge_base.h"
+#include "engine/journal.h"
 #include "report/files.h"
 #include "report/svg_plot.h"
 
@@ -25,6 +27,7 @@ struct SimulateOptions {
   std::string plot_file;
   std::string method;
   double horizon = 0.0;
+  bool record = false;
 };
 
 // Parses "sigma1=0.3,L=60" into the parameter set.
@@ -116,10 +119,15 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
   if (!o.trace_file.empty()) report::CheckWritable(o.trace_file, "--trace");
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
 
+  // Open the database before the run, so a bad --db is reported before any
+  // work.
+  std::optional<database::KnowledgeBase> kb;
+  if (o.record) kb.emplace(database::KnowledgeBase::Open(global.db));
+
   adaptive::AntennaLoop loop(region, o.open_loop);
-  const bool record = !o.trace_file.empty() || !o.plot_file.empty();
+  const bool keep_trace = !o.trace_file.empty() || !o.plot_file.empty();
   const auto start = std::chrono::steady_clock::now();
-  const adaptive::RunResult r = loop.Run(region.parameters, record);
+  const adaptive::RunResult r = loop.Run(region.parameters, keep_trace);
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
           .count();
@@ -132,6 +140,10 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
         ResponsePlot(r, region.name +
                             (o.open_loop ? " (open loop)" : " (closed loop)")));
   }
+
+  std::optional<engine::RecordedRun> recorded;
+  if (kb)
+    recorded = engine::RecordSimulation(&*kb, region, r, o.open_loop, wall);
 
   const auto& m = r.metrics;
   if (global.json) {
@@ -157,8 +169,18 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
                             {"steps", r.summary.steps},
                             {"rhs_evaluations", r.summary.rhs_evaluations},
                             {"wall_seconds", wall}}}};
+    if (recorded) {
+      doc["session"] = recorded->session_id;
+      doc["trial"] = recorded->trial_id;
+      doc["db"] = global.db;
+    }
     std::cout << doc.dump(2) << "\n";
     return 0;
+  }
+  if (recorded) {
+    std::printf("recorded    session %lld (trial %lld) in %s\n",
+                static_cast<long long>(recorded->session_id),
+                static_cast<long long>(recorded->trial_id), global.db.c_str());
   }
 
   std::printf("region      %s%s\n", region.name.c_str(),
@@ -219,6 +241,9 @@ Action RegisterSimulate(CLI::App* app, GlobalOptions* global) {
   app->add_option("--horizon", o->horizon,
                   "simulated time, s (overrides the region)")
       ->check(CLI::PositiveNumber);
+  app->add_flag("--record", o->record,
+                "store the run in the knowledge database (--db) as a one-trial "
+                "session");
   app->add_flag("--json", global->json,
                 "print one JSON document on standard output");
   return [o, global] { return RunSimulate(*o, *global); };

@@ -162,7 +162,145 @@ TEST_F(Cli, TraceAndPlotFilesAreWritten) {
 TEST_F(Cli, TheDatabaseOptionIsAcceptedBeforeOrAfterTheSubcommand) {
   EXPECT_EQ(Run("--db k.sqlite simulate --json").status, 0);
   EXPECT_EQ(Run("simulate --db k.sqlite --json").status, 0);
-  EXPECT_FALSE(fs::exists(dir_ / "k.sqlite"));  // simulate writes nothing to the database
+  EXPECT_FALSE(fs::exists(
+      dir_ / "k.sqlite"));  // simulate writes nothing to the database
+}
+
+// An export document as another machine would write it: one region, one frame
+// with Gao et al.'s Table 2 as its sensitivity table.
+const char* kExport = R"({
+  "format": "adaptune-knowledge", "version": 1, "source": "elsewhere.sqlite",
+  "regions": [{"name": "antenne \u00e9t\u00e9; DROP TABLE frames", "plant": "antenna", "disturbance": "none",
+               "reference": {"order": 2, "omega": 1.3, "zeta": 1.0}, "description": "imported",
+               "definition": "name = \"x\"\n"}],
+  "frames": [{"id": 7, "region": "antenne \u00e9t\u00e9; DROP TABLE frames", "learner": "hooke-jeeves",
+              "status": "finished", "evaluations": 40,
+              "initial": {"params": {"sigma1": 0.5, "sigma2": 6.0, "L": 50, "Ltilde": 50},
+                          "metrics": {"rms": 0.012, "me": 0.021, "st": 4.35, "pi": 1.82}},
+              "optimal": {"params": {"sigma1": 0.061, "sigma2": 8.49, "L": 115.5, "Ltilde": 178.4},
+                          "metrics": {"rms": 0.008, "me": 0.019, "st": 4.45, "pi": 1.39}},
+              "sensitivity": {"sigma1": {"rms": 0.03, "me": 0.04, "st": 0.0},
+                              "sigma2": {"rms": 0.01, "me": 0.08, "st": 0.0},
+                              "L": {"rms": 0.10, "me": 0.26, "st": 0.01},
+                              "Ltilde": {"rms": 0.17, "me": 0.25, "st": 0.05}},
+              "signed_mean": {"Ltilde": {"rms": -0.17}},
+              "rules": "(defrule rms-high => (tune Ltilde))\n"}]
+})";
+
+TEST_F(Cli, RecordStoresARunAsAOneTrialSessionThatQueryShows) {
+  const Result run = Run("simulate --record --db k.sqlite --json");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const auto doc = nlohmann::json::parse(run.out);
+  EXPECT_EQ(doc["session"], 1);
+  const Result sessions = Run("query sessions --db k.sqlite --json");
+  ASSERT_EQ(sessions.status, 0) << sessions.err;
+  const auto list = nlohmann::json::parse(sessions.out);
+  ASSERT_EQ(list.size(), 1u);
+  for (const char* key :
+       {"id", "region", "learner", "status", "started", "finished"}) {
+    EXPECT_TRUE(list[0].contains(key)) << key;
+  }
+  EXPECT_EQ(list[0]["status"], "finished");
+  EXPECT_EQ(list[0]["learner"], "simulate");
+  const auto trials =
+      nlohmann::json::parse(Run("query trials 1 --db k.sqlite --json").out);
+  ASSERT_EQ(trials.size(), 1u);
+  EXPECT_DOUBLE_EQ(trials[0]["objective"].get<double>(),
+                   doc["pi"].get<double>());
+  EXPECT_DOUBLE_EQ(trials[0]["params"]["Ltilde"].get<double>(), 50.0);
+  const auto regions =
+      nlohmann::json::parse(Run("--db k.sqlite query regions --json").out);
+  ASSERT_EQ(regions.size(), 1u);
+  EXPECT_EQ(regions[0]["name"], "antenna-initial-deflection");
+  EXPECT_TRUE(regions[0]["current_frame"].is_null());
+  EXPECT_THAT(Run("query sessions --db k.sqlite").out, HasSubstr("finished"));
+}
+
+TEST_F(Cli, ImportedFramesAreShownLiterallyAndExportedBack) {
+  std::ofstream(dir_ / "in.json") << kExport;
+  const Result imported = Run("query import in.json --db k.sqlite --json");
+  ASSERT_EQ(imported.status, 0) << imported.err;
+  const std::string name = "antenne \xc3\xa9t\xc3\xa9; DROP TABLE frames";
+  const auto frames =
+      nlohmann::json::parse(Run("query frames --db k.sqlite --json").out);
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0]["region"], name);
+  EXPECT_DOUBLE_EQ(frames[0]["optimal_pi"].get<double>(), 1.39);
+  const auto by_region = nlohmann::json::parse(
+      Run("query frames --region '" + name + "' --db k.sqlite --json").out);
+  EXPECT_EQ(by_region.size(), 1u);
+  const auto frame =
+      nlohmann::json::parse(Run("query frame 1 --db k.sqlite --json").out);
+  EXPECT_DOUBLE_EQ(frame[0]["sensitivity"]["Ltilde"]["rms"].get<double>(),
+                   0.17);
+  EXPECT_DOUBLE_EQ(frame[0]["optimal"]["params"]["Ltilde"].get<double>(),
+                   178.4);
+  const auto table = nlohmann::json::parse(
+      Run("query sensitivity 1 --db k.sqlite --json").out);
+  EXPECT_EQ(table.size(), 12u);
+  EXPECT_EQ(table[0]["id"], 1);
+  const Result human = Run("query sensitivity 1 --db k.sqlite");
+  EXPECT_THAT(human.out, HasSubstr("Ltilde"));
+  EXPECT_THAT(human.out, HasSubstr("0.26"));
+  EXPECT_THAT(Run("query rules 1 --db k.sqlite").out,
+              HasSubstr("defrule rms-high"));
+  const auto regions =
+      nlohmann::json::parse(Run("query regions --db k.sqlite --json").out);
+  EXPECT_EQ(regions[0]["name"], name);
+  EXPECT_EQ(regions[0]["current_frame"], 1);
+  // Export to a file and into a second database.
+  ASSERT_EQ(Run("query export --db k.sqlite -o out.json").status, 0);
+  const Result again = Run("query import out.json --db second.sqlite");
+  ASSERT_EQ(again.status, 0) << again.err;
+  const auto copy =
+      nlohmann::json::parse(Run("query frame 1 --db second.sqlite --json").out);
+  EXPECT_EQ(copy[0]["sensitivity"], frame[0]["sensitivity"]);
+  EXPECT_EQ(copy[0]["optimal"], frame[0]["optimal"]);
+}
+
+TEST_F(Cli, ABadImportIsExitTwoAndWritesNothing) {
+  auto doc = nlohmann::json::parse(kExport);
+  doc["frames"][0]["sensitivity"]["L"]["me"] = -0.26;
+  std::ofstream(dir_ / "bad.json") << doc.dump();
+  ASSERT_EQ(Run("simulate --record --db k.sqlite").status, 0);
+  const Result r = Run("query import bad.json --db k.sqlite");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("bad.json.frames[0].sensitivity.L.me"));
+  EXPECT_EQ(nlohmann::json::parse(Run("query regions --db k.sqlite --json").out)
+                .size(),
+            1u);
+}
+
+TEST_F(Cli, QueriesOnBadDatabasesExitTwo) {
+  Result r = Run("query sessions --db missing.sqlite");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("missing.sqlite"));
+  EXPECT_FALSE(fs::exists(dir_ / "missing.sqlite"));
+  std::ofstream(dir_ / "notes.sqlite")
+      << "not a database at all, just some text that is long enough";
+  r = Run("query regions --db notes.sqlite");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("notes.sqlite"));
+  r = Run("simulate --record --db notes.sqlite");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(Slurp(dir_ / "notes.sqlite"),
+            "not a database at all, just some text that is long enough");
+  fs::create_directory(dir_ / "folder");
+  EXPECT_EQ(Run("query regions --db folder").status, 2);
+  ASSERT_EQ(Run("simulate --record --db k.sqlite").status, 0);
+  EXPECT_EQ(Run("query frame 99 --db k.sqlite").status, 2);
+  EXPECT_EQ(Run("query trials 99 --db k.sqlite").status, 2);
+  EXPECT_EQ(Run("query frames --region nowhere --db k.sqlite").status, 2);
+  EXPECT_EQ(Run("query --db k.sqlite").status, 2);
+}
+
+TEST_F(Cli, TheDatabaseComesFromTheEnvironmentWhenNotGiven) {
+  const Result r =
+      Run("simulate --record >/dev/null && ADAPTUNE_DB=env.sqlite '" +
+          std::string(ADAPTUNE_BINARY) + "' simulate --record");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir_ / "adaptune.sqlite"));
+  EXPECT_TRUE(fs::exists(dir_ / "env.sqlite"));
 }
 
 TEST_F(Cli, HelpExitsZero) {
