@@ -196,11 +196,11 @@ Region DefaultAntennaRegion() {
       "of one 12th-order "
       "boom-dish subsystem of a large space antenna, reference model with zeta "
       "= 1.0";
-  // T = Tbar = 3200 I: with L = Ltilde = 50 this makes the adaptation fast
-  // enough for the closed loop to settle in about four seconds, as in Gao et
-  // al. Table 1 (calibration: docs/antenna.md).
-  r.controller.T = {3200.0, 3200.0, 3200.0, 3200.0};
-  r.controller.Tbar = {3200.0, 3200.0, 3200.0, 3200.0};
+  // T = Tbar = 2000 I: with L = Ltilde = 50 the closed loop settles in about
+  // 3.4 s and learning has room to improve PI, as in Gao et al. Tables 1 and 2
+  // (calibration: docs/antenna.md).
+  r.controller.T = {2000.0, 2000.0, 2000.0, 2000.0};
+  r.controller.Tbar = {2000.0, 2000.0, 2000.0, 2000.0};
   r.structure = plants::DefaultAntennaModel();
   return r;
 }

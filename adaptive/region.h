@@ -37,7 +37,7 @@ struct ControllerSettings {
 };
 
 struct ReferenceSettings {
-  double omega = 1.3;  // rad/s; settles (2 %) in 4.5 s on its own
+  double omega = 2.0;  // rad/s; settles (2 %) in 2.9 s on its own
   double zeta = 1.0;   // Gao et al. section 5: highly damped
   double y0 = 0.1;     // initial output
   double ydot0 = 0.0;  // initial rate

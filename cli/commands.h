@@ -25,5 +25,6 @@ using Action = std::function<int()>;
 
 Action RegisterSimulate(CLI::App* app, GlobalOptions* global);
 Action RegisterQuery(CLI::App* app, GlobalOptions* global);
+Action RegisterLearn(CLI::App* app, GlobalOptions* global);
 
 }  // namespace adaptune::cli

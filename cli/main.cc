@@ -7,6 +7,7 @@
 #include "cli/commands.h"
 #include "config/archive.h"
 #include "database/knowledge_base.h"
+#include "engine/clips.h"
 
 namespace {
 
@@ -37,6 +38,13 @@ int Run(int argc, char** argv) {
   Action simulate_action = RegisterSimulate(simulate, &global);
   simulate->callback([&] { action = simulate_action; });
 
+  CLI::App* learn = app.add_subcommand("learn",
+                                       "offline learning session: tune S by "
+                                       "the Hooke-Jeeves rules, store a frame");
+  learn->fallthrough();
+  Action learn_action = RegisterLearn(learn, &global);
+  learn->callback([&] { action = learn_action; });
+
   CLI::App* query = app.add_subcommand(
       "query",
       "read the knowledge database (regions, frames, sessions, trials)");
@@ -59,6 +67,9 @@ int Run(int argc, char** argv) {
   } catch (const adaptune::database::DatabaseError& e) {
     std::cerr << "adaptune: " << e.what() << "\n";
     return e.kind() == adaptune::database::ErrorKind::kBadInput ? 2 : 1;
+  } catch (const adaptune::engine::RuleError& e) {
+    std::cerr << "adaptune: rules: " << e.what() << "\n";
+    return 2;
   } catch (const UsageError& e) {
     std::cerr << "adaptune: " << e.what() << "\n";
     return 2;

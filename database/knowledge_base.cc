@@ -495,6 +495,27 @@ void KnowledgeBase::EndSession(int64_t session_id,
     BadInput("no session " + std::to_string(session_id));
 }
 
+void KnowledgeBase::ResumeSession(int64_t session_id) {
+  const auto session = GetSession(session_id);
+  if (!session)
+    BadInput("no session " + std::to_string(session_id) + " in " + path());
+  if (session->status == SessionStatus::kFinished) {
+    BadInput("session " + std::to_string(session_id) +
+             " has finished; there is nothing to resume");
+  }
+  if (session->status == SessionStatus::kRunning) {
+    BadInput("session " + std::to_string(session_id) +
+             " is still running in another process");
+  }
+  sql::Statement s(impl_->db,
+                   "UPDATE sessions SET status = 'running', owner = ?1, "
+                   "finished = NULL, message = ?2 WHERE id = ?3");
+  s.Bind(1, impl_->owner)
+      .Bind(2, std::string("resumed"))
+      .Bind(3, session_id)
+      .Run();
+}
+
 namespace {
 constexpr const char* kSessionColumns =
     "SELECT s.id, s.region_id, r.name, s.learner, s.options, s.status, "

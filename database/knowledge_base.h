@@ -174,6 +174,10 @@ class KnowledgeBase {
   void EndSession(int64_t session_id,
                   SessionStatus status,
                   const std::string& message);
+  /// Takes over an interrupted or failed session: it is running again, owned by
+  /// this process. Throws kBadInput for a session that is unknown, finished, or
+  /// still running in a live process.
+  void ResumeSession(int64_t session_id);
   std::optional<SessionRecord> GetSession(int64_t session_id) const;
   std::vector<SessionRecord> ListSessions() const;
 

@@ -1,0 +1,256 @@
+// adaptune learn: an offline learning session (Hooke-Jeeves rules in kb/) on a
+// region, journaled into the knowledge database, ending in a frame; prints Gao
+// et al.'s Tables 1 and 2 beside adaptune's.
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "adaptive/antenna_loop.h"
+#include "cli/commands.h"
+#include "database/knowledge_base.h"
+#include "engine/learn_session.h"
+#include "report/files.h"
+#include "report/svg_plot.h"
+#include "report/table.h"
+
+namespace adaptune::cli {
+namespace {
+
+using Json = nlohmann::ordered_json;
+using report::FormatNumber;
+using Align = report::Table::Align;
+
+struct LearnCliOptions {
+  std::string region_file;
+  int max_evals = 500;
+  int64_t resume = 0;
+  std::string rules;
+  std::string plot_file;
+  bool quiet = false;
+};
+
+// Gao et al. Table 1 (PI, RMS, ME, ST) and Table 2 (rows sigma1, sigma2, L,
+// Ltilde; columns RMS, ME, ST).
+const double kPaperTable1[3][4] = {{9.61, 0.058, 0.139, 24.5},
+                                   {1.82, 0.012, 0.021, 4.35},
+                                   {1.39, 0.008, 0.019, 4.45}};
+const double kPaperTable2[4][3] = {{0.03, 0.04, 0.00},
+                                   {0.01, 0.08, 0.00},
+                                   {0.10, 0.26, 0.01},
+                                   {0.17, 0.25, 0.05}};
+
+Json MetricsJson(const engine::ExperimentOutcome& o,
+                 const std::vector<double>& values) {
+  Json params = Json::object();
+  const auto& names = adaptive::ControllerParameters::Names();
+  for (size_t i = 0; i < names.size() && i < values.size(); ++i)
+    params[names[i]] = values[i];
+  auto v = [&o](double x) { return o.ok ? Json(x) : Json(nullptr); };
+  return {{"params", params},
+          {"rms", v(o.rms)},
+          {"me", v(o.me)},
+          {"st", v(o.st)},
+          {"pi", v(o.pi)}};
+}
+
+std::string PiPlot(const engine::HookeJeevesSummary& s,
+                   const std::string& title) {
+  report::Series trial{"PI of each trial", {}, {}, "#1f77b4", false};
+  report::Series best{"best so far", {}, {}, "#d62728", false};
+  double b = 1e300;
+  for (const auto& [e, o] : s.history) {
+    if (o.ok) {
+      trial.x.push_back(static_cast<double>(e.id));
+      trial.y.push_back(o.pi);
+      b = std::min(b, o.pi);
+    }
+    if (b < 1e300) {
+      best.x.push_back(static_cast<double>(e.id));
+      best.y.push_back(b);
+    }
+  }
+  report::Figure f;
+  f.title = title;
+  f.x_label = "evaluation";
+  f.panels.push_back({"PI", {trial, best}, true});
+  return report::RenderSvg(f);
+}
+
+int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
+  adaptive::Region region = o.region_file.empty()
+                                ? adaptive::DefaultAntennaRegion()
+                                : adaptive::LoadRegionFile(o.region_file);
+  adaptive::ValidateRegion(region);
+  if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
+  engine::LearnOptions options;
+  options.search.max_evaluations = o.max_evals;
+  options.search.rules_file = o.rules;
+  std::string why;
+  if (!options.search.IsValid(&why)) throw UsageError("learn: " + why);
+  if (o.resume != 0) options.resume_session = o.resume;
+  auto kb = database::KnowledgeBase::Open(g.db);
+
+  const bool terminal = !o.quiet && isatty(STDERR_FILENO) != 0;
+  double best = 1e300;
+  options.progress = [&](const engine::Experiment& e,
+                         const engine::ExperimentOutcome& out, bool replayed) {
+    if (out.ok) best = std::min(best, out.pi);
+    if (terminal) {
+      std::fprintf(stderr, "\r  evaluation %4lld  %-10s PI %-10s best %-10s%s",
+                   static_cast<long long>(e.id), e.purpose.c_str(),
+                   out.ok ? FormatNumber(out.pi).c_str() : out.status.c_str(),
+                   FormatNumber(best).c_str(),
+                   replayed ? " (journal)" : "          ");
+      std::fflush(stderr);
+    }
+  };
+  const auto open = adaptive::AntennaLoop(region, true).Run(region.parameters);
+  const engine::LearnResult r = engine::RunLearningSession(
+      &kb, region, engine::AntennaExperimenter(region), options);
+  if (terminal) std::fprintf(stderr, "\n");
+  const auto& s = r.summary;
+  if (!o.plot_file.empty()) {
+    report::WriteFileAtomically(
+        o.plot_file, PiPlot(s, region.name + ": PI against evaluation"));
+  }
+
+  const auto& names = adaptive::ControllerParameters::Names();
+  engine::ExperimentOutcome open_outcome;
+  open_outcome.ok = open.ok();
+  if (open.metrics) {
+    open_outcome.pi = open.metrics->pi;
+    open_outcome.rms = open.metrics->rms;
+    open_outcome.me = open.metrics->me;
+    open_outcome.st = open.metrics->st;
+  }
+  if (g.json) {
+    Json sensitivity = Json::object(), signed_mean = Json::object();
+    for (const auto& c : s.sensitivity) {
+      sensitivity[c.parameter][c.metric] = c.magnitude;
+      signed_mean[c.parameter][c.metric] = c.signed_mean;
+    }
+    Json doc = {
+        {"session", r.session_id},
+        {"region", region.name},
+        {"frame", r.frame_id != 0 ? Json(r.frame_id) : Json(nullptr)},
+        {"evaluations", s.evaluations},
+        {"initial", MetricsJson(s.initial, s.history.front().first.values)},
+        {"optimal", MetricsJson(s.best, s.best_values)},
+        {"sensitivity", sensitivity},
+        {"signed_mean", signed_mean},
+        {"open_loop", MetricsJson(open_outcome, {})},
+        {"termination", engine::ToString(s.termination)},
+        {"message", s.message},
+        {"replayed", r.replayed},
+        {"rules_seconds", s.rules_seconds},
+        {"experiment_seconds", s.experiment_seconds}};
+    doc["open_loop"].erase("params");
+    std::cout << doc.dump(2) << "\n";
+    return s.termination == engine::SearchTermination::kStartFailed ? 1 : 0;
+  }
+
+  std::printf("session %lld on region %s: %s\n",
+              static_cast<long long>(r.session_id), region.name.c_str(),
+              s.BriefReport().c_str());
+  if (r.replayed > 0)
+    std::printf("(%d trials replayed from the journal, not run again)\n",
+                r.replayed);
+  if (s.termination == engine::SearchTermination::kStartFailed) return 1;
+  const bool builtin = o.region_file.empty();
+  std::printf("\nTable 1  (adaptune%s)\n",
+              builtin ? "; Gao et al. in brackets" : "");
+  report::Table t1({{"", Align::kLeft},
+                    {"PI", Align::kRight},
+                    {"RMS", Align::kRight},
+                    {"ME", Align::kRight},
+                    {"ST", Align::kRight}});
+  const engine::ExperimentOutcome* rows[3] = {&open_outcome, &s.initial,
+                                              &s.best};
+  const char* labels[3] = {"open loop", "closed loop without learning",
+                           "closed loop with learning"};
+  for (int i = 0; i < 3; ++i) {
+    const auto& m = *rows[i];
+    auto cell = [&](double value, int j) {
+      std::string text = m.ok ? FormatNumber(value, 4) : "-";
+      if (builtin) text += " [" + FormatNumber(kPaperTable1[i][j], 3) + "]";
+      return text;
+    };
+    t1.AddRow({labels[i], cell(m.pi, 0), cell(m.rms, 1), cell(m.me, 2),
+               cell(m.st, 3)});
+  }
+  std::printf("%s", t1.Render().c_str());
+  if (s.initial.ok && s.best.ok && s.initial.pi > 0) {
+    std::printf("PI improved by %.1f %% (Gao et al.: 24 %%)\n",
+                100.0 * (s.initial.pi - s.best.pi) / s.initial.pi);
+  }
+  std::printf("\nS_opt = {");
+  for (size_t i = 0; i < names.size(); ++i) {
+    std::printf("%s%s = %s", i ? ", " : "", names[i].c_str(),
+                FormatNumber(s.best_values[i], 4).c_str());
+  }
+  std::printf("}%s\n",
+              builtin ? "   [Gao et al.: {0.061, 8.49, 115.5, 178.4}]" : "");
+
+  std::printf(
+      "\nTable 2  sensitivity: mean |relative change of the metric / relative "
+      "change of the parameter|\n");
+  report::Table t2({{"", Align::kLeft},
+                    {"RMS", Align::kRight},
+                    {"ME", Align::kRight},
+                    {"ST", Align::kRight},
+                    {"steps", Align::kRight}});
+  for (size_t p = 0; p < names.size(); ++p) {
+    std::vector<std::string> row = {names[p]};
+    int64_t samples = 0;
+    for (int m = 0; m < 3; ++m) {
+      const char* metric[] = {"rms", "me", "st"};
+      std::string text = "-";
+      for (const auto& c : s.sensitivity) {
+        if (c.parameter == names[p] && c.metric == metric[m]) {
+          text = FormatNumber(c.magnitude, 3);
+          samples = std::max(samples, c.samples);
+        }
+      }
+      if (builtin) text += " [" + FormatNumber(kPaperTable2[p][m], 2) + "]";
+      row.push_back(text);
+    }
+    row.push_back(std::to_string(samples));
+    t2.AddRow(row);
+  }
+  std::printf("%s", t2.Render().c_str());
+  std::printf(
+      "\nframe %lld stored in %s (%d evaluations; %.2f s in the rules, %.2f s "
+      "in experiments)\n",
+      static_cast<long long>(r.frame_id), g.db.c_str(), s.evaluations,
+      s.rules_seconds, s.experiment_seconds);
+  return 0;
+}
+
+}  // namespace
+
+Action RegisterLearn(CLI::App* app, GlobalOptions* global) {
+  auto o = std::make_shared<LearnCliOptions>();
+  app->add_option(
+         "--region", o->region_file,
+         "operating region (TOML); default: the built-in antenna region")
+      ->check(CLI::ExistingFile);
+  app->add_option(
+         "--max-evals", o->max_evals,
+         "experiment budget, the starting point included (default 500)")
+      ->check(CLI::Range(1, 1000000));
+  app->add_option("--resume", o->resume,
+                  "continue an interrupted session from its journal");
+  app->add_option("--rules", o->rules,
+                  "the Hooke-Jeeves rule file (default: kb/hooke_jeeves.clp)")
+      ->check(CLI::ExistingFile);
+  app->add_option("--plot", o->plot_file, "draw PI against evaluation (SVG)");
+  app->add_flag("--quiet", o->quiet, "no progress on standard error");
+  app->add_flag("--json", global->json,
+                "print one JSON document on standard output");
+  return [o, global] { return RunLearn(*o, *global); };
+}
+
+}  // namespace adaptune::cli

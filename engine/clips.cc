@@ -1,0 +1,303 @@
+#include "engine/clips.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+extern "C" {
+#include <clips/clips.h>
+}
+
+namespace adaptune::engine {
+
+double ClipsValue::number() const {
+  if (const auto* i = std::get_if<long long>(&v))
+    return static_cast<double>(*i);
+  if (const auto* d = std::get_if<double>(&v)) return *d;
+  throw RuleError("a CLIPS slot holds no number where one was expected");
+}
+
+const std::string& ClipsValue::text() const {
+  if (const auto* s = std::get_if<std::string>(&v)) return *s;
+  throw RuleError(
+      "a CLIPS slot holds no symbol or string where one was expected");
+}
+
+const std::vector<ClipsValue>& ClipsValue::list() const {
+  if (const auto* l = std::get_if<std::vector<ClipsValue>>(&v)) return *l;
+  throw RuleError("a CLIPS slot holds no multifield where one was expected");
+}
+
+std::vector<double> ClipsValue::numbers() const {
+  std::vector<double> out;
+  for (const auto& e : list()) out.push_back(e.number());
+  return out;
+}
+
+const ClipsValue& ClipsFact::operator[](const std::string& slot) const {
+  auto it = slots.find(slot);
+  if (it == slots.end())
+    throw RuleError("fact (" + template_name + ") has no slot '" + slot + "'");
+  return it->second;
+}
+
+std::string ClipsNumber(double value) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof(buffer), "%.17g", value);
+  std::string s = buffer;
+  if (s.find_first_of(".eEn") == std::string::npos)
+    s += ".0";  // a float, not an integer
+  return s;
+}
+
+std::string ClipsString(const std::string& text) {
+  std::string out = "\"";
+  for (char c : text) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+struct ClipsEnvironment::Impl {
+  void* env = nullptr;
+  std::string errors;      // werror + wwarning since the last check
+  std::string transcript;  // wtrace (watch output)
+  std::string display;     // wdisplay / t
+  std::string source;      // the file being loaded, for messages
+  long error_line = 0;     // the line CLIPS was parsing at the first error
+  bool loading = false;
+  std::vector<
+      std::unique_ptr<std::function<double(const std::vector<double>&)>>>
+      functions;
+
+  static Impl* Of(void* env) {
+    return static_cast<Impl*>(GetEnvironmentRouterContext(env));
+  }
+
+  static int Query(void* env, const char* name) {
+    (void)env;
+    const std::string n = name;
+    return n == WERROR || n == WWARNING || n == WTRACE || n == WDISPLAY ||
+           n == "t" || n == "stdout";
+  }
+  static int Print(void* env, const char* name, const char* text) {
+    Impl* self = Of(env);
+    const std::string n = name;
+    if (n == WERROR || n == WWARNING) {
+      if (self->errors.empty() && self->loading)
+        self->error_line = GetLineCount(env);
+      self->errors += text;
+    } else if (n == WTRACE) {
+      self->transcript += text;
+    } else {
+      self->display += text;
+    }
+    return 1;
+  }
+  static int Exit(void* /*env*/, int /*code*/) { return 1; }
+
+  // Throws RuleError with what CLIPS reported, and makes the environment able
+  // to run again.
+  void ThrowIfErrors(const std::string& where) {
+    const bool failed = !errors.empty() || GetEvaluationError(env) != 0;
+    if (!failed) return;
+    std::string message = errors;
+    while (!message.empty() &&
+           (message.back() == '\n' || message.back() == ' '))
+      message.pop_back();
+    errors.clear();
+    SetHaltExecution(env, FALSE);
+    SetEvaluationError(env, FALSE);
+    throw RuleError(where + ": " +
+                    (message.empty() ? "evaluation error" : message));
+  }
+
+  static double CallDouble(void* env) {
+    auto* f = static_cast<std::function<double(const std::vector<double>&)>*>(
+        GetEnvironmentFunctionContext(env));
+    try {
+      std::vector<double> args;
+      const int n = EnvRtnArgCount(env);
+      for (int i = 1; i <= n; ++i) args.push_back(EnvRtnDouble(env, i));
+      return (*f)(args);
+    } catch (const std::exception& e) {
+      EnvPrintRouter(env, WERROR, "[ADAPTUNE] user function failed: ");
+      EnvPrintRouter(env, WERROR, e.what());
+      EnvPrintRouter(env, WERROR, "\n");
+    } catch (...) {
+      EnvPrintRouter(env, WERROR, "[ADAPTUNE] user function failed\n");
+    }
+    SetEvaluationError(env, TRUE);
+    SetHaltExecution(env, TRUE);
+    return 0.0;
+  }
+};
+
+ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
+  impl_->env = CreateEnvironment();
+  if (impl_->env == nullptr)
+    throw RuleError("CLIPS: cannot create an environment");
+  EnvAddRouterWithContext(impl_->env, "adaptune", 40, &Impl::Query,
+                          &Impl::Print, nullptr, nullptr, &Impl::Exit,
+                          impl_.get());
+}
+
+ClipsEnvironment::~ClipsEnvironment() {
+  if (impl_ && impl_->env != nullptr) DestroyEnvironment(impl_->env);
+}
+
+ClipsEnvironment::ClipsEnvironment(ClipsEnvironment&&) noexcept = default;
+ClipsEnvironment& ClipsEnvironment::operator=(ClipsEnvironment&&) noexcept =
+    default;
+
+void ClipsEnvironment::LoadFile(const std::string& path,
+                                const std::string& display_name) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw RuleError(path + ": cannot open the rule file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  LoadString(text.str(), display_name.empty() ? path : display_name);
+}
+
+void ClipsEnvironment::LoadString(const std::string& text,
+                                  const std::string& name) {
+  Impl& s = *impl_;
+  s.errors.clear();
+  s.error_line = 0;
+  s.loading = true;
+  // No EnvLoadFromString in 6.30: read the text through a string router.
+  const std::string router = "adaptune-load";
+  OpenStringSource(s.env, router.c_str(), text.c_str(), 0);
+  SetLineCount(s.env, 1);
+  EnvSetParsingFileName(s.env, name.c_str());
+  const int ok = LoadConstructsFromLogicalName(s.env, router.c_str());
+  CloseStringSource(s.env, router.c_str());
+  s.loading = false;
+  if (!s.errors.empty() || ok == 0) {
+    const long line = s.error_line;
+    s.error_line = 0;
+    std::string where = name;
+    if (line > 0) where += ':' + std::to_string(line);
+    s.ThrowIfErrors(where);
+    throw RuleError(name + ": the rules did not load");
+  }
+}
+
+void ClipsEnvironment::Reset() {
+  EnvReset(impl_->env);
+  impl_->ThrowIfErrors("reset");
+}
+
+long long ClipsEnvironment::Run(long long limit) {
+  const long long fired = EnvRun(impl_->env, limit);
+  impl_->ThrowIfErrors("while running the rules");
+  return fired;
+}
+
+void ClipsEnvironment::AssertString(const std::string& fact) {
+  void* f = EnvAssertString(impl_->env, fact.c_str());
+  if (f == nullptr) {
+    impl_->ThrowIfErrors("asserting " + fact);
+    throw RuleError("CLIPS refused the fact " + fact);
+  }
+  impl_->ThrowIfErrors("asserting " + fact);
+}
+
+namespace {
+
+ClipsValue FromField(int type, void* value) {
+  ClipsValue out;
+  switch (type) {
+    case INTEGER:
+      out.v = static_cast<long long>(ValueToLong(value));
+      break;
+    case FLOAT:
+      out.v = ValueToDouble(value);
+      break;
+    case SYMBOL:
+    case STRING:
+    case INSTANCE_NAME:
+      out.v = std::string(ValueToString(value));
+      break;
+    default:
+      break;
+  }
+  return out;
+}
+
+ClipsValue FromDataObject(DATA_OBJECT& d) {
+  if (GetType(d) != MULTIFIELD) return FromField(GetType(d), GetValue(d));
+  std::vector<ClipsValue> list;
+  void* mf = GetValue(d);
+  for (long i = GetDOBegin(d); i <= GetDOEnd(d); ++i)
+    list.push_back(FromField(GetMFType(mf, i), GetMFValue(mf, i)));
+  ClipsValue out;
+  out.v = std::move(list);
+  return out;
+}
+
+}  // namespace
+
+std::vector<ClipsFact> ClipsEnvironment::FactsOf(
+    const std::string& template_name) const {
+  void* env = impl_->env;
+  void* tmpl = EnvFindDeftemplate(env, template_name.c_str());
+  if (tmpl == nullptr)
+    throw RuleError("the rules define no template '" + template_name + "'");
+  DATA_OBJECT names;
+  EnvDeftemplateSlotNames(env, tmpl, &names);
+  std::vector<std::string> slots;
+  for (long i = GetDOBegin(names); i <= GetDOEnd(names); ++i) {
+    slots.emplace_back(ValueToString(GetMFValue(GetValue(names), i)));
+  }
+  std::vector<ClipsFact> out;
+  for (void* f = EnvGetNextFactInTemplate(env, tmpl, nullptr); f != nullptr;
+       f = EnvGetNextFactInTemplate(env, tmpl, f)) {
+    ClipsFact fact;
+    fact.index = EnvFactIndex(env, f);
+    fact.template_name = template_name;
+    for (const auto& slot : slots) {
+      DATA_OBJECT value;
+      if (EnvGetFactSlot(env, f, slot.c_str(), &value))
+        fact.slots[slot] = FromDataObject(value);
+    }
+    out.push_back(std::move(fact));
+  }
+  return out;
+}
+
+bool ClipsEnvironment::EvalTrue(const std::string& expression) {
+  DATA_OBJECT result;
+  const int ok = EnvEval(impl_->env, expression.c_str(), &result);
+  impl_->ThrowIfErrors("evaluating " + expression);
+  if (!ok) throw RuleError("cannot evaluate " + expression);
+  return !(GetType(result) == SYMBOL &&
+           std::string(ValueToString(GetValue(result))) == "FALSE");
+}
+
+void ClipsEnvironment::WatchRules(bool facts) {
+  EnvWatch(impl_->env, "rules");
+  if (facts) EnvWatch(impl_->env, "facts");
+}
+
+const std::string& ClipsEnvironment::transcript() const {
+  return impl_->transcript;
+}
+const std::string& ClipsEnvironment::display() const { return impl_->display; }
+
+void ClipsEnvironment::DefineFunction(
+    const std::string& name,
+    std::function<double(const std::vector<double>&)> f) {
+  impl_->functions.push_back(
+      std::make_unique<std::function<double(const std::vector<double>&)>>(
+          std::move(f)));
+  // 'd': returns a double; "0*n": any number of numeric arguments.
+  const int ok = EnvDefineFunction2WithContext(
+      impl_->env, name.c_str(), 'd', PTIEF & Impl::CallDouble,
+      "adaptune_user_function", "0*n", impl_->functions.back().get());
+  if (!ok) throw RuleError("cannot define the CLIPS function " + name);
+}
+
+}  // namespace adaptune::engine

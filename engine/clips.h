@@ -1,0 +1,108 @@
+#pragma once
+// A small C++ bridge to CLIPS 6.30. clips.h stays inside clips.cc: its macros
+// (TRUE, FLOAT, GetValue, ...) and its missing extern "C" must not reach
+// ordinary C++.
+//
+// - ClipsEnvironment owns one CLIPS environment (move-only).
+// - Everything CLIPS prints to its error and warning routers is captured; a
+// load that reports an error
+//   throws RuleError naming the file and the line CLIPS was parsing, a run that
+//   reports one throws RuleError naming the rule file, and the environment is
+//   made able to run again.
+// - Facts are asserted from text and read back by template and slot as plain
+// C++ values.
+// - User functions are C++ callables; an exception thrown by one is caught at
+// the boundary, reported
+//   through CLIPS as an evaluation error, and never crosses into C code.
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace adaptune::engine {
+
+/// A rule file that does not load or a rule that fails at run time; the message
+/// names file and line.
+class RuleError : public std::runtime_error {
+ public:
+  explicit RuleError(const std::string& what) : std::runtime_error(what) {}
+};
+
+/// A slot value: a symbol or string (std::string), an integer, a float, or a
+/// multislot of those.
+struct ClipsValue {
+  std::variant<std::monostate,
+               long long,
+               double,
+               std::string,
+               std::vector<ClipsValue>>
+      v;
+  bool is_number() const {
+    return std::holds_alternative<long long>(v) ||
+           std::holds_alternative<double>(v);
+  }
+  double number() const;  // throws RuleError unless is_number()
+  const std::string& text() const;
+  const std::vector<ClipsValue>& list() const;
+  std::vector<double> numbers() const;  // a multislot of numbers
+};
+
+struct ClipsFact {
+  long long index = 0;
+  std::string template_name;
+  std::map<std::string, ClipsValue> slots;
+  const ClipsValue& operator[](const std::string& slot) const;
+};
+
+class ClipsEnvironment {
+ public:
+  ClipsEnvironment();
+  ~ClipsEnvironment();
+  ClipsEnvironment(ClipsEnvironment&&) noexcept;
+  ClipsEnvironment& operator=(ClipsEnvironment&&) noexcept;
+  ClipsEnvironment(const ClipsEnvironment&) = delete;
+  ClipsEnvironment& operator=(const ClipsEnvironment&) = delete;
+
+  /// Loads constructs from a file; `display_name` names it in errors (default:
+  /// the path).
+  void LoadFile(const std::string& path, const std::string& display_name = "");
+  /// Loads constructs from text, named `name` in errors.
+  void LoadString(const std::string& text, const std::string& name);
+  void Reset();
+  /// Fires up to `limit` rules (-1: until the agenda is empty). Returns the
+  /// number fired.
+  long long Run(long long limit = -1);
+  /// Asserts a fact written as CLIPS text, e.g. "(result (id 3) (pi 1.5))".
+  void AssertString(const std::string& fact);
+  /// Every fact of a template, oldest first.
+  std::vector<ClipsFact> FactsOf(const std::string& template_name) const;
+  /// Evaluates a CLIPS expression; true when it returns anything but the symbol
+  /// FALSE.
+  bool EvalTrue(const std::string& expression);
+  /// Turns on `watch rules` (and facts, when asked) into transcript().
+  void WatchRules(bool facts = false);
+  const std::string& transcript() const;
+  /// Output printed to the display router (printout t ...).
+  const std::string& display() const;
+
+  /// A user function (name number...) -> float. Exceptions are caught and
+  /// reported as CLIPS errors.
+  void DefineFunction(const std::string& name,
+                      std::function<double(const std::vector<double>&)> f);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Formats a number so that CLIPS reads it back as the same float (17
+/// significant digits; inf as a large sentinel is the caller's business).
+std::string ClipsNumber(double value);
+/// Quotes a string for CLIPS.
+std::string ClipsString(const std::string& text);
+
+}  // namespace adaptune::engine

@@ -1,0 +1,199 @@
+#include "engine/learn_session.h"
+
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "adaptive/antenna_loop.h"
+#include "engine/journal.h"
+
+namespace adaptune::engine {
+
+Experimenter AntennaExperimenter(const adaptive::Region& region) {
+  auto loop = std::make_shared<adaptive::AntennaLoop>(region);
+  return [loop](const Experiment& e) {
+    adaptive::ControllerParameters S;
+    const auto& names = adaptive::ControllerParameters::Names();
+    for (size_t i = 0; i < names.size() && i < e.values.size(); ++i)
+      S.Set(names[i], e.values[i]);
+    const adaptive::RunResult run = loop->Run(S);
+    ExperimentOutcome o;
+    o.ok = run.ok();
+    o.status = run.ok() ? "ok" : plants::ToString(run.summary.termination);
+    o.message = run.ok() ? "" : run.summary.message;
+    if (run.metrics) {
+      o.pi = run.metrics->pi;
+      o.rms = run.metrics->rms;
+      o.me = run.metrics->me;
+      o.st = run.metrics->st;
+    }
+    return o;
+  };
+}
+
+namespace {
+
+database::NamedValues Named(const std::vector<std::string>& names,
+                            const std::vector<double>& values) {
+  database::NamedValues out;
+  for (size_t i = 0; i < names.size() && i < values.size(); ++i)
+    out.emplace_back(names[i], values[i]);
+  return out;
+}
+
+database::NamedOptionals MetricsOf(const ExperimentOutcome& o) {
+  auto v = [&o](double x) {
+    return o.ok ? std::optional<double>(x) : std::nullopt;
+  };
+  return {{"rms", v(o.rms)}, {"me", v(o.me)}, {"st", v(o.st)}, {"pi", v(o.pi)}};
+}
+
+// The outcome a journaled trial recorded.
+ExperimentOutcome FromTrial(const database::TrialRecord& t) {
+  ExperimentOutcome o;
+  o.ok = t.status == "ok" && t.objective.has_value();
+  o.status = t.status;
+  o.message = t.message;
+  for (const auto& [name, value] : t.metrics) {
+    if (!value) continue;
+    if (name == "rms") o.rms = *value;
+    if (name == "me") o.me = *value;
+    if (name == "st") o.st = *value;
+    if (name == "pi") o.pi = *value;
+  }
+  return o;
+}
+
+bool SameValues(const database::NamedValues& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < b.size(); ++i) {
+    if (std::abs(a[i].second - b[i]) > 1e-12 * std::max(1.0, std::abs(b[i])))
+      return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+LearnResult RunLearningSession(database::KnowledgeBase* kb,
+                               const adaptive::Region& region,
+                               const Experimenter& experimenter,
+                               const LearnOptions& options) {
+  LearnResult result;
+  const auto& names = adaptive::ControllerParameters::Names();
+  result.region_id = kb->EnsureRegion(RegionRecordOf(region));
+  const auto& s = options.search;
+  const std::string options_json = nlohmann::ordered_json{
+      {"rules", s.rules_file.empty() ? DefaultRulesFile() : s.rules_file},
+      {"max_evaluations", s.max_evaluations},
+      {"initial_step", s.initial_step},
+      {"growth", s.growth},
+      {"streak", s.streak},
+      {"shrink", s.shrink},
+      {"pi_tolerance", s.pi_tolerance},
+      {"step_tolerance",
+       s.step_tolerance}}.dump();
+  std::map<int64_t, database::TrialRecord> journal;
+  if (options.resume_session) {
+    const auto session = kb->GetSession(*options.resume_session);
+    if (!session) {
+      throw database::DatabaseError(
+          database::ErrorKind::kBadInput,
+          "--resume: no session " + std::to_string(*options.resume_session));
+    }
+    if (session->region != region.name || session->learner != "hooke-jeeves") {
+      throw database::DatabaseError(
+          database::ErrorKind::kBadInput,
+          "--resume: session " + std::to_string(session->id) + " is a " +
+              session->learner + " session of region '" + session->region +
+              "', not hooke-jeeves on '" + region.name + "'");
+    }
+    if (session->options_json != options_json) {
+      throw database::DatabaseError(
+          database::ErrorKind::kBadInput,
+          "--resume: session " + std::to_string(session->id) +
+              " ran with other search options (" + session->options_json + ")");
+    }
+    kb->ResumeSession(session->id);
+    result.session_id = session->id;
+    for (auto& t : kb->ListTrials(session->id))
+      journal.emplace(t.seq, std::move(t));
+  } else {
+    result.session_id =
+        kb->BeginSession(result.region_id, "hooke-jeeves", options_json);
+  }
+
+  // Answers the rules: from the journal when the trial already ran, else by a
+  // new experiment, journaled.
+  Experimenter journaled = [&](const Experiment& e) {
+    if (auto it = journal.find(e.id); it != journal.end()) {
+      if (!SameValues(it->second.params, e.values)) {
+        throw database::DatabaseError(
+            database::ErrorKind::kBadInput,
+            "--resume: the rules asked for other parameters at trial " +
+                std::to_string(e.id) +
+                " than the journal holds (were the rules edited?)");
+      }
+      const ExperimentOutcome o = FromTrial(it->second);
+      ++result.replayed;
+      if (options.progress) options.progress(e, o, true);
+      return o;
+    }
+    const auto start = std::chrono::steady_clock::now();
+    const ExperimentOutcome o = experimenter(e);
+    database::TrialRecord t;
+    t.session_id = result.session_id;
+    t.seq = e.id;
+    t.params = Named(names, e.values);
+    t.metrics = MetricsOf(o);
+    if (o.ok) t.objective = o.pi;
+    t.status = o.ok ? "ok" : o.status;
+    t.message = o.message;
+    t.wall_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count();
+    t.detail_json = nlohmann::ordered_json{{"purpose", e.purpose}}.dump();
+    kb->AddTrial(t);
+    if (options.progress) options.progress(e, o, false);
+    return o;
+  };
+
+  try {
+    std::vector<ParameterSpec> specs;
+    for (const auto& name : names)
+      specs.push_back({name, region.parameters.Get(name)});
+    result.summary = RunHookeJeeves(specs, options.search, journaled);
+  } catch (const std::exception& e) {
+    kb->EndSession(result.session_id, database::SessionStatus::kFailed,
+                   e.what());
+    throw;
+  }
+  const auto& sum = result.summary;
+  if (sum.termination == SearchTermination::kStartFailed) {
+    kb->EndSession(result.session_id, database::SessionStatus::kFailed,
+                   sum.message);
+    return result;
+  }
+  database::FrameRecord frame;
+  frame.region_id = result.region_id;
+  frame.session_id = result.session_id;
+  frame.learner = "hooke-jeeves";
+  frame.status = database::FrameStatus::kFinished;
+  frame.evaluations = sum.evaluations;
+  frame.initial_params = Named(names, sum.history.front().first.values);
+  frame.initial_metrics = MetricsOf(sum.initial);
+  frame.optimal_params = Named(names, sum.best_values);
+  frame.optimal_metrics = MetricsOf(sum.best);
+  for (const auto& c : sum.sensitivity) {
+    frame.sensitivity.push_back(
+        {c.parameter, c.metric, c.magnitude, c.signed_mean, c.samples});
+  }
+  result.frame_id = kb->AddFrame(frame);
+  kb->EndSession(result.session_id, database::SessionStatus::kFinished,
+                 sum.message);
+  return result;
+}
+
+}  // namespace adaptune::engine

@@ -1,0 +1,44 @@
+#pragma once
+// An offline learning session (Gao et al. section 4): the Hooke-Jeeves rules
+// tune S on a region's experiments, every trial is journaled as it finishes,
+// and the session ends in a frame (S_opt, its metrics, the starting metrics,
+// the sensitivity table). `--resume` replays the journal of an interrupted
+// session to the rules, which ask for the same experiments in the same order,
+// so finished trials are not run again and the session ends exactly where an
+// uninterrupted one would.
+
+#include <functional>
+#include <optional>
+
+#include "adaptive/region.h"
+#include "database/knowledge_base.h"
+#include "engine/hooke_jeeves.h"
+
+namespace adaptune::engine {
+
+struct LearnOptions {
+  HookeJeevesOptions search;
+  std::optional<int64_t> resume_session;
+  /// Called after every experiment (replayed ones too): its number, the
+  /// experiment, the outcome.
+  std::function<void(
+      const Experiment&, const ExperimentOutcome&, bool replayed)>
+      progress;
+};
+
+struct LearnResult {
+  int64_t region_id = 0, session_id = 0, frame_id = 0;
+  HookeJeevesSummary summary;
+  int replayed = 0;  // trials answered from the journal (resume)
+};
+
+/// How a region's experiments are run: the built-in antenna loop.
+Experimenter AntennaExperimenter(const adaptive::Region& region);
+
+/// Runs a session on `region` with `experimenter`, journaling into `kb`.
+LearnResult RunLearningSession(database::KnowledgeBase* kb,
+                               const adaptive::Region& region,
+                               const Experimenter& experimenter,
+                               const LearnOptions& options);
+
+}  // namespace adaptune::engine
