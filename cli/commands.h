@@ -26,5 +26,6 @@ using Action = std::function<int()>;
 Action RegisterSimulate(CLI::App* app, GlobalOptions* global);
 Action RegisterQuery(CLI::App* app, GlobalOptions* global);
 Action RegisterLearn(CLI::App* app, GlobalOptions* global);
+Action RegisterTestRules(CLI::App* app, GlobalOptions* global);
 
 }  // namespace adaptune::cli

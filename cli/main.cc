@@ -45,6 +45,13 @@ int Run(int argc, char** argv) {
   Action learn_action = RegisterLearn(learn, &global);
   learn->callback([&] { action = learn_action; });
 
+  CLI::App* test_rules =
+      app.add_subcommand("test-rules",
+                         "run rule unit tests: scripted experiment results in, "
+                         "expected requests out");
+  Action test_rules_action = RegisterTestRules(test_rules, &global);
+  test_rules->callback([&] { action = test_rules_action; });
+
   CLI::App* query = app.add_subcommand(
       "query",
       "read the knowledge database (regions, frames, sessions, trials)");

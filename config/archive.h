@@ -35,6 +35,9 @@ class Archive {
   virtual void Visit(const char* key,
                      std::vector<double>* value,
                      const char* doc) = 0;
+  virtual void Visit(const char* key,
+                     std::vector<std::string>* value,
+                     const char* doc) = 0;
 
   /// A nested table [key]; absent in a file, the struct keeps its defaults.
   template <class S>

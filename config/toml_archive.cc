@@ -74,6 +74,20 @@ class TomlReader final : public Archive {
     }
     *value = std::move(out);
   }
+  void Visit(const char* key,
+             std::vector<std::string>* value,
+             const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    const toml::array* array = node->as_array();
+    if (array == nullptr) TypeError(key, *node, "an array of strings");
+    std::vector<std::string> out;
+    for (const auto& element : *array) {
+      if (!element.is_string()) TypeError(key, element, "an array of strings");
+      out.push_back(*element.value<std::string>());
+    }
+    *value = std::move(out);
+  }
 
   [[noreturn]] void Fail(const std::string& key,
                          const std::string& message) const override {
@@ -234,6 +248,16 @@ class TomlWriter final : public Archive {
     std::string text = "[";
     for (size_t i = 0; i < value->size(); ++i)
       text += (i ? ", " : "") + FormatDouble((*value)[i]);
+    Line(key, text + "]", doc);
+  }
+  void Visit(const char* key,
+             std::vector<std::string>* value,
+             const char* doc) override {
+    std::string text = "[";
+    for (size_t i = 0; i < value->size(); ++i) {
+      if (i > 0) text += ", ";
+      text += Quote((*value)[i]);
+    }
     Line(key, text + "]", doc);
   }
   [[noreturn]] void Fail(const std::string& key,

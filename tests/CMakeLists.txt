@@ -20,6 +20,18 @@ target_link_libraries(journal_writer PRIVATE adaptune_database)
 adaptune_test(journal_kill_test adaptune_database)
 target_compile_definitions(journal_kill_test PRIVATE JOURNAL_WRITER="$<TARGET_FILE:journal_writer>")
 add_dependencies(journal_kill_test journal_writer)
+adaptune_test(clips_test adaptune_engine)
+adaptune_test(rule_test_runner_test adaptune_engine)
+target_compile_definitions(rule_test_runner_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SOURCE_DIR}/kb")
+adaptune_test(learn_test adaptune_engine)
+
+# The project's own rule tests (kb/tests/*.toml), run the way a user runs theirs.
+file(GLOB rule_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/kb/tests/*.toml)
+foreach(rule_test ${rule_tests})
+  get_filename_component(name ${rule_test} NAME_WE)
+  add_test(NAME rules.${name} COMMAND adaptune test-rules ${rule_test})
+endforeach()
+
 adaptune_test(cli_test nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>")
 add_dependencies(cli_test adaptune)

@@ -1,0 +1,123 @@
+// The CLIPS bridge: errors name file and line, facts read back, exceptions stop
+// at the boundary.
+
+#include "engine/clips.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <stdexcept>
+
+namespace adaptune::engine {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(ClipsEnvironment, ASyntaxErrorNamesTheFileAndLine) {
+  ClipsEnvironment env;
+  const std::string rules =
+      "(deftemplate point (slot x))\n"
+      "\n"
+      "(defrule broken\n"
+      "  (point (x ?x)\n"
+      "  =>\n"
+      "  (printout t ?x crlf))\n";
+  try {
+    env.LoadString(rules, "my_rules.clp");
+    FAIL() << "no error";
+  } catch (const RuleError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("my_rules.clp:"));
+    EXPECT_THAT(e.what(), HasSubstr("broken"));
+  }
+}
+
+TEST(ClipsEnvironment, AnUnknownTemplateInAFactIsAnError) {
+  ClipsEnvironment env;
+  env.LoadString("(deftemplate point (slot x))", "t.clp");
+  env.Reset();
+  EXPECT_THROW(env.AssertString("(point (y 1))"), RuleError);
+  env.AssertString("(point (x 2))");  // and the environment still works
+  EXPECT_EQ(env.FactsOf("point").size(), 1u);
+}
+
+TEST(ClipsEnvironment, FactsReadBackAsTypedValues) {
+  ClipsEnvironment env;
+  env.LoadString(
+      "(deftemplate p (slot name) (slot n) (slot x) (multislot v) (slot s))\n"
+      "(defrule double (p (name a) (x ?x)) (not (p (name b))) => (assert (p "
+      "(name b) (x (* 2 ?x)))))",
+      "t.clp");
+  env.Reset();
+  env.AssertString(
+      "(p (name a) (n 3) (x 1.5) (v 1 2.5 three) (s \"a string\"))");
+  env.Run();
+  const auto facts = env.FactsOf("p");
+  ASSERT_EQ(facts.size(), 2u);
+  EXPECT_EQ(facts[0]["name"].text(), "a");
+  EXPECT_EQ(std::get<long long>(facts[0]["n"].v), 3);
+  EXPECT_DOUBLE_EQ(facts[0]["x"].number(), 1.5);
+  ASSERT_EQ(facts[0]["v"].list().size(), 3u);
+  EXPECT_DOUBLE_EQ(facts[0]["v"].list()[1].number(), 2.5);
+  EXPECT_EQ(facts[0]["v"].list()[2].text(), "three");
+  EXPECT_EQ(facts[0]["s"].text(), "a string");
+  EXPECT_DOUBLE_EQ(facts[1]["x"].number(), 3.0);
+  EXPECT_THROW(facts[0]["nope"], RuleError);
+}
+
+TEST(ClipsEnvironment,
+     AUserFunctionsExceptionBecomesARuleErrorAndRunningGoesOn) {
+  ClipsEnvironment env;
+  env.DefineFunction("half", [](const std::vector<double>& a) {
+    if (a.empty() || a[0] < 0)
+      throw std::domain_error("half of a negative number");
+    return a[0] / 2;
+  });
+  env.LoadString(
+      "(deftemplate in (slot x)) (deftemplate out (slot y))\n"
+      "(defrule halve (in (x ?x)) => (assert (out (y (half ?x)))))",
+      "t.clp");
+  env.Reset();
+  env.AssertString("(in (x -4.0))");
+  try {
+    env.Run();
+    FAIL() << "no error";
+  } catch (const RuleError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("half of a negative number"));
+  }
+  // After the error CLIPS runs rules again (halt and evaluation-error flags are
+  // reset).
+  env.AssertString("(in (x 8.0))");
+  env.Run();
+  bool found = false;
+  for (const auto& f : env.FactsOf("out"))
+    found = found || f["y"].number() == 4.0;
+  EXPECT_TRUE(found);
+}
+
+TEST(ClipsEnvironment, EvalAndWatchTranscript) {
+  ClipsEnvironment env;
+  env.LoadString(
+      "(deftemplate a (slot x)) (defrule seen (a (x 1)) => (assert (a (x 2))))",
+      "t.clp");
+  env.WatchRules();
+  env.Reset();
+  env.AssertString("(a (x 1))");
+  env.Run();
+  EXPECT_TRUE(env.EvalTrue("(any-factp ((?f a)) (= ?f:x 2))"));
+  EXPECT_FALSE(env.EvalTrue("(any-factp ((?f a)) (= ?f:x 3))"));
+  EXPECT_THAT(env.transcript(), HasSubstr("FIRE    1 seen: f-1"));
+}
+
+TEST(ClipsNumber, RoundTripsThroughCLIPS) {
+  ClipsEnvironment env;
+  env.LoadString("(deftemplate v (slot x))", "t.clp");
+  env.Reset();
+  const double value = 0.1 + 0.2;
+  env.AssertString("(v (x " + ClipsNumber(value) + "))");
+  EXPECT_EQ(env.FactsOf("v")[0]["x"].number(), value);
+  EXPECT_EQ(ClipsNumber(3.0), "3.0");
+  EXPECT_EQ(ClipsString("say \"hi\""), "\"say \\\"hi\\\"\"");
+}
+
+}  // namespace
+}  // namespace adaptune::engine

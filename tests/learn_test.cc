@@ -1,0 +1,186 @@
+// The Hooke-Jeeves learning session on the built-in antenna region: Gao et al.
+// Table 1 in form, the sensitivity table, the journal, and resuming after a
+// SIGKILL.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <map>
+
+#include "adaptive/antenna_loop.h"
+#include "database/knowledge_base.h"
+#include "engine/learn_session.h"
+#include "test_utilities/temp_dir.h"
+
+namespace adaptune::engine {
+namespace {
+
+class Learn : public testing::TempDirTest {
+ protected:
+  static void SetUpTestSuite() {
+    // One uninterrupted session, shared by the tests that only read it.
+    const std::string path =
+        (std::filesystem::temp_directory_path() /
+         ("adaptune_learn_reference_" + std::to_string(getpid()) + ".sqlite"))
+            .string();
+    auto kb = database::KnowledgeBase::Open(path);
+    const auto region = adaptive::DefaultAntennaRegion();
+    reference_ = new LearnResult(RunLearningSession(
+        &kb, region, AntennaExperimenter(region), LearnOptions{}));
+    trials_ = new std::vector<database::TrialRecord>(
+        kb.ListTrials(reference_->session_id));
+    frame_ = new database::FrameRecord(*kb.GetFrame(reference_->frame_id));
+    for (const char* suffix : {"", "-wal", "-shm"})
+      std::filesystem::remove(path + suffix);
+  }
+  static void TearDownTestSuite() {
+    delete reference_;
+    delete trials_;
+    delete frame_;
+  }
+  static LearnResult* reference_;
+  static std::vector<database::TrialRecord>* trials_;
+  static database::FrameRecord* frame_;
+};
+LearnResult* Learn::reference_ = nullptr;
+std::vector<database::TrialRecord>* Learn::trials_ = nullptr;
+database::FrameRecord* Learn::frame_ = nullptr;
+
+TEST_F(Learn, ImprovesPiByAtLeastTwentyPercentFromGaosStartingPoint) {
+  const auto& s = reference_->summary;
+  EXPECT_EQ(s.termination, SearchTermination::kConverged) << s.message;
+  ASSERT_TRUE(s.initial.ok && s.best.ok);
+  EXPECT_EQ(s.history.front().first.values,
+            (std::vector<double>{0.5, 6.0, 50.0, 50.0}));
+  EXPECT_LE(s.best.pi, 0.8 * s.initial.pi);  // Gao et al.: 24 %
+}
+
+TEST_F(Learn, KeepsTheOrderingOfTable1) {
+  const auto region = adaptive::DefaultAntennaRegion();
+  const auto open = adaptive::AntennaLoop(region, true).Run(region.parameters);
+  ASSERT_TRUE(open.ok());
+  EXPECT_GT(open.metrics->pi, reference_->summary.initial.pi);
+  EXPECT_GT(reference_->summary.initial.pi, reference_->summary.best.pi);
+}
+
+TEST_F(Learn, FindsLAndLtildeTheMostSensitiveParametersAsInTable2) {
+  std::map<std::string, double> row_sum;
+  for (const auto& c : reference_->summary.sensitivity) {
+    EXPECT_GE(c.magnitude, 0.0);
+    row_sum[c.parameter] += c.magnitude;
+  }
+  ASSERT_EQ(reference_->summary.sensitivity.size(), 12u);
+  std::vector<std::pair<double, std::string>> order;
+  for (const auto& [p, v] : row_sum) order.emplace_back(v, p);
+  std::sort(order.rbegin(), order.rend());
+  std::vector<std::string> top = {order[0].second, order[1].second};
+  EXPECT_THAT(top, ::testing::UnorderedElementsAre("L", "Ltilde"));
+}
+
+TEST_F(Learn, JournalsEveryTrialAndStoresTheFrame) {
+  const auto& s = reference_->summary;
+  ASSERT_EQ(static_cast<int>(trials_->size()), s.evaluations);
+  for (size_t i = 0; i < trials_->size(); ++i)
+    EXPECT_EQ((*trials_)[i].seq, static_cast<int64_t>(i + 1));
+  EXPECT_DOUBLE_EQ(*(*trials_)[s.best_id - 1].objective, s.best.pi);
+  EXPECT_EQ(frame_->learner, "hooke-jeeves");
+  EXPECT_EQ(frame_->evaluations, s.evaluations);
+  ASSERT_EQ(frame_->optimal_params.size(), 4u);
+  EXPECT_EQ(frame_->optimal_params[3].first, "Ltilde");
+  EXPECT_DOUBLE_EQ(frame_->optimal_params[3].second, s.best_values[3]);
+  EXPECT_DOUBLE_EQ(*frame_->optimal_metrics[3].second, s.best.pi);
+  EXPECT_EQ(frame_->sensitivity.size(), 12u);
+}
+
+TEST_F(Learn, AFailedExperimentIsJournaledAndTheSearchGoesOn) {
+  auto kb = database::KnowledgeBase::Open(Path("k.sqlite"));
+  const auto region = adaptive::DefaultAntennaRegion();
+  const Experimenter real = AntennaExperimenter(region);
+  LearnOptions options;
+  options.search.max_evaluations = 30;
+  const auto r = RunLearningSession(
+      &kb, region,
+      [&](const Experiment& e) {
+        if (e.id == 3) {
+          ExperimentOutcome failed;
+          failed.status = "diverged";
+          failed.message = "scripted divergence";
+          return failed;
+        }
+        return real(e);
+      },
+      options);
+  const auto trials = kb.ListTrials(r.session_id);
+  ASSERT_GE(trials.size(), 4u);
+  EXPECT_EQ(trials[2].status, "diverged");
+  EXPECT_FALSE(trials[2].objective.has_value());
+  EXPECT_EQ(r.summary.termination, SearchTermination::kBudget);
+  EXPECT_EQ(kb.GetSession(r.session_id)->status,
+            database::SessionStatus::kFinished);
+}
+
+TEST_F(Learn, ResumedAfterASigkillItEndsWithTheSameSoptWithoutRerunningTrials) {
+  const std::string db = Path("killed.sqlite");
+  const int kill_after = 137;
+  const pid_t pid = fork();
+  if (pid == 0) {
+    auto kb = database::KnowledgeBase::Open(db);
+    const auto region = adaptive::DefaultAntennaRegion();
+    LearnOptions options;
+    int seen = 0;
+    options.progress = [&](const Experiment&, const ExperimentOutcome&, bool) {
+      if (++seen == kill_after)
+        raise(SIGKILL);  // no cleanup, no EndSession: a real kill
+    };
+    RunLearningSession(&kb, region, AntennaExperimenter(region), options);
+    _exit(0);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+
+  auto kb = database::KnowledgeBase::Open(db);
+  ASSERT_EQ(kb.IntegrityCheck(), "ok");
+  const auto session = kb.ListSessions().at(0);
+  EXPECT_EQ(session.status, database::SessionStatus::kInterrupted);
+  EXPECT_EQ(
+      session.trials,
+      kill_after);  // the killing callback runs after the trial is committed
+
+  const auto region = adaptive::DefaultAntennaRegion();
+  const Experimenter real = AntennaExperimenter(region);
+  int run_again = 0;
+  LearnOptions options;
+  options.resume_session = session.id;
+  const auto resumed = RunLearningSession(
+      &kb, region,
+      [&](const Experiment& e) {
+        ++run_again;
+        return real(e);
+      },
+      options);
+  EXPECT_EQ(resumed.replayed, kill_after);
+  EXPECT_EQ(run_again, reference_->summary.evaluations - kill_after);
+  EXPECT_EQ(resumed.summary.best_values, reference_->summary.best_values);
+  EXPECT_DOUBLE_EQ(resumed.summary.best.pi, reference_->summary.best.pi);
+  EXPECT_EQ(kb.GetSession(session.id)->status,
+            database::SessionStatus::kFinished);
+  EXPECT_EQ(static_cast<int>(kb.ListTrials(session.id).size()),
+            reference_->summary.evaluations);
+  const auto frame = kb.CurrentFrame(region.name);
+  ASSERT_TRUE(frame.has_value());
+  for (size_t i = 0; i < frame->sensitivity.size(); ++i) {
+    EXPECT_DOUBLE_EQ(frame->sensitivity[i].magnitude,
+                     frame_->sensitivity[i].magnitude);
+  }
+  // A finished session cannot be resumed again.
+  EXPECT_THROW(RunLearningSession(&kb, region, real, options),
+               database::DatabaseError);
+}
+
+}  // namespace
+}  // namespace adaptune::engine
