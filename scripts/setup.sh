@@ -28,6 +28,7 @@ packages=(
   nlohmann-json3-dev       # --json documents, process protocol
   libcli11-dev             # command line
   libgtest-dev libgmock-dev libbenchmark-dev
+  libnlopt-cxx-dev         # bench/optimizer_comparison: NLopt's derivative-free methods
 )
 
 if [ "$install" = 1 ]; then
