@@ -5,13 +5,18 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "adaptive/antenna_loop.h"
 #include "cli/commands.h"
 #include "database/knowledge_base.h"
+#include "engine/evaluator_region.h"
 #include "engine/learn_session.h"
+#include "engine/process_evaluator.h"
 #include "report/files.h"
 #include "report/svg_plot.h"
 #include "report/table.h"
@@ -43,9 +48,9 @@ const double kPaperTable2[4][3] = {{0.03, 0.04, 0.00},
                                    {0.17, 0.25, 0.05}};
 
 Json MetricsJson(const engine::ExperimentOutcome& o,
-                 const std::vector<double>& values) {
+                 const std::vector<double>& values,
+                 const std::vector<std::string>& names) {
   Json params = Json::object();
-  const auto& names = adaptive::ControllerParameters::Names();
   for (size_t i = 0; i < names.size() && i < values.size(); ++i)
     params[names[i]] = values[i];
   auto v = [&o](double x) { return o.ok ? Json(x) : Json(nullptr); };
@@ -80,10 +85,21 @@ std::string PiPlot(const engine::HookeJeevesSummary& s,
 }
 
 int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
-  adaptive::Region region = o.region_file.empty()
+  // A region file with an [evaluator] table tunes an external process; any
+  // other is an antenna region.
+  const bool external =
+      !o.region_file.empty() && engine::IsEvaluatorRegionFile(o.region_file);
+  adaptive::Region region = o.region_file.empty() || external
                                 ? adaptive::DefaultAntennaRegion()
                                 : adaptive::LoadRegionFile(o.region_file);
+  std::optional<engine::EvaluatorRegion> rig;
+  if (external) rig = engine::LoadEvaluatorRegion(o.region_file);
   adaptive::ValidateRegion(region);
+  const engine::LearningProblem problem = external
+                                              ? engine::EvaluatorProblem(*rig)
+                                              : engine::AntennaProblem(region);
+  std::vector<std::string> names;
+  for (const auto& p : problem.parameters) names.push_back(p.name);
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
   engine::LearnOptions options;
   options.search.max_evaluations = o.max_evals;
@@ -107,24 +123,42 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
       std::fflush(stderr);
     }
   };
-  const auto open = adaptive::AntennaLoop(region, true).Run(region.parameters);
-  const engine::LearnResult r = engine::RunLearningSession(
-      &kb, region, engine::AntennaExperimenter(region), options);
+  std::unique_ptr<engine::ProcessEvaluator> process;
+  engine::Experimenter experimenter;
+  if (external) {
+    const std::string dir =
+        std::filesystem::absolute(o.region_file).parent_path().string();
+    process = std::make_unique<engine::ProcessEvaluator>(
+        rig->command, rig->timeout_s, rig->weights, names, dir);
+    experimenter = [&process](const engine::Experiment& e) {
+      return process->Evaluate(e.values);
+    };
+  } else {
+    experimenter = engine::AntennaExperimenter(region);
+  }
+  std::optional<adaptive::RunResult> open;
+  if (!external)
+    open = adaptive::AntennaLoop(region, true).Run(region.parameters);
+  const engine::LearnResult r =
+      engine::RunLearningSession(&kb, problem, experimenter, options);
+  process.reset();  // the session is over: close the evaluator's input
   if (terminal) std::fprintf(stderr, "\n");
   const auto& s = r.summary;
   if (!o.plot_file.empty()) {
     report::WriteFileAtomically(
-        o.plot_file, PiPlot(s, region.name + ": PI against evaluation"));
+        o.plot_file,
+        PiPlot(s, problem.region.name + ": PI against evaluation"));
   }
 
-  const auto& names = adaptive::ControllerParameters::Names();
   engine::ExperimentOutcome open_outcome;
-  open_outcome.ok = open.ok();
-  if (open.metrics) {
-    open_outcome.pi = open.metrics->pi;
-    open_outcome.rms = open.metrics->rms;
-    open_outcome.me = open.metrics->me;
-    open_outcome.st = open.metrics->st;
+  if (open) {
+    open_outcome.ok = open->ok();
+    if (open->metrics) {
+      open_outcome.pi = open->metrics->pi;
+      open_outcome.rms = open->metrics->rms;
+      open_outcome.me = open->metrics->me;
+      open_outcome.st = open->metrics->st;
+    }
   }
   if (g.json) {
     Json sensitivity = Json::object(), signed_mean = Json::object();
@@ -132,28 +166,29 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
       sensitivity[c.parameter][c.metric] = c.magnitude;
       signed_mean[c.parameter][c.metric] = c.signed_mean;
     }
-    Json doc = {
-        {"session", r.session_id},
-        {"region", region.name},
-        {"frame", r.frame_id != 0 ? Json(r.frame_id) : Json(nullptr)},
-        {"evaluations", s.evaluations},
-        {"initial", MetricsJson(s.initial, s.history.front().first.values)},
-        {"optimal", MetricsJson(s.best, s.best_values)},
-        {"sensitivity", sensitivity},
-        {"signed_mean", signed_mean},
-        {"open_loop", MetricsJson(open_outcome, {})},
-        {"termination", engine::ToString(s.termination)},
-        {"message", s.message},
-        {"replayed", r.replayed},
-        {"rules_seconds", s.rules_seconds},
-        {"experiment_seconds", s.experiment_seconds}};
-    doc["open_loop"].erase("params");
+    Json doc = {{"session", r.session_id},
+                {"region", problem.region.name},
+                {"frame", r.frame_id != 0 ? Json(r.frame_id) : Json(nullptr)},
+                {"evaluations", s.evaluations},
+                {"initial",
+                 MetricsJson(s.initial, s.history.front().first.values, names)},
+                {"optimal", MetricsJson(s.best, s.best_values, names)},
+                {"sensitivity", sensitivity},
+                {"signed_mean", signed_mean},
+                {"open_loop",
+                 open ? MetricsJson(open_outcome, {}, names) : Json(nullptr)},
+                {"termination", engine::ToString(s.termination)},
+                {"message", s.message},
+                {"replayed", r.replayed},
+                {"rules_seconds", s.rules_seconds},
+                {"experiment_seconds", s.experiment_seconds}};
+    if (open) doc["open_loop"].erase("params");
     std::cout << doc.dump(2) << "\n";
     return s.termination == engine::SearchTermination::kStartFailed ? 1 : 0;
   }
 
   std::printf("session %lld on region %s: %s\n",
-              static_cast<long long>(r.session_id), region.name.c_str(),
+              static_cast<long long>(r.session_id), problem.region.name.c_str(),
               s.BriefReport().c_str());
   if (r.replayed > 0)
     std::printf("(%d trials replayed from the journal, not run again)\n",
@@ -171,7 +206,8 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
                                               &s.best};
   const char* labels[3] = {"open loop", "closed loop without learning",
                            "closed loop with learning"};
-  for (int i = 0; i < 3; ++i) {
+  for (int i = open ? 0 : 1; i < 3;
+       ++i) {  // an external process has no open loop
     const auto& m = *rows[i];
     auto cell = [&](double value, int j) {
       std::string text = m.ok ? FormatNumber(value, 4) : "-";
@@ -183,7 +219,8 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   }
   std::printf("%s", t1.Render().c_str());
   if (s.initial.ok && s.best.ok && s.initial.pi > 0) {
-    std::printf("PI improved by %.1f %% (Gao et al.: 24 %%)\n",
+    std::printf(builtin ? "PI improved by %.1f %% (Gao et al.: 24 %%)\n"
+                        : "PI improved by %.1f %%\n",
                 100.0 * (s.initial.pi - s.best.pi) / s.initial.pi);
   }
   std::printf("\nS_opt = {");

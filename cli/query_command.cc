@@ -333,7 +333,7 @@ int Trials(const GlobalOptions& g, const QueryOptions& o) {
               FormatNumber(Find(tr.metrics, "me")),
               FormatNumber(Find(tr.metrics, "st")),
               FormatNumber(Find(tr.metrics, "pi")), tr.status,
-              FormatNumber(tr.wall_seconds * 1e3, 3)});
+              FormatNumber(tr.wall_seconds * 1e3, 4)});
   }
   Print(g, out, t.Render());
   return 0;

@@ -1,11 +1,13 @@
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <charconv>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "config/archive.h"
 
@@ -87,6 +89,30 @@ class TomlReader final : public Archive {
       out.push_back(*element.value<std::string>());
     }
     *value = std::move(out);
+  }
+
+  void VisitNamedNumbers(const char* key,
+                         std::vector<std::pair<std::string, double>>* value,
+                         const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    const toml::table* table = node->as_table();
+    if (table == nullptr) TypeError(key, *node, "a table of numbers");
+    // toml++ iterates keys in sorted order; the file's order is the order of their lines.
+    std::vector<std::tuple<uint32_t, uint32_t, std::string, double>> entries;
+    for (const auto& [k, v] : *table) {
+      const std::string name(k.str());
+      if (!(v.is_floating_point() || v.is_integer())) {
+        std::ostringstream found;
+        found << v.type();
+        throw ConfigError(Where(v.source()) + "key '" + Join(Join(frames_.back().path, key), name) +
+                          "' must be a number, found " + found.str());
+      }
+      entries.emplace_back(v.source().begin.line, v.source().begin.column, name, *v.value<double>());
+    }
+    std::sort(entries.begin(), entries.end());
+    value->clear();
+    for (const auto& [line, column, name, number] : entries) value->emplace_back(name, number);
   }
 
   [[noreturn]] void Fail(const std::string& key,
@@ -259,6 +285,13 @@ class TomlWriter final : public Archive {
       text += Quote((*value)[i]);
     }
     Line(key, text + "]", doc);
+  }
+  void VisitNamedNumbers(const char* key,
+                         std::vector<std::pair<std::string, double>>* value,
+                         const char* doc) override {
+    Push(key, doc, false);
+    for (const auto& [name, number] : *value) Line(name.c_str(), FormatDouble(number), "");
+    stack_.pop_back();
   }
   [[noreturn]] void Fail(const std::string& key,
                          const std::string& message) const override {

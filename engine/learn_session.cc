@@ -33,6 +33,64 @@ Experimenter AntennaExperimenter(const adaptive::Region& region) {
   };
 }
 
+LearningProblem AntennaProblem(const adaptive::Region& region) {
+  LearningProblem p;
+  p.region = RegionRecordOf(region);
+  for (const auto& name : adaptive::ControllerParameters::Names()) {
+    p.parameters.push_back({name, region.parameters.Get(name)});
+  }
+  return p;
+}
+
+LearningProblem EvaluatorProblem(const EvaluatorRegion& region) {
+  LearningProblem p;
+  p.region.name = region.name;
+  p.region.plant = "external";
+  p.region.disturbance = region.disturbance;
+  p.region.reference_json =
+      nlohmann::ordered_json{{"evaluator", region.command}}.dump();
+  p.region.description = region.description;
+  p.region.definition = EvaluatorRegionToToml(region);
+  for (const auto& [name, value] : region.parameters)
+    p.parameters.push_back({name, value});
+  return p;
+}
+
+std::string SearchOptionsJson(const HookeJeevesOptions& s) {
+  return nlohmann::ordered_json{
+      {"rules", s.rules_file.empty() ? DefaultRulesFile() : s.rules_file},
+      {"max_evaluations", s.max_evaluations},
+      {"initial_step", s.initial_step},
+      {"growth", s.growth},
+      {"streak", s.streak},
+      {"shrink", s.shrink},
+      {"pi_tolerance", s.pi_tolerance},
+      {"step_tolerance", s.step_tolerance}}
+      .dump();
+}
+
+HookeJeevesOptions SearchOptionsFromJson(const std::string& text,
+                                         int max_evaluations) {
+  HookeJeevesOptions s;
+  try {
+    const auto j = nlohmann::json::parse(text);
+    s.rules_file = j.at("rules").get<std::string>();
+    s.initial_step = j.at("initial_step").get<double>();
+    s.growth = j.at("growth").get<double>();
+    s.streak = j.at("streak").get<int>();
+    s.shrink = j.at("shrink").get<double>();
+    s.pi_tolerance = j.at("pi_tolerance").get<double>();
+    s.step_tolerance = j.at("step_tolerance").get<double>();
+  } catch (const std::exception& e) {
+    throw database::DatabaseError(
+        database::ErrorKind::kBadInput,
+        std::string("--resume: the session's stored options are unreadable: ") +
+            e.what());
+  }
+  s.max_evaluations = max_evaluations;
+  return s;
+}
+
 namespace {
 
 database::NamedValues Named(const std::vector<std::string>& names,
@@ -81,20 +139,19 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
                                const adaptive::Region& region,
                                const Experimenter& experimenter,
                                const LearnOptions& options) {
+  return RunLearningSession(kb, AntennaProblem(region), experimenter, options);
+}
+
+LearnResult RunLearningSession(database::KnowledgeBase* kb,
+                               const LearningProblem& problem,
+                               const Experimenter& experimenter,
+                               const LearnOptions& options) {
   LearnResult result;
-  const auto& names = adaptive::ControllerParameters::Names();
-  result.region_id = kb->EnsureRegion(RegionRecordOf(region));
-  const auto& s = options.search;
-  const std::string options_json = nlohmann::ordered_json{
-      {"rules", s.rules_file.empty() ? DefaultRulesFile() : s.rules_file},
-      {"max_evaluations", s.max_evaluations},
-      {"initial_step", s.initial_step},
-      {"growth", s.growth},
-      {"streak", s.streak},
-      {"shrink", s.shrink},
-      {"pi_tolerance", s.pi_tolerance},
-      {"step_tolerance",
-       s.step_tolerance}}.dump();
+  std::vector<std::string> names;
+  for (const auto& p : problem.parameters) names.push_back(p.name);
+  const auto& region = problem.region;
+  result.region_id = kb->EnsureRegion(region);
+  HookeJeevesOptions search = options.search;
   std::map<int64_t, database::TrialRecord> journal;
   if (options.resume_session) {
     const auto session = kb->GetSession(*options.resume_session);
@@ -110,19 +167,24 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
               session->learner + " session of region '" + session->region +
               "', not hooke-jeeves on '" + region.name + "'");
     }
-    if (session->options_json != options_json) {
+    if (session->status == database::SessionStatus::kFinished) {
       throw database::DatabaseError(
           database::ErrorKind::kBadInput,
           "--resume: session " + std::to_string(session->id) +
-              " ran with other search options (" + session->options_json + ")");
+              " has finished; there is nothing to resume");
     }
+    // The search continues with the options it ran with (the replay depends on
+    // them); only the budget may change, as it decides where the search stops,
+    // not which experiments it asks for.
+    search =
+        SearchOptionsFromJson(session->options_json, search.max_evaluations);
     kb->ResumeSession(session->id);
     result.session_id = session->id;
     for (auto& t : kb->ListTrials(session->id))
       journal.emplace(t.seq, std::move(t));
   } else {
-    result.session_id =
-        kb->BeginSession(result.region_id, "hooke-jeeves", options_json);
+    result.session_id = kb->BeginSession(result.region_id, "hooke-jeeves",
+                                         SearchOptionsJson(search));
   }
 
   // Answers the rules: from the journal when the trial already ran, else by a
@@ -161,10 +223,7 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
   };
 
   try {
-    std::vector<ParameterSpec> specs;
-    for (const auto& name : names)
-      specs.push_back({name, region.parameters.Get(name)});
-    result.summary = RunHookeJeeves(specs, options.search, journaled);
+    result.summary = RunHookeJeeves(problem.parameters, search, journaled);
   } catch (const std::exception& e) {
     kb->EndSession(result.session_id, database::SessionStatus::kFailed,
                    e.what());

@@ -12,6 +12,7 @@
 
 #include "adaptive/region.h"
 #include "database/knowledge_base.h"
+#include "engine/evaluator_region.h"
 #include "engine/hooke_jeeves.h"
 
 namespace adaptune::engine {
@@ -32,10 +33,31 @@ struct LearnResult {
   int replayed = 0;  // trials answered from the journal (resume)
 };
 
+/// What a session tunes: the region as the database files it, and the
+/// parameters (S) with their starting values, in the order of the rules'
+/// coordinates.
+struct LearningProblem {
+  database::RegionRecord region;
+  std::vector<ParameterSpec> parameters;
+};
+LearningProblem AntennaProblem(const adaptive::Region& region);
+LearningProblem EvaluatorProblem(const EvaluatorRegion& region);
+
+/// The search options as a session stores them (JSON), and back (the budget
+/// given apart).
+std::string SearchOptionsJson(const HookeJeevesOptions& options);
+HookeJeevesOptions SearchOptionsFromJson(const std::string& text,
+                                         int max_evaluations);
+
 /// How a region's experiments are run: the built-in antenna loop.
 Experimenter AntennaExperimenter(const adaptive::Region& region);
 
-/// Runs a session on `region` with `experimenter`, journaling into `kb`.
+/// Runs a session on `problem` with `experimenter`, journaling into `kb`.
+LearnResult RunLearningSession(database::KnowledgeBase* kb,
+                               const LearningProblem& problem,
+                               const Experimenter& experimenter,
+                               const LearnOptions& options);
+/// The same on the built-in antenna problem of `region`.
 LearnResult RunLearningSession(database::KnowledgeBase* kb,
                                const adaptive::Region& region,
                                const Experimenter& experimenter,

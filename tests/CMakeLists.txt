@@ -33,5 +33,6 @@ foreach(rule_test ${rule_tests})
 endforeach()
 
 adaptune_test(cli_test nlohmann_json::nlohmann_json)
-target_compile_definitions(cli_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>")
+target_compile_definitions(cli_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>"
+  EVALUATORS="${CMAKE_CURRENT_SOURCE_DIR}/evaluators" KB_DIR="${PROJECT_SOURCE_DIR}/kb")
 add_dependencies(cli_test adaptune)

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -301,6 +302,147 @@ TEST_F(Cli, TheDatabaseComesFromTheEnvironmentWhenNotGiven) {
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_TRUE(fs::exists(dir_ / "adaptune.sqlite"));
   EXPECT_TRUE(fs::exists(dir_ / "env.sqlite"));
+}
+
+TEST_F(Cli, LearnImprovesTheBuiltInRegionAndStoresTheFrame) {
+  const Result r = Run("learn --db k.sqlite --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  for (const char* key : {"session", "region", "frame", "evaluations",
+                          "initial", "optimal", "sensitivity"}) {
+    EXPECT_TRUE(doc.contains(key)) << key;
+  }
+  for (const char* key : {"params", "rms", "me", "st", "pi"})
+    EXPECT_TRUE(doc["optimal"].contains(key)) << key;
+  EXPECT_LE(doc["optimal"]["pi"].get<double>(),
+            0.8 * doc["initial"]["pi"].get<double>());
+  EXPECT_DOUBLE_EQ(doc["initial"]["params"]["L"].get<double>(), 50.0);
+  EXPECT_TRUE(doc["sensitivity"]["Ltilde"].contains("rms"));
+  const auto frame = nlohmann::json::parse(
+      Run("query frame " + doc["frame"].dump() + " --db k.sqlite --json").out);
+  EXPECT_EQ(frame[0]["optimal"]["params"], doc["optimal"]["params"]);
+  const auto trials =
+      nlohmann::json::parse(Run("query trials 1 --db k.sqlite --json").out);
+  EXPECT_EQ(trials.size(), doc["evaluations"].get<size_t>());
+  const Result human = Run("learn --db k.sqlite --max-evals 20 --plot pi.svg");
+  ASSERT_EQ(human.status, 0) << human.err;
+  EXPECT_THAT(human.out, HasSubstr("closed loop with learning"));
+  EXPECT_THAT(human.out, HasSubstr("[1.39]"));  // Gao et al. beside adaptune
+  EXPECT_THAT(Slurp(dir_ / "pi.svg"), HasSubstr("best so far"));
+}
+
+TEST_F(Cli, ResumingAnUnknownOrFinishedSessionIsBadUsage) {
+  EXPECT_EQ(Run("learn --db k.sqlite --resume 7").status, 2);
+  ASSERT_EQ(Run("learn --db k.sqlite --max-evals 5").status, 0);
+  const Result r = Run("learn --db k.sqlite --resume 1");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("finished"));
+}
+
+std::string RigRegion(const std::string& name,
+                      const std::string& command,
+                      double timeout) {
+  return "name = \"" + name +
+         "\"\n[parameters]\nkp = 1.0\nki = 0.5\n[evaluator]\ncommand = \"" +
+         command + "\"\ntimeout_s = " + std::to_string(timeout) + "\n";
+}
+
+TEST_F(Cli, AnExternalEvaluatorIsTunedEndToEnd) {
+  std::ofstream(dir_ / "rig.toml") << RigRegion(
+      "quadratic-rig", "sh " + std::string(EVALUATORS) + "/quadratic.sh", 5);
+  const Result r = Run("learn --region rig.toml --db k.sqlite --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(doc["optimal"]["params"]["kp"].get<double>(), 2.0, 1e-3);
+  EXPECT_NEAR(doc["optimal"]["params"]["ki"].get<double>(), 1.0, 1e-3);
+  // PI = 100 * 0.01 + 10 * 0.05 + 0.1 * 1 at the optimum.
+  EXPECT_NEAR(doc["optimal"]["pi"].get<double>(), 1.6, 1e-4);
+  EXPECT_TRUE(doc["open_loop"].is_null());
+  const auto regions =
+      nlohmann::json::parse(Run("query regions --db k.sqlite --json").out);
+  EXPECT_EQ(regions[0]["plant"], "external");
+}
+
+TEST_F(Cli, EvaluatorFaultsAreFailedTrialsWithReasonsAndTheSessionGoesOn) {
+  std::ofstream(dir_ / "flaky.toml")
+      << RigRegion("flaky-rig",
+                   "STATE=" + (dir_ / "state").string() + " sh " +
+                       std::string(EVALUATORS) + "/flaky.sh",
+                   1);
+  const Result r =
+      Run("learn --region flaky.toml --db k.sqlite --max-evals 20 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(
+      r.err,
+      HasSubstr("stderr noise 1999"));  // its standard error passes through
+  const auto trials =
+      nlohmann::json::parse(Run("query trials 1 --db k.sqlite --json").out);
+  ASSERT_EQ(trials.size(), 20u);
+  const std::map<int, std::string> expected = {
+      {3, "bad_reply"},  {5, "timeout"}, {7, "exited"},
+      {9, "error"},      {11, "exited"}, {13, "bad_reply"},
+      {15, "bad_reply"}, {17, "ok"},     {1, "ok"}};
+  for (const auto& [seq, status] : expected) {
+    EXPECT_EQ(trials[seq - 1]["status"], status)
+        << "trial " << seq << ": " << trials[seq - 1]["message"];
+    if (status != "ok") {
+      EXPECT_TRUE(trials[seq - 1]["objective"].is_null());
+    }
+  }
+  EXPECT_EQ(trials[8]["message"], "rig interlock open");
+  EXPECT_THAT(trials[10]["message"].get<std::string>(),
+              HasSubstr("half a line"));
+  EXPECT_THAT(trials[14]["message"].get<std::string>(), HasSubstr("\"st\""));
+  const auto sessions =
+      nlohmann::json::parse(Run("query sessions --db k.sqlite --json").out);
+  EXPECT_EQ(sessions[0]["status"], "finished");
+}
+
+TEST_F(Cli, AnEvaluatorThatDiesAtOnceFailsTheSessionCleanly) {
+  std::ofstream(dir_ / "dead.toml") << RigRegion(
+      "dead-rig", "sh " + std::string(EVALUATORS) + "/exits_at_once.sh", 5);
+  const Result r = Run("learn --region dead.toml --db k.sqlite");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.out, HasSubstr("starting point failed"));
+  const auto sessions =
+      nlohmann::json::parse(Run("query sessions --db k.sqlite --json").out);
+  EXPECT_EQ(sessions[0]["status"], "failed");
+  const auto trials =
+      nlohmann::json::parse(Run("query trials 1 --db k.sqlite --json").out);
+  EXPECT_EQ(trials[0]["status"], "exited");
+}
+
+TEST_F(Cli, AMalformedEvaluatorRegionIsExitTwoWithItsLine) {
+  std::ofstream(dir_ / "bad.toml")
+      << "name = \"x\"\n[parameters]\nkp = 1.0\n[evaluator]\ncommand = "
+         "\"true\"\nretries = 3\n";
+  Result r = Run("learn --region bad.toml --db k.sqlite");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("bad.toml:6:"));
+  EXPECT_THAT(r.err, HasSubstr("evaluator.retries"));
+  std::ofstream(dir_ / "bad2.toml")
+      << "name = \"x\"\n[parameters]\nkp = \"one\"\n[evaluator]\ncommand = "
+         "\"true\"\n";
+  r = Run("learn --region bad2.toml --db k.sqlite");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("parameters.kp"));
+  EXPECT_FALSE(fs::exists(dir_ / "k.sqlite"));  // nothing written
+}
+
+TEST_F(Cli, TestRulesRunsTheProjectsRuleTests) {
+  const Result r = Run("test-rules " + std::string(KB_DIR) +
+                       "/tests/grows_step_tenfold_after_three_decreases.toml");
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("1 passed, 0 failed"));
+  std::ofstream(dir_ / "wrong.toml")
+      << "rules = [\"" << KB_DIR << "/hooke_jeeves.clp\"]\n"
+      << "facts = [\"(settings)\", \"(parameter (name x) (index 1) (initial "
+         "1.0))\", "
+         "\"(start (values 1.0))\"]\n[[expect_request]]\nvalues = [2.0]\n";
+  const Result w = Run("test-rules wrong.toml");
+  EXPECT_EQ(w.status, 1);
+  EXPECT_THAT(w.out, HasSubstr("FAIL"));
+  EXPECT_THAT(w.out, HasSubstr("0 passed, 1 failed"));
 }
 
 TEST_F(Cli, HelpExitsZero) {

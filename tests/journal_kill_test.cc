@@ -49,6 +49,13 @@ Killed RunAndKill(const std::string& db, long trials) {
   kill(pid, SIGKILL);
   int status = 0;
   waitpid(pid, &status, 0);
+  // The writer may have run ahead of what was read: drain what it printed
+  // before it died.
+  while (std::fgets(line, sizeof(line), in) != nullptr) {
+    long long value = 0;
+    if (std::sscanf(line, "trial %lld", &value) == 1)
+      k.last_reported = static_cast<long>(value);
+  }
   std::fclose(in);
   EXPECT_TRUE(WIFSIGNALED(status));
   return k;

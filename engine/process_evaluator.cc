@@ -1,0 +1,231 @@
+#include "engine/process_evaluator.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+namespace adaptune::engine {
+namespace {
+
+ExperimentOutcome Failed(const std::string& status,
+                         const std::string& message) {
+  ExperimentOutcome o;
+  o.ok = false;
+  o.status = status;
+  o.message = message;
+  return o;
+}
+
+std::string Shorten(const std::string& text) {
+  std::string s = text.substr(0, 80);
+  for (char& c : s) {
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  return text.size() > 80 ? s + "..." : s;
+}
+
+std::string ExitText(int status) {
+  if (WIFEXITED(status))
+    return "exit status " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status))
+    return std::string("signal ") + strsignal(WTERMSIG(status));
+  return "unknown status";
+}
+
+}  // namespace
+
+ProcessEvaluator::ProcessEvaluator(std::string command,
+                                   double timeout_s,
+                                   adaptive::PerformanceWeights weights,
+                                   std::vector<std::string> names,
+                                   std::string directory)
+    : command_(std::move(command)),
+      timeout_s_(timeout_s),
+      weights_(weights),
+      names_(std::move(names)),
+      directory_(std::move(directory)) {
+  // A write to a process that has exited must be an error code, not a signal
+  // that kills adaptune.
+  struct sigaction ignore {};
+  ignore.sa_handler = SIG_IGN;
+  sigaction(SIGPIPE, &ignore, nullptr);
+}
+
+ProcessEvaluator::~ProcessEvaluator() { Stop(false); }
+
+bool ProcessEvaluator::Start(std::string* why) {
+  int in[2], out[2];
+  if (pipe(in) != 0) {
+    *why = std::string("pipe: ") + std::strerror(errno);
+    return false;
+  }
+  if (pipe(out) != 0) {
+    *why = std::string("pipe: ") + std::strerror(errno);
+    close(in[0]);
+    close(in[1]);
+    return false;
+  }
+  const pid_t pid = fork();
+  if (pid < 0) {
+    *why = std::string("fork: ") + std::strerror(errno);
+    for (int fd : {in[0], in[1], out[0], out[1]}) close(fd);
+    return false;
+  }
+  if (pid == 0) {
+    setpgid(0, 0);  // its own process group: a timeout kills the shell and what
+                    // it started
+    dup2(in[0], STDIN_FILENO);
+    dup2(out[1], STDOUT_FILENO);
+    for (int fd : {in[0], in[1], out[0], out[1]}) close(fd);
+    if (!directory_.empty() && chdir(directory_.c_str()) != 0) _exit(126);
+    execl("/bin/sh", "sh", "-c", command_.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  setpgid(pid, pid);
+  close(in[0]);
+  close(out[1]);
+  fcntl(in[1], F_SETFD, FD_CLOEXEC);
+  fcntl(out[0], F_SETFD, FD_CLOEXEC);
+  pid_ = pid;
+  to_child_ = in[1];
+  from_child_ = out[0];
+  buffer_.clear();
+  ++starts_;
+  return true;
+}
+
+void ProcessEvaluator::Stop(bool kill_now) {
+  if (pid_ < 0) return;
+  if (to_child_ >= 0)
+    close(to_child_);  // end of the session for a well-behaved process
+  to_child_ = -1;
+  int status = 0;
+  bool reaped = false;
+  if (!kill_now) {
+    for (int i = 0; i < 100 && !reaped; ++i) {
+      reaped = waitpid(pid_, &status, WNOHANG) == pid_;
+      if (!reaped) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  if (!reaped) {
+    kill(-pid_, SIGKILL);
+    kill(pid_, SIGKILL);
+    waitpid(pid_, &status, 0);
+  }
+  if (from_child_ >= 0) close(from_child_);
+  from_child_ = -1;
+  pid_ = -1;
+  buffer_.clear();
+}
+
+ExperimentOutcome ProcessEvaluator::Evaluate(
+    const std::vector<double>& values) {
+  std::string why;
+  if (pid_ < 0 && !Start(&why))
+    return Failed("failed", "cannot start `" + command_ + "`: " + why);
+
+  nlohmann::ordered_json params = nlohmann::ordered_json::object();
+  for (size_t i = 0; i < names_.size() && i < values.size(); ++i)
+    params[names_[i]] = values[i];
+  const std::string request =
+      nlohmann::ordered_json{{"params", params}}.dump() + "\n";
+
+  // Any fault below leaves the process in an unknown state: kill it, start
+  // afresh next time.
+  auto fault = [this](const std::string& status, const std::string& message) {
+    Stop(true);
+    return Failed(status, message);
+  };
+
+  for (size_t sent = 0; sent < request.size();) {
+    const ssize_t n =
+        write(to_child_, request.data() + sent, request.size() - sent);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0)
+      return fault("exited", "the evaluator stopped reading its input (" +
+                                 std::string(std::strerror(errno)) + ")");
+    sent += static_cast<size_t>(n);
+  }
+
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration<double>(timeout_s_);
+  std::string line;
+  for (;;) {
+    const auto newline = buffer_.find('\n');
+    if (newline != std::string::npos) {
+      line = buffer_.substr(0, newline);
+      buffer_.erase(0, newline + 1);
+      break;
+    }
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      return fault("timeout",
+                   "no answer within " + std::to_string(timeout_s_) + " s");
+    }
+    pollfd p{from_child_, POLLIN, 0};
+    const int ready =
+        poll(&p, 1, static_cast<int>(std::min<long long>(left.count(), 1000)));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready <= 0) continue;
+    char chunk[4096];
+    const ssize_t n = read(from_child_, chunk, sizeof(chunk));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      int status = 0;
+      const std::string partial = buffer_;
+      waitpid(pid_, &status, 0);
+      pid_ = -1;  // reaped
+      Stop(true);
+      return Failed(
+          "exited",
+          "the evaluator exited (" + ExitText(status) + ")" +
+              (partial.empty() ? " before answering"
+                               : " after half a line: " + Shorten(partial)));
+    }
+    buffer_.append(chunk, static_cast<size_t>(n));
+  }
+
+  nlohmann::json reply;
+  try {
+    reply = nlohmann::json::parse(line);
+  } catch (const std::exception&) {
+    return fault("bad_reply", "the answer is not JSON: " + Shorten(line));
+  }
+  if (!reply.is_object())
+    return fault("bad_reply",
+                 "the answer is not a JSON object: " + Shorten(line));
+  if (reply.contains("error")) {
+    return Failed("error", reply["error"].is_string()
+                               ? reply["error"].get<std::string>()
+                               : reply["error"].dump());
+  }
+  ExperimentOutcome o;
+  double* fields[] = {&o.rms, &o.me, &o.st};
+  const char* keys[] = {"rms", "me", "st"};
+  for (int i = 0; i < 3; ++i) {
+    if (!reply.contains(keys[i]) || !reply[keys[i]].is_number()) {
+      return fault("bad_reply", std::string("the answer lacks a number \"") +
+                                    keys[i] + "\": " + Shorten(line));
+    }
+    *fields[i] = reply[keys[i]].get<double>();
+    if (!std::isfinite(*fields[i]))
+      return fault("bad_reply",
+                   std::string("\"") + keys[i] + "\" is not finite");
+  }
+  o.pi = adaptive::PerformanceIndex(o.rms, o.me, o.st, weights_);
+  o.ok = true;
+  o.status = "ok";
+  return o;
+}
+
+}  // namespace adaptune::engine

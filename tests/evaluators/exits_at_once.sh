@@ -1,0 +1,3 @@
+#!/bin/sh
+# An evaluator that dies before answering anything.
+exit 1
