@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <map>
+#include <random>
 
 #include "adaptive/antenna_loop.h"
 #include "database/knowledge_base.h"
@@ -123,9 +124,14 @@ TEST_F(Learn, AFailedExperimentIsJournaledAndTheSearchGoesOn) {
             database::SessionStatus::kFinished);
 }
 
-TEST_F(Learn, ResumedAfterASigkillItEndsWithTheSameSoptWithoutRerunningTrials) {
-  const std::string db = Path("killed.sqlite");
-  const int kill_after = 137;
+// Runs a session in a child process that SIGKILLs itself right after trial
+// `kill_after` is committed (no cleanup, no EndSession: a real kill), then
+// resumes it here and compares with the reference.
+void KillAndResume(const std::string& db,
+                   int kill_after,
+                   const LearnResult& reference,
+                   const database::FrameRecord& reference_frame) {
+  SCOPED_TRACE("killed after trial " + std::to_string(kill_after));
   const pid_t pid = fork();
   if (pid == 0) {
     auto kb = database::KnowledgeBase::Open(db);
@@ -133,8 +139,7 @@ TEST_F(Learn, ResumedAfterASigkillItEndsWithTheSameSoptWithoutRerunningTrials) {
     LearnOptions options;
     int seen = 0;
     options.progress = [&](const Experiment&, const ExperimentOutcome&, bool) {
-      if (++seen == kill_after)
-        raise(SIGKILL);  // no cleanup, no EndSession: a real kill
+      if (++seen == kill_after) raise(SIGKILL);
     };
     RunLearningSession(&kb, region, AntennaExperimenter(region), options);
     _exit(0);
@@ -145,11 +150,12 @@ TEST_F(Learn, ResumedAfterASigkillItEndsWithTheSameSoptWithoutRerunningTrials) {
 
   auto kb = database::KnowledgeBase::Open(db);
   ASSERT_EQ(kb.IntegrityCheck(), "ok");
-  const auto session = kb.ListSessions().at(0);
+  const auto session = kb.ListSessions().back();
   EXPECT_EQ(session.status, database::SessionStatus::kInterrupted);
-  EXPECT_EQ(
-      session.trials,
-      kill_after);  // the killing callback runs after the trial is committed
+  EXPECT_EQ(session.trials,
+            kill_after);  // the callback runs after the trial is committed
+  EXPECT_FALSE(
+      kb.CurrentFrame(adaptive::DefaultAntennaRegion().name).has_value());
 
   const auto region = adaptive::DefaultAntennaRegion();
   const Experimenter real = AntennaExperimenter(region);
@@ -164,22 +170,41 @@ TEST_F(Learn, ResumedAfterASigkillItEndsWithTheSameSoptWithoutRerunningTrials) {
       },
       options);
   EXPECT_EQ(resumed.replayed, kill_after);
-  EXPECT_EQ(run_again, reference_->summary.evaluations - kill_after);
-  EXPECT_EQ(resumed.summary.best_values, reference_->summary.best_values);
-  EXPECT_DOUBLE_EQ(resumed.summary.best.pi, reference_->summary.best.pi);
+  EXPECT_EQ(run_again, reference.summary.evaluations - kill_after);
+  EXPECT_EQ(resumed.summary.best_values, reference.summary.best_values);
+  EXPECT_DOUBLE_EQ(resumed.summary.best.pi, reference.summary.best.pi);
   EXPECT_EQ(kb.GetSession(session.id)->status,
             database::SessionStatus::kFinished);
   EXPECT_EQ(static_cast<int>(kb.ListTrials(session.id).size()),
-            reference_->summary.evaluations);
+            reference.summary.evaluations);
   const auto frame = kb.CurrentFrame(region.name);
   ASSERT_TRUE(frame.has_value());
+  EXPECT_EQ(frame->optimal_params, reference_frame.optimal_params);
+  ASSERT_EQ(frame->sensitivity.size(), reference_frame.sensitivity.size());
   for (size_t i = 0; i < frame->sensitivity.size(); ++i) {
     EXPECT_DOUBLE_EQ(frame->sensitivity[i].magnitude,
-                     frame_->sensitivity[i].magnitude);
+                     reference_frame.sensitivity[i].magnitude);
+    EXPECT_DOUBLE_EQ(frame->sensitivity[i].signed_mean,
+                     reference_frame.sensitivity[i].signed_mean);
   }
   // A finished session cannot be resumed again.
   EXPECT_THROW(RunLearningSession(&kb, region, real, options),
                database::DatabaseError);
+}
+
+TEST_F(Learn,
+       ResumedAfterASigkillItEndsWithTheSameFrameWithoutRerunningTrials) {
+  // The edges (after the first trial; after the last one, before the frame is
+  // written) and points between, drawn from a seeded generator.
+  const int last = reference_->summary.evaluations;
+  std::vector<int> points = {1, last};
+  std::mt19937 random(20261212);
+  std::uniform_int_distribution<int> pick(2, last - 1);
+  for (int i = 0; i < 3; ++i) points.push_back(pick(random));
+  for (size_t i = 0; i < points.size(); ++i) {
+    KillAndResume(Path("killed" + std::to_string(i) + ".sqlite"), points[i],
+                  *reference_, *frame_);
+  }
 }
 
 }  // namespace
