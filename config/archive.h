@@ -38,11 +38,12 @@ class Archive {
   virtual void Visit(const char* key,
                      std::vector<std::string>* value,
                      const char* doc) = 0;
-  /// A table [key] of user-named numbers (the parameters of an external evaluator), in file order.
-  /// Absent in a file, the value is kept.
-  virtual void VisitNamedNumbers(const char* key,
-                                 std::vector<std::pair<std::string, double>>* value,
-                                 const char* doc) = 0;
+  /// A table [key] of user-named numbers (the parameters of an external
+  /// evaluator), in file order. Absent in a file, the value is kept.
+  virtual void VisitNamedNumbers(
+      const char* key,
+      std::vector<std::pair<std::string, double>>* value,
+      const char* doc) = 0;
 
   /// A nested table [key]; absent in a file, the struct keeps its defaults.
   template <class S>

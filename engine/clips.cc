@@ -241,7 +241,7 @@ ClipsValue FromDataObject(DATA_OBJECT& d) {
 }  // namespace
 
 std::vector<ClipsFact> ClipsEnvironment::FactsOf(
-    const std::string& template_name) const {
+    const std::string& template_name, long long after_index) const {
   void* env = impl_->env;
   void* tmpl = EnvFindDeftemplate(env, template_name.c_str());
   if (tmpl == nullptr)
@@ -255,8 +255,11 @@ std::vector<ClipsFact> ClipsEnvironment::FactsOf(
   std::vector<ClipsFact> out;
   for (void* f = EnvGetNextFactInTemplate(env, tmpl, nullptr); f != nullptr;
        f = EnvGetNextFactInTemplate(env, tmpl, f)) {
+    const long long index = EnvFactIndex(env, f);
+    if (index <= after_index)
+      continue;  // fact indices only grow: these were read before
     ClipsFact fact;
-    fact.index = EnvFactIndex(env, f);
+    fact.index = index;
     fact.template_name = template_name;
     for (const auto& slot : slots) {
       DATA_OBJECT value;

@@ -78,8 +78,10 @@ class ClipsEnvironment {
   long long Run(long long limit = -1);
   /// Asserts a fact written as CLIPS text, e.g. "(result (id 3) (pi 1.5))".
   void AssertString(const std::string& fact);
-  /// Every fact of a template, oldest first.
-  std::vector<ClipsFact> FactsOf(const std::string& template_name) const;
+  /// Every fact of a template, oldest first; with `after_index`, only facts
+  /// asserted after that one.
+  std::vector<ClipsFact> FactsOf(const std::string& template_name,
+                                 long long after_index = 0) const;
   /// Evaluates a CLIPS expression; true when it returns anything but the symbol
   /// FALSE.
   bool EvalTrue(const std::string& expression);

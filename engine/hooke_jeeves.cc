@@ -100,13 +100,16 @@ void RunRequestLoop(
     double* answer_seconds,
     std::vector<std::pair<Experiment, ExperimentOutcome>>* history) {
   std::set<int64_t> answered;
+  long long last_request_fact =
+      0;  // requests up to this fact index have been read
   for (;;) {
     const auto t0 = std::chrono::steady_clock::now();
     env->Run();
     std::vector<Experiment> pending;
     const bool done = !env->FactsOf("search-done").empty();
     if (!done) {
-      for (const auto& f : env->FactsOf("request")) {
+      for (const auto& f : env->FactsOf("request", last_request_fact)) {
+        last_request_fact = std::max(last_request_fact, f.index);
         const auto id = static_cast<int64_t>(f["id"].number());
         if (answered.count(id) == 0)
           pending.push_back({id, f["values"].numbers(), f["purpose"].text()});
