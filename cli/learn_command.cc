@@ -247,7 +247,8 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
       std::string text = "-";
       for (const auto& c : s.sensitivity) {
         if (c.parameter == names[p] && c.metric == metric[m]) {
-          text = FormatNumber(c.magnitude, 3);
+          if (c.samples > 0 || c.magnitude != 0.0)
+            text = FormatNumber(c.magnitude, 3);
           samples = std::max(samples, c.samples);
         }
       }

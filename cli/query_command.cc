@@ -182,10 +182,14 @@ std::string SensitivityText(const database::FrameRecord& f) {
     std::vector<std::string> row = {p};
     std::vector<std::string> signed_cells;
     for (const auto& m : metrics) {
-      std::optional<double> magnitude, mean;
+      std::optional<double> magnitude,
+          mean;  // absent: no step sampled this cell
       for (const auto& e : f.sensitivity) {
-        if (e.parameter == p && e.metric == m)
-          magnitude = e.magnitude, mean = e.signed_mean;
+        if (e.parameter == p && e.metric == m &&
+            (e.samples > 0 || e.magnitude != 0.0)) {
+          magnitude = e.magnitude;
+          mean = e.signed_mean;
+        }
       }
       row.push_back(FormatNumber(magnitude, 3));
       signed_cells.push_back(FormatNumber(mean, 3));

@@ -239,7 +239,11 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
   frame.region_id = result.region_id;
   frame.session_id = result.session_id;
   frame.learner = "hooke-jeeves";
-  frame.status = database::FrameStatus::kFinished;
+  // A search the budget stopped has not converged: its frame is partial and
+  // does not become current.
+  frame.status = sum.termination == SearchTermination::kConverged
+                     ? database::FrameStatus::kFinished
+                     : database::FrameStatus::kPartial;
   frame.evaluations = sum.evaluations;
   frame.initial_params = Named(names, sum.history.front().first.values);
   frame.initial_metrics = MetricsOf(sum.initial);
