@@ -122,6 +122,10 @@ TEST_F(Learn, AFailedExperimentIsJournaledAndTheSearchGoesOn) {
   EXPECT_EQ(r.summary.termination, SearchTermination::kBudget);
   EXPECT_EQ(kb.GetSession(r.session_id)->status,
             database::SessionStatus::kFinished);
+  // The budget stopped the search before it converged: its frame is partial,
+  // not current.
+  EXPECT_EQ(kb.GetFrame(r.frame_id)->status, database::FrameStatus::kPartial);
+  EXPECT_FALSE(kb.CurrentFrame(region.name).has_value());
 }
 
 // Runs a session in a child process that SIGKILLs itself right after trial
