@@ -40,7 +40,9 @@ struct Trace {
   }
 };
 
-Trace RunHookeJeeves(const Problem& p, int budget) {
+Trace RunHookeJeeves(const Problem& p,
+                     int budget,
+                     const std::string& strategy) {
   Trace t;
   std::vector<engine::ParameterSpec> specs;
   for (size_t i = 0; i < p.x0.size(); ++i) {
@@ -50,6 +52,7 @@ Trace RunHookeJeeves(const Problem& p, int budget) {
   }
   engine::HookeJeevesOptions o;
   o.max_evaluations = budget;
+  o.strategy = strategy;
   engine::RunHookeJeeves(specs, o, [&](const engine::Experiment& e) {
     engine::ExperimentOutcome out;
     out.pi = p.f(e.values);
@@ -165,8 +168,12 @@ int main(int argc, char** argv) {
     std::function<Trace(const Problem&)> run;
   };
   std::vector<Method> methods = {
-      {"Hooke-Jeeves (kb/ rules)",
-       [&](const Problem& p) { return RunHookeJeeves(p, budget); }},
+      {"Hooke-Jeeves, Gao (kb/)",
+       [&](const Problem& p) { return RunHookeJeeves(p, budget, "gao"); }},
+      {"Hooke-Jeeves, parabolic (kb/)",
+       [&](const Problem& p) {
+         return RunHookeJeeves(p, budget, "parabolic");
+       }},
       {"NLopt BOBYQA",
        [&](const Problem& p) { return RunNlopt(p, nlopt::LN_BOBYQA, budget); }},
       {"NLopt Sbplx",
@@ -191,7 +198,7 @@ int main(int argc, char** argv) {
     double fL = std::numeric_limits<double>::infinity();
     for (const auto& t : traces) fL = std::min(fL, t.best());
     std::printf("%s: f(x0) = %.6g, f_L = %.6g\n", p.name.c_str(), f0, fL);
-    std::printf("  %-26s %12s %12s %14s %14s\n", "method", "evaluations",
+    std::printf("  %-30s %12s %12s %14s %14s\n", "method", "evaluations",
                 "score", "to 1.01 f_L", "best f");
     for (size_t i = 0; i < methods.size(); ++i) {
       const int score = EvaluationsToSolve(traces[i], f0, fL, 0.01);
@@ -199,7 +206,7 @@ int main(int argc, char** argv) {
       // f_L > 0: the antenna).
       const int within =
           fL > 0 ? EvaluationsToSolve(traces[i], fL, 1.01 * fL, 0.0) : -1;
-      std::printf("  %-26s %12zu %12s %14s %14.6g\n", methods[i].name.c_str(),
+      std::printf("  %-30s %12zu %12s %14s %14.6g\n", methods[i].name.c_str(),
                   traces[i].values.size(),
                   score < 0 ? "-" : std::to_string(score).c_str(),
                   within < 0 ? "-" : std::to_string(within).c_str(),

@@ -33,6 +33,7 @@ struct LearnCliOptions {
   int max_evals = 500;
   int64_t resume = 0;
   std::string rules;
+  std::string strategy = "gao";
   std::string plot_file;
   bool quiet = false;
 };
@@ -104,6 +105,7 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   engine::LearnOptions options;
   options.search.max_evaluations = o.max_evals;
   options.search.rules_file = o.rules;
+  options.search.strategy = o.strategy;
   std::string why;
   if (!options.search.IsValid(&why)) throw UsageError("learn: " + why);
   if (o.resume != 0) options.resume_session = o.resume;
@@ -284,6 +286,10 @@ Action RegisterLearn(CLI::App* app, GlobalOptions* global) {
   app->add_option("--rules", o->rules,
                   "the Hooke-Jeeves rule file (default: kb/hooke_jeeves.clp)")
       ->check(CLI::ExistingFile);
+  app->add_option("--strategy", o->strategy,
+                  "line search: gao (the paper's 10 % / x10) or parabolic "
+                  "(bracket + parabola)")
+      ->check(CLI::IsMember({"gao", "parabolic"}));
   app->add_option("--plot", o->plot_file, "draw PI against evaluation (SVG)");
   app->add_flag("--quiet", o->quiet, "no progress on standard error");
   app->add_flag("--json", global->json,

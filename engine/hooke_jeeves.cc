@@ -15,12 +15,20 @@ std::string DefaultRulesFile() {
          "/hooke_jeeves.clp";
 }
 
+std::string ParabolicRulesFile() {
+  const char* dir = std::getenv("ADAPTUNE_KB");
+  return std::string(dir != nullptr && *dir != '\0' ? dir : ADAPTUNE_KB_DIR) +
+         "/parabolic_line_search.clp";
+}
+
 bool HookeJeevesOptions::IsValid(std::string* why) const {
   auto fail = [why](const std::string& text) {
     if (why != nullptr) *why = text;
     return false;
   };
   if (max_evaluations < 1) return fail("max_evaluations must be at least 1");
+  if (strategy != "gao" && strategy != "parabolic")
+    return fail("strategy must be gao or parabolic");
   if (!(initial_step > 0.0)) return fail("initial_step must be positive");
   if (!(growth > 1.0)) return fail("growth must exceed 1");
   if (streak < 1) return fail("streak must be at least 1");
@@ -155,6 +163,7 @@ HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
   const std::string rules =
       options.rules_file.empty() ? DefaultRulesFile() : options.rules_file;
   env.LoadFile(rules);
+  if (options.strategy == "parabolic") env.LoadFile(ParabolicRulesFile());
   env.Reset();
   env.AssertString(options.SettingsFact());
   std::string start = "(start (values";

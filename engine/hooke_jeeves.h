@@ -49,7 +49,9 @@ struct ParameterSpec {
 std::string DefaultRulesFile();
 
 struct HookeJeevesOptions {
-  std::string rules_file;     // empty: DefaultRulesFile()
+  std::string rules_file;  // empty: DefaultRulesFile()
+  std::string strategy =
+      "gao";  // gao: the 10 % / x10 line search; parabolic: bracket + parabola
   int max_evaluations = 500;  // experiments, the starting point included
   double initial_step =
       0.1;               // 10 % of the initial value (Gao et al. section 4.2)

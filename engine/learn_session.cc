@@ -59,6 +59,7 @@ LearningProblem EvaluatorProblem(const EvaluatorRegion& region) {
 std::string SearchOptionsJson(const HookeJeevesOptions& s) {
   return nlohmann::ordered_json{
       {"rules", s.rules_file.empty() ? DefaultRulesFile() : s.rules_file},
+      {"strategy", s.strategy},
       {"max_evaluations", s.max_evaluations},
       {"initial_step", s.initial_step},
       {"growth", s.growth},
@@ -75,6 +76,7 @@ HookeJeevesOptions SearchOptionsFromJson(const std::string& text,
   try {
     const auto j = nlohmann::json::parse(text);
     s.rules_file = j.at("rules").get<std::string>();
+    s.strategy = j.value("strategy", std::string("gao"));
     s.initial_step = j.at("initial_step").get<double>();
     s.growth = j.at("growth").get<double>();
     s.streak = j.at("streak").get<int>();

@@ -84,7 +84,11 @@
   (slot trials (type INTEGER) (default 0))
   (slot pending (type INTEGER) (default 0))
   (slot pending-lambda (type NUMBER) (default 0.0))
-  (slot state (type SYMBOL)))                         ; propose, wait, done
+  (slot state (type SYMBOL))                          ; propose, wait, done
+  ;; Used only by the parabolic line search (kb/parabolic_line_search.clp): the bracket around best.
+  (slot bracketed (type SYMBOL) (default FALSE))
+  (slot lambda-a (type NUMBER) (default 0.0)) (slot f-a (type NUMBER) (default 1.0e300))
+  (slot lambda-c (type NUMBER) (default 0.0)) (slot f-c (type NUMBER) (default 1.0e300)))
 
 (deftemplate sensitivity-sample                       ; one coordinate step's normalised change
   (slot parameter (type SYMBOL)) (slot metric (type SYMBOL)) (slot value (type NUMBER)))

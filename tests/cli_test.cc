@@ -331,6 +331,23 @@ TEST_F(Cli, LearnImprovesTheBuiltInRegionAndStoresTheFrame) {
   EXPECT_THAT(Slurp(dir_ / "pi.svg"), HasSubstr("best so far"));
 }
 
+TEST_F(Cli, TheParabolicStrategyLearnsAsWellWithFarFewerEvaluations) {
+  const auto gao = nlohmann::json::parse(Run("learn --db a.sqlite --json").out);
+  const Result r = Run("learn --strategy parabolic --db b.sqlite --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto parabolic = nlohmann::json::parse(r.out);
+  EXPECT_LE(parabolic["optimal"]["pi"].get<double>(),
+            0.8 * parabolic["initial"]["pi"].get<double>());
+  EXPECT_LE(parabolic["optimal"]["pi"].get<double>(),
+            gao["optimal"]["pi"].get<double>() * 1.01);
+  EXPECT_LT(parabolic["evaluations"].get<int>(),
+            gao["evaluations"].get<int>() / 2);
+  const auto sessions =
+      nlohmann::json::parse(Run("query sessions --db b.sqlite --json").out);
+  EXPECT_EQ(sessions[0]["options"]["strategy"], "parabolic");
+  EXPECT_EQ(Run("learn --strategy golden --db c.sqlite").status, 2);
+}
+
 TEST_F(Cli, ResumingAnUnknownOrFinishedSessionIsBadUsage) {
   EXPECT_EQ(Run("learn --db k.sqlite --resume 7").status, 2);
   ASSERT_EQ(Run("learn --db k.sqlite --max-evals 5").status, 0);
