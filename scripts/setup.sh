@@ -11,7 +11,7 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --no-install) install=0 ;;
     --build-dir) build_dir="$2"; shift ;;
-    --sanitize) cmake_extra+=(-DADAPTUNE_SANITIZE=ON) ;;
+    --sanitize) cmake_extra+=(-DADAPTUNE_SANITIZE=ON -DADAPTUNE_BUILD_BENCH=OFF) ;;
     *) echo "setup.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
   shift
