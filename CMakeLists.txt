@@ -12,12 +12,19 @@ endif()
 option(ADAPTUNE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ADAPTUNE_BUILD_TESTS "Build the tests" ON)
 option(ADAPTUNE_BUILD_BENCH "Build the benchmarks" ON)
+option(ADAPTUNE_FUZZ "Build the libFuzzer targets (clang; scripts/fuzz.sh)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(ADAPTUNE_SANITIZE)
   # -fno-sanitize-recover: undefined behaviour aborts the test instead of printing and passing.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+endif()
+
+if(ADAPTUNE_FUZZ)
+  # Everything instrumented for coverage and checked by ASan + UBSan; fuzz/ links libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
@@ -39,6 +46,10 @@ add_subdirectory(database)
 add_subdirectory(engine)
 add_subdirectory(report)
 add_subdirectory(cli)
+
+if(ADAPTUNE_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 if(ADAPTUNE_BUILD_TESTS)
   enable_testing()

@@ -79,6 +79,12 @@ EvaluatorRegion LoadEvaluatorRegion(const std::string& path) {
   return r;
 }
 
+EvaluatorRegion ParseEvaluatorRegion(const std::string& toml_text, const std::string& source) {
+  EvaluatorRegion r;
+  config::ReadToml(toml_text, source, [&r](config::Archive* a) { r.Serialize(a); });
+  return r;
+}
+
 std::string EvaluatorRegionToToml(const EvaluatorRegion& region) {
   EvaluatorRegion copy = region;
   return config::WriteToml([&copy](config::Archive* a) { copy.Serialize(a); });

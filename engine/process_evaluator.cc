@@ -195,36 +195,41 @@ ExperimentOutcome ProcessEvaluator::Evaluate(
     buffer_.append(chunk, static_cast<size_t>(n));
   }
 
+  bool bad = false;
+  ExperimentOutcome o = ParseEvaluatorReply(line, weights_, &bad);
+  if (bad) Stop(true);
+  return o;
+}
+
+ExperimentOutcome ParseEvaluatorReply(const std::string& line,
+                                      const adaptive::PerformanceWeights& weights,
+                                      bool* fault) {
+  *fault = true;
   nlohmann::json reply;
   try {
     reply = nlohmann::json::parse(line);
   } catch (const std::exception&) {
-    return fault("bad_reply", "the answer is not JSON: " + Shorten(line));
+    return Failed("bad_reply", "the answer is not JSON: " + Shorten(line));
   }
-  if (!reply.is_object())
-    return fault("bad_reply",
-                 "the answer is not a JSON object: " + Shorten(line));
+  if (!reply.is_object()) return Failed("bad_reply", "the answer is not a JSON object: " + Shorten(line));
   if (reply.contains("error")) {
-    return Failed("error", reply["error"].is_string()
-                               ? reply["error"].get<std::string>()
-                               : reply["error"].dump());
+    *fault = false;
+    return Failed("error", reply["error"].is_string() ? reply["error"].get<std::string>() : reply["error"].dump());
   }
   ExperimentOutcome o;
   double* fields[] = {&o.rms, &o.me, &o.st};
   const char* keys[] = {"rms", "me", "st"};
   for (int i = 0; i < 3; ++i) {
     if (!reply.contains(keys[i]) || !reply[keys[i]].is_number()) {
-      return fault("bad_reply", std::string("the answer lacks a number \"") +
-                                    keys[i] + "\": " + Shorten(line));
+      return Failed("bad_reply", std::string("the answer lacks a number \"") + keys[i] + "\": " + Shorten(line));
     }
     *fields[i] = reply[keys[i]].get<double>();
-    if (!std::isfinite(*fields[i]))
-      return fault("bad_reply",
-                   std::string("\"") + keys[i] + "\" is not finite");
+    if (!std::isfinite(*fields[i])) return Failed("bad_reply", std::string("\"") + keys[i] + "\" is not finite");
   }
-  o.pi = adaptive::PerformanceIndex(o.rms, o.me, o.st, weights_);
+  o.pi = adaptive::PerformanceIndex(o.rms, o.me, o.st, weights);
   o.ok = true;
   o.status = "ok";
+  *fault = false;
   return o;
 }
 

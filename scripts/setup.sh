@@ -29,6 +29,7 @@ packages=(
   libcli11-dev             # command line
   libgtest-dev libgmock-dev libbenchmark-dev
   libnlopt-cxx-dev         # bench/optimizer_comparison: NLopt's derivative-free methods
+  clang libclang-rt-14-dev # scripts/fuzz.sh: libFuzzer targets
 )
 
 if [ "$install" = 1 ]; then
