@@ -98,21 +98,25 @@ class TomlReader final : public Archive {
     if (node == nullptr) return;
     const toml::table* table = node->as_table();
     if (table == nullptr) TypeError(key, *node, "a table of numbers");
-    // toml++ iterates keys in sorted order; the file's order is the order of their lines.
+    // toml++ iterates keys in sorted order; the file's order is the order of
+    // their lines.
     std::vector<std::tuple<uint32_t, uint32_t, std::string, double>> entries;
     for (const auto& [k, v] : *table) {
       const std::string name(k.str());
       if (!(v.is_floating_point() || v.is_integer())) {
         std::ostringstream found;
         found << v.type();
-        throw ConfigError(Where(v.source()) + "key '" + Join(Join(frames_.back().path, key), name) +
+        throw ConfigError(Where(v.source()) + "key '" +
+                          Join(Join(frames_.back().path, key), name) +
                           "' must be a number, found " + found.str());
       }
-      entries.emplace_back(v.source().begin.line, v.source().begin.column, name, *v.value<double>());
+      entries.emplace_back(v.source().begin.line, v.source().begin.column, name,
+                           *v.value<double>());
     }
     std::sort(entries.begin(), entries.end());
     value->clear();
-    for (const auto& [line, column, name, number] : entries) value->emplace_back(name, number);
+    for (const auto& [line, column, name, number] : entries)
+      value->emplace_back(name, number);
   }
 
   [[noreturn]] void Fail(const std::string& key,
@@ -290,7 +294,8 @@ class TomlWriter final : public Archive {
                          std::vector<std::pair<std::string, double>>* value,
                          const char* doc) override {
     Push(key, doc, false);
-    for (const auto& [name, number] : *value) Line(name.c_str(), FormatDouble(number), "");
+    for (const auto& [name, number] : *value)
+      Line(name.c_str(), FormatDouble(number), "");
     stack_.pop_back();
   }
   [[noreturn]] void Fail(const std::string& key,

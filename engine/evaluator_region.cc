@@ -79,9 +79,11 @@ EvaluatorRegion LoadEvaluatorRegion(const std::string& path) {
   return r;
 }
 
-EvaluatorRegion ParseEvaluatorRegion(const std::string& toml_text, const std::string& source) {
+EvaluatorRegion ParseEvaluatorRegion(const std::string& toml_text,
+                                     const std::string& source) {
   EvaluatorRegion r;
-  config::ReadToml(toml_text, source, [&r](config::Archive* a) { r.Serialize(a); });
+  config::ReadToml(toml_text, source,
+                   [&r](config::Archive* a) { r.Serialize(a); });
   return r;
 }
 

@@ -41,7 +41,8 @@ struct EvaluatorRegion {
 bool IsEvaluatorRegionFile(const std::string& path);
 /// Strict read; errors name file, line and key.
 EvaluatorRegion LoadEvaluatorRegion(const std::string& path);
-EvaluatorRegion ParseEvaluatorRegion(const std::string& toml_text, const std::string& source);
+EvaluatorRegion ParseEvaluatorRegion(const std::string& toml_text,
+                                     const std::string& source);
 std::string EvaluatorRegionToToml(const EvaluatorRegion& region);
 
 }  // namespace adaptune::engine

@@ -201,9 +201,10 @@ ExperimentOutcome ProcessEvaluator::Evaluate(
   return o;
 }
 
-ExperimentOutcome ParseEvaluatorReply(const std::string& line,
-                                      const adaptive::PerformanceWeights& weights,
-                                      bool* fault) {
+ExperimentOutcome ParseEvaluatorReply(
+    const std::string& line,
+    const adaptive::PerformanceWeights& weights,
+    bool* fault) {
   *fault = true;
   nlohmann::json reply;
   try {
@@ -211,20 +212,27 @@ ExperimentOutcome ParseEvaluatorReply(const std::string& line,
   } catch (const std::exception&) {
     return Failed("bad_reply", "the answer is not JSON: " + Shorten(line));
   }
-  if (!reply.is_object()) return Failed("bad_reply", "the answer is not a JSON object: " + Shorten(line));
+  if (!reply.is_object())
+    return Failed("bad_reply",
+                  "the answer is not a JSON object: " + Shorten(line));
   if (reply.contains("error")) {
     *fault = false;
-    return Failed("error", reply["error"].is_string() ? reply["error"].get<std::string>() : reply["error"].dump());
+    return Failed("error", reply["error"].is_string()
+                               ? reply["error"].get<std::string>()
+                               : reply["error"].dump());
   }
   ExperimentOutcome o;
   double* fields[] = {&o.rms, &o.me, &o.st};
   const char* keys[] = {"rms", "me", "st"};
   for (int i = 0; i < 3; ++i) {
     if (!reply.contains(keys[i]) || !reply[keys[i]].is_number()) {
-      return Failed("bad_reply", std::string("the answer lacks a number \"") + keys[i] + "\": " + Shorten(line));
+      return Failed("bad_reply", std::string("the answer lacks a number \"") +
+                                     keys[i] + "\": " + Shorten(line));
     }
     *fields[i] = reply[keys[i]].get<double>();
-    if (!std::isfinite(*fields[i])) return Failed("bad_reply", std::string("\"") + keys[i] + "\" is not finite");
+    if (!std::isfinite(*fields[i]))
+      return Failed("bad_reply",
+                    std::string("\"") + keys[i] + "\" is not finite");
   }
   o.pi = adaptive::PerformanceIndex(o.rms, o.me, o.st, weights);
   o.ok = true;

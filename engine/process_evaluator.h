@@ -23,11 +23,13 @@
 
 namespace adaptune::engine {
 
-/// Parses one reply line of the protocol. `fault` is set when the reply is not a valid answer (the
-/// process must then be restarted); an {"error": ...} reply is a failed outcome without a fault.
-ExperimentOutcome ParseEvaluatorReply(const std::string& line,
-                                      const adaptive::PerformanceWeights& weights,
-                                      bool* fault);
+/// Parses one reply line of the protocol. `fault` is set when the reply is not
+/// a valid answer (the process must then be restarted); an {"error": ...} reply
+/// is a failed outcome without a fault.
+ExperimentOutcome ParseEvaluatorReply(
+    const std::string& line,
+    const adaptive::PerformanceWeights& weights,
+    bool* fault);
 
 class ProcessEvaluator {
  public:

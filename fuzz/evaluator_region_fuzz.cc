@@ -8,8 +8,10 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
-    const auto region = adaptune::engine::ParseEvaluatorRegion(text, "fuzz.toml");
-    adaptune::engine::ParseEvaluatorRegion(adaptune::engine::EvaluatorRegionToToml(region), "printed.toml");
+    const auto region =
+        adaptune::engine::ParseEvaluatorRegion(text, "fuzz.toml");
+    adaptune::engine::ParseEvaluatorRegion(
+        adaptune::engine::EvaluatorRegionToToml(region), "printed.toml");
   } catch (const adaptune::config::ConfigError&) {
   }
   return 0;

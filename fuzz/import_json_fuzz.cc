@@ -1,4 +1,5 @@
-// Fuzzes knowledge import: any document is imported whole or rejected whole (an in-memory database).
+// Fuzzes knowledge import: any document is imported whole or rejected whole (an
+// in-memory database).
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -12,7 +13,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     kb.ImportJson(text, "fuzz.json");
   } catch (const adaptune::database::DatabaseError& e) {
-    if (!kb.ListRegions().empty() || !kb.ListFrames().empty()) std::abort();  // half an import landed
+    if (!kb.ListRegions().empty() || !kb.ListFrames().empty())
+      std::abort();  // half an import landed
   }
   return 0;
 }

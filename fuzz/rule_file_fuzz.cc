@@ -1,4 +1,5 @@
-// Fuzzes loading a user's rule file into CLIPS: it loads or raises a RuleError, never a crash.
+// Fuzzes loading a user's rule file into CLIPS: it loads or raises a RuleError,
+// never a crash.
 #include <cstddef>
 #include <cstdint>
 #include <string>

@@ -198,13 +198,14 @@ void KillAndResume(const std::string& db,
 
 TEST_F(Learn,
        ResumedAfterASigkillItEndsWithTheSameFrameWithoutRerunningTrials) {
-  // 20 kills: the edges (after the first trial; after the last one, before the frame is
-  // written) and points between, drawn from a seeded generator.
+  // 20 kills: the edges (after the first trial; after the last one, before the
+  // frame is written) and points between, drawn from a seeded generator.
   const int last = reference_->summary.evaluations;
   std::vector<int> points = {1, last};
   std::mt19937 random(20261212);
   std::uniform_int_distribution<int> pick(2, last - 1);
-  for (int i = 0; i < 18; ++i) points.push_back(pick(random));  // 20 kills in all
+  for (int i = 0; i < 18; ++i)
+    points.push_back(pick(random));  // 20 kills in all
   for (size_t i = 0; i < points.size(); ++i) {
     KillAndResume(Path("killed" + std::to_string(i) + ".sqlite"), points[i],
                   *reference_, *frame_);
