@@ -194,13 +194,15 @@ HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
   summary.best_id = static_cast<int64_t>(done["best"].number());
   summary.message = done["reason"].text();
   summary.evaluations = static_cast<int>(summary.history.size());
-  if (summary.message.rfind("converged", 0) == 0) {
+  const std::string outcome = done["outcome"].text();
+  if (outcome == "converged") {
     summary.termination = SearchTermination::kConverged;
-  } else if (summary.message.find("budget") != std::string::npos) {
+  } else if (outcome == "budget") {
     summary.termination = SearchTermination::kBudget;
   } else {
     summary.termination = SearchTermination::kStartFailed;
   }
+
   for (const auto& [e, o] : summary.history) {
     if (e.id == 1) summary.initial = o;
     if (e.id == summary.best_id) {

@@ -10,7 +10,7 @@
 ;;;   (settings ...)                           the heuristic's constants (defaults below)
 ;;;   (parameter (name sigma1) (index 1) (initial 0.5) [(lower ..)] [(upper ..)])   one per parameter
 ;;;   (start (values 0.5 6.0 50.0 50.0))       the starting point S0, in index order
-;;; The rules end by asserting (search-done (best ID) (reason "...")) and one
+;;; The rules end by asserting (search-done (best ID) (outcome converged|budget|start-failed) (reason "...")) and one
 ;;; (sensitivity (parameter P) (metric M) (magnitude ..) (signed-mean ..) (samples ..)) per cell.
 ;;;
 ;;; Line search along a direction d from an origin x: the points tried are x + lambda d. For the
@@ -97,7 +97,10 @@
   (slot parameter (type SYMBOL)) (slot metric (type SYMBOL))
   (slot magnitude (type NUMBER)) (slot signed-mean (type NUMBER)) (slot samples (type INTEGER)))
 
-(deftemplate search-done (slot best (type INTEGER)) (slot reason (type STRING)))
+(deftemplate search-done
+  (slot best (type INTEGER))                          ; evaluation id of S_opt
+  (slot outcome (type SYMBOL) (allowed-symbols converged budget start-failed))
+  (slot reason (type STRING)))                        ; for people
 
 ;;; ---- Vector arithmetic ---------------------------------------------------------------------------
 
@@ -185,7 +188,8 @@
   (evaluation (id 1) (ok FALSE))
   =>
   (modify ?s (phase done))
-  (assert (search-done (best 1) (reason "the starting point failed: the search needs a finite PI to start"))))
+  (assert (search-done (best 1) (outcome start-failed)
+                       (reason "the starting point failed: the search needs a finite PI to start"))))
 
 (defrule begin-exploring
   ?s <- (search (phase initial))
@@ -231,7 +235,7 @@
   (test (all-zero (difference ?x1 ?x0)))
   =>
   (modify ?s (phase done))
-  (assert (search-done (best ?b) (reason "converged: no coordinate or pattern move improves PI"))))
+  (assert (search-done (best ?b) (outcome converged) (reason "converged: no coordinate or pattern move improves PI"))))
 
 (defrule coordinate-line-done
   ?s <- (search (phase exploring) (explore-improved ?e))
@@ -250,7 +254,8 @@
   (retract ?l)
   (if (and (eq ?e FALSE) (eq ?imp FALSE))
    then (modify ?s (phase done) (base ?best))
-        (assert (search-done (best ?best) (reason "converged: no coordinate or pattern move improves PI")))
+        (assert (search-done (best ?best) (outcome converged)
+                             (reason "converged: no coordinate or pattern move improves PI")))
    else (modify ?s (phase exploring) (base ?best) (coordinate 0) (explore-improved FALSE))))
 
 ;;; ---- The line search (section 4.2) ---------------------------------------------------------------
@@ -267,7 +272,7 @@
   (do-for-all-facts ((?e evaluation)) TRUE
     (if (< ?e:pi ?fbest) then (bind ?best ?e:id) (bind ?fbest ?e:pi)))
   (modify ?s (phase done) (base ?best))
-  (assert (search-done (best ?best) (reason "stopped: the evaluation budget is spent"))))
+  (assert (search-done (best ?best) (outcome budget) (reason "stopped: the evaluation budget is spent"))))
 
 (defrule line-proposes-a-point
   ?s <- (search (phase ?ph&~done) (next-id ?id))
