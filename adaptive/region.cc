@@ -1,6 +1,7 @@
 #include "adaptive/region.h"
 
 #include <cmath>
+#include <set>
 #include <stdexcept>
 
 namespace adaptune::adaptive {
@@ -218,10 +219,13 @@ Region LoadRegionFile(const std::string& path) {
   return r;
 }
 
-std::string RegionToToml(const Region& region) {
+std::string RegionToToml(const Region& region, bool with_parameters) {
   Region copy = region;
+  std::set<std::string> omit;
+  if (!with_parameters) omit.insert("parameters");
   return "# adaptune operating region (adaptune simulate --region FILE)\n" +
-         config::WriteToml([&copy](config::Archive* a) { copy.Serialize(a); });
+         config::WriteToml([&copy](config::Archive* a) { copy.Serialize(a); },
+                           omit);
 }
 
 void ValidateRegion(const Region& region) { RegionToToml(region); }

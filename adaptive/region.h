@@ -87,7 +87,10 @@ Region DefaultAntennaRegion();
 /// config::ConfigError naming the file, line and key.
 Region LoadRegionFile(const std::string& path);
 Region ParseRegion(const std::string& toml_text, const std::string& source);
-std::string RegionToToml(const Region& region);
+/// Without parameters the text is the operating condition alone (the database's
+/// region definition: the starting S is a property of a session, not of the
+/// region).
+std::string RegionToToml(const Region& region, bool with_parameters = true);
 /// Throws config::ConfigError naming the first key out of range.
 void ValidateRegion(const Region& region);
 

@@ -10,6 +10,7 @@
 //   };
 
 #include <functional>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -100,6 +101,9 @@ void ReadTomlFile(const std::string& path,
                   const std::function<void(Archive*)>& serialize);
 /// Writes the struct as commented TOML (fields in visit order, docs as
 /// comments).
-std::string WriteToml(const std::function<void(Archive*)>& serialize);
+/// `omit` names tables (dotted paths, e.g. "parameters") to leave out of the
+/// text.
+std::string WriteToml(const std::function<void(Archive*)>& serialize,
+                      const std::set<std::string>& omit = {});
 
 }  // namespace adaptune::config

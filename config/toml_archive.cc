@@ -257,7 +257,9 @@ class TomlWriter final : public Archive {
     std::vector<std::unique_ptr<Node>> children;
   };
 
-  TomlWriter() { stack_.push_back(&root_); }
+  explicit TomlWriter(std::set<std::string> omit) : omit_(std::move(omit)) {
+    stack_.push_back(&root_);
+  }
   bool is_reader() const override { return false; }
 
   void Visit(const char* key, double* value, const char* doc) override {
@@ -293,6 +295,7 @@ class TomlWriter final : public Archive {
   void VisitNamedNumbers(const char* key,
                          std::vector<std::pair<std::string, double>>* value,
                          const char* doc) override {
+    if (Omitted(key)) return;
     Push(key, doc, false);
     for (const auto& [name, number] : *value)
       Line(name.c_str(), FormatDouble(number), "");
@@ -312,6 +315,11 @@ class TomlWriter final : public Archive {
 
  protected:
   bool BeginTable(const char* key, const char* doc) override {
+    if (Omitted(key)) {
+      stack_.push_back(
+          &discarded_);  // popped by EndTable; nothing is visited inside
+      return false;
+    }
     Push(key, doc, false);
     return true;
   }
@@ -362,7 +370,13 @@ class TomlWriter final : public Archive {
     for (const auto& child : node.children) Print(*child, out);
   }
 
+  bool Omitted(const char* key) const {
+    return omit_.count(Join(stack_.back()->path, key)) != 0;
+  }
+
+  std::set<std::string> omit_;  // tables (by dotted path) left out of the text
   Node root_;
+  Node discarded_;
   std::vector<Node*> stack_;
   std::string array_path_;
   const char* array_doc_ = "";
@@ -400,8 +414,9 @@ void ReadTomlFile(const std::string& path,
   ReadToml(text.str(), path, serialize);
 }
 
-std::string WriteToml(const std::function<void(Archive*)>& serialize) {
-  TomlWriter writer;
+std::string WriteToml(const std::function<void(Archive*)>& serialize,
+                      const std::set<std::string>& omit) {
+  TomlWriter writer(omit);
   serialize(&writer);
   return writer.Text();
 }

@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 namespace adaptune::engine {
@@ -87,9 +88,13 @@ EvaluatorRegion ParseEvaluatorRegion(const std::string& toml_text,
   return r;
 }
 
-std::string EvaluatorRegionToToml(const EvaluatorRegion& region) {
+std::string EvaluatorRegionToToml(const EvaluatorRegion& region,
+                                  bool with_parameters) {
   EvaluatorRegion copy = region;
-  return config::WriteToml([&copy](config::Archive* a) { copy.Serialize(a); });
+  std::set<std::string> omit;
+  if (!with_parameters) omit.insert("parameters");
+  return config::WriteToml([&copy](config::Archive* a) { copy.Serialize(a); },
+                           omit);
 }
 
 }  // namespace adaptune::engine

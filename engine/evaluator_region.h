@@ -43,6 +43,9 @@ bool IsEvaluatorRegionFile(const std::string& path);
 EvaluatorRegion LoadEvaluatorRegion(const std::string& path);
 EvaluatorRegion ParseEvaluatorRegion(const std::string& toml_text,
                                      const std::string& source);
-std::string EvaluatorRegionToToml(const EvaluatorRegion& region);
+/// Without parameters: the database's region definition (starting values belong
+/// to sessions).
+std::string EvaluatorRegionToToml(const EvaluatorRegion& region,
+                                  bool with_parameters = true);
 
 }  // namespace adaptune::engine

@@ -16,7 +16,9 @@ database::RegionRecord RegionRecordOf(const adaptive::Region& region) {
                              {"ydot0", ref.ydot0}, {"command", ref.command}}
           .dump();
   r.description = region.description;
-  r.definition = adaptive::RegionToToml(region);
+  // The operating condition without the starting S: runs and sessions from any
+  // S0 share the region.
+  r.definition = adaptive::RegionToToml(region, /*with_parameters=*/false);
   return r;
 }
 

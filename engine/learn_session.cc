@@ -50,7 +50,8 @@ LearningProblem EvaluatorProblem(const EvaluatorRegion& region) {
   p.region.reference_json =
       nlohmann::ordered_json{{"evaluator", region.command}}.dump();
   p.region.description = region.description;
-  p.region.definition = EvaluatorRegionToToml(region);
+  p.region.definition =
+      EvaluatorRegionToToml(region, /*with_parameters=*/false);
   for (const auto& [name, value] : region.parameters)
     p.parameters.push_back({name, value});
   return p;

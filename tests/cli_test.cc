@@ -217,6 +217,21 @@ TEST_F(Cli, RecordStoresARunAsAOneTrialSessionThatQueryShows) {
   EXPECT_THAT(Run("query sessions --db k.sqlite").out, HasSubstr("finished"));
 }
 
+TEST_F(Cli, RunsFromDifferentStartingParametersShareTheirRegion) {
+  ASSERT_EQ(Run("simulate --record --db k.sqlite").status, 0);
+  const Result r = Run("simulate --record --set L=80 --db k.sqlite");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto regions =
+      nlohmann::json::parse(Run("query regions --db k.sqlite --json").out);
+  EXPECT_EQ(regions.size(), 1u);
+  // A changed operating condition under the same name is still refused.
+  ASSERT_EQ(Run("simulate --print-region > r.toml").status, 0);
+  const Result changed =
+      Run("simulate --region r.toml --horizon 10 --record --db k.sqlite");
+  EXPECT_EQ(changed.status, 2);
+  EXPECT_THAT(changed.err, HasSubstr("different definition"));
+}
+
 TEST_F(Cli, ImportedFramesAreShownLiterallyAndExportedBack) {
   std::ofstream(dir_ / "in.json") << kExport;
   const Result imported = Run("query import in.json --db k.sqlite --json");
