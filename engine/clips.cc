@@ -1,7 +1,12 @@
 #include "engine/clips.h"
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -163,6 +168,66 @@ void ClipsEnvironment::LoadFile(const std::string& path,
 
 void ClipsEnvironment::LoadString(const std::string& text,
                                   const std::string& name) {
+  // CLIPS 6.30's parser crashes (SIGSEGV) on some malformed text (found by
+  // fuzz/rule_file_fuzz; kept as
+  // fuzz/corpus/rule_file/regression-clips-parser-segv.clp). So the text is
+  // first parsed by a child process, in its copy of this very environment (fork
+  // copies it, earlier constructs included); only text the child loaded cleanly
+  // is loaded here, and a crash there is a RuleError here.
+  int fds[2];
+  if (pipe(fds) != 0)
+    throw RuleError(name + ": cannot check the rules (pipe failed)");
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  if (pid < 0) {
+    close(fds[0]);
+    close(fds[1]);
+    throw RuleError(name + ": cannot check the rules (fork failed)");
+  }
+  if (pid == 0) {
+    close(fds[0]);
+    int code = 0;
+    try {
+      LoadUnchecked(text, name);
+    } catch (const std::exception& e) {
+      const std::string message = e.what();
+      ssize_t ignored = write(fds[1], message.data(), message.size());
+      (void)ignored;
+      code = 1;
+    } catch (...) {
+      code = 2;
+    }
+    _exit(code);
+  }
+  close(fds[1]);
+  std::string message;
+  char buffer[4096];
+  for (ssize_t n; (n = read(fds[0], buffer, sizeof(buffer))) != 0;) {
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    message.append(buffer, static_cast<size_t>(n));
+  }
+  close(fds[0]);
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFSIGNALED(status)) {
+    throw RuleError(name + ": the CLIPS 6.30 parser crashed on this text (" +
+                    strsignal(WTERMSIG(status)) +
+                    "); check its syntax: unbalanced parentheses or a "
+                    "malformed pattern are the usual cause");
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    throw RuleError(message.empty() ? name + ": the rules did not load"
+                                    : message);
+  }
+  LoadUnchecked(text, name);
+}
+
+void ClipsEnvironment::LoadUnchecked(const std::string& text,
+                                     const std::string& name) {
   Impl& s = *impl_;
   s.errors.clear();
   s.error_line = 0;

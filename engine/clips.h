@@ -70,7 +70,9 @@ class ClipsEnvironment {
   /// Loads constructs from a file; `display_name` names it in errors (default:
   /// the path).
   void LoadFile(const std::string& path, const std::string& display_name = "");
-  /// Loads constructs from text, named `name` in errors.
+  /// Loads constructs from text, named `name` in errors. The text is parsed
+  /// first in a child process (a copy of this environment), because
+  /// CLIPS 6.30's parser can crash on malformed input.
   void LoadString(const std::string& text, const std::string& name);
   void Reset();
   /// Fires up to `limit` rules (-1: until the agenda is empty). Returns the
@@ -97,6 +99,7 @@ class ClipsEnvironment {
                       std::function<double(const std::vector<double>&)> f);
 
  private:
+  void LoadUnchecked(const std::string& text, const std::string& name);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -21,6 +21,8 @@ adaptune_test(journal_kill_test adaptune_database)
 target_compile_definitions(journal_kill_test PRIVATE JOURNAL_WRITER="$<TARGET_FILE:journal_writer>")
 add_dependencies(journal_kill_test journal_writer)
 adaptune_test(clips_test adaptune_engine)
+target_compile_definitions(clips_test PRIVATE
+  CLIPS_PARSER_SEGV="${PROJECT_SOURCE_DIR}/fuzz/corpus/rule_file/regression-clips-parser-segv.clp")
 adaptune_test(rule_test_runner_test adaptune_engine)
 target_compile_definitions(rule_test_runner_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SOURCE_DIR}/kb")
 adaptune_test(learn_test adaptune_engine)

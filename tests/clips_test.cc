@@ -6,6 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace adaptune::engine {
@@ -29,6 +31,34 @@ TEST(ClipsEnvironment, ASyntaxErrorNamesTheFileAndLine) {
     EXPECT_THAT(e.what(), HasSubstr("my_rules.clp:"));
     EXPECT_THAT(e.what(), HasSubstr("broken"));
   }
+}
+
+TEST(ClipsEnvironment, TextThatCrashesTheClipsParserIsARuleErrorNotACrash) {
+  // Found by fuzz/rule_file_fuzz: CLIPS 6.30 dereferences a wild pointer
+  // parsing this text.
+  std::ifstream in(CLIPS_PARSER_SEGV);
+  ASSERT_TRUE(in) << CLIPS_PARSER_SEGV;
+  std::stringstream text;
+  text << in.rdbuf();
+  ClipsEnvironment env;
+  env.LoadString("(deftemplate before (slot x))", "first.clp");
+  EXPECT_THROW(env.LoadString(text.str(), "fuzzed.clp"), RuleError);
+  // What was loaded before is intact and the environment goes on.
+  env.Reset();
+  env.AssertString("(before (x 1))");
+  EXPECT_EQ(env.FactsOf("before").size(), 1u);
+}
+
+TEST(ClipsEnvironment, ALaterFileMayUseTheTemplatesOfAnEarlierOne) {
+  ClipsEnvironment env;
+  env.LoadString("(deftemplate point (slot x))", "templates.clp");
+  env.LoadString(
+      "(defrule seen (point (x ?x)) => (assert (point (x (+ ?x 1)))))",
+      "rules.clp");
+  env.Reset();
+  env.AssertString("(point (x 1))");
+  env.Run(1);
+  EXPECT_EQ(env.FactsOf("point").size(), 2u);
 }
 
 TEST(ClipsEnvironment, AnUnknownTemplateInAFactIsAnError) {

@@ -1,0 +1,301 @@
+;;; kb/hooke_jeeves.clp
+;;;
+;;; The search of Gao, Peek & Antsaklis (1988), section 4.2, as rules: Hooke-Jeeves with exploratory
+;;; line searches along each coordinate, a pattern line search along x(k+1) - x(k) after each
+;;; exploratory pass, and the 10 % / x10 line-search heuristic. The rules never run an experiment:
+;;; they assert (request (id N) (values ...)) and wait; the session (engine/hooke_jeeves.cc) runs the
+;;; experiment and asserts (result (id N) ...). Nothing in C++ decides where to search next.
+;;;
+;;; The session asserts, before running:
+;;;   (settings ...)                           the heuristic's constants (defaults below)
+;;;   (parameter (name sigma1) (index 1) (initial 0.5) [(lower ..)] [(upper ..)])   one per parameter
+;;;   (start (values 0.5 6.0 50.0 50.0))       the starting point S0, in index order
+;;; The rules end by asserting (search-done (best ID) (reason "...")) and one
+;;; (sensitivity (parameter P) (metric M) (magnitude ..) (signed-mean ..) (samples ..)) per cell.
+;;;
+;;; Line search along a direction d from an origin x: the points tried are x + lambda d. For the
+;;; coordinate search of parameter i, d is the unit vector scaled by |initial value of i|, so a step of
+;;; 0.1 in lambda is "10 % of its initial value" (section 4.2). For the pattern search, d = x(k+1) - x(k)
+;;; and lambda starts at 0.1 too (choice: the text applies one heuristic to every line search, and the
+;;; x10 growth reaches the classic full pattern move, lambda = 1, within four trials).
+
+;;; ---- Templates -----------------------------------------------------------------------------------
+
+(deftemplate settings
+  (slot initial-step (type NUMBER) (default 0.1))     ; first change: 10 % of the initial value
+  (slot growth (type NUMBER) (default 10.0))          ; x10 ...
+  (slot streak (type INTEGER) (default 3))            ; ... after three consecutive decreases of PI
+  (slot shrink (type NUMBER) (default 10.0))          ; /10 on reversal and when both directions fail
+  (slot pi-tolerance (type NUMBER) (default 1.0e-4))  ; stop a line when PI changes less than this ...
+  (slot step-tolerance (type NUMBER) (default 1.0e-3)); ... and the parameter by less than this x |initial|
+  (slot max-evaluations (type INTEGER) (default 500)) ; experiment budget of the whole search
+  (slot max-line-trials (type INTEGER) (default 60))) ; guard against a line search that never ends
+
+(deftemplate parameter
+  (slot name (type SYMBOL))
+  (slot index (type INTEGER))                         ; position in every values multislot, from 1
+  (slot initial (type NUMBER))                        ; S0 value: the unit of its steps
+  (slot lower (type NUMBER) (default -1.0e300))       ; declared bounds; zero is a bound as well,
+  (slot upper (type NUMBER) (default 1.0e300)))       ; see make-bounds
+
+(deftemplate start (multislot values))
+
+(deftemplate request                                  ; asked by the rules, answered by the session
+  (slot id (type INTEGER))
+  (multislot values)
+  (slot purpose (type SYMBOL)))                       ; initial, coordinate or pattern
+
+(deftemplate result                                   ; asserted by the session
+  (slot id (type INTEGER))
+  (slot status (type SYMBOL) (default ok))            ; ok, or why the experiment failed
+  (slot pi (type NUMBER) (default 0.0))
+  (slot rms (type NUMBER) (default 0.0))
+  (slot me (type NUMBER) (default 0.0) ()
+ slot st (type NUMBER) (default 0.0)))
+
+(deftemplate evaluation                               ; every answered request, as the rules see it
+  (slot id (type INTEGER))
+  (multislot values)
+  (slot ok (type SYMBOL))
+  (slot pi (type NUMBER))                             ; a failed experiment counts as 1.0e300 ("infinity")
+  (slot rms (type NUMBER)) (slot me (type NUMBER)) (slot st (type NUMBER)))
+
+(deftemplate bounds (multislot lower) (multislot upper) (multislot scale))
+
+(deftemplate search
+  (slot phase (type SYMBOL))                          ; initial, exploring, pattern, done
+  (slot next-id (type INTEGER) (default 1))
+  (slot base (type INTEGER) (default 0))              ; evaluation id of the current point
+  (slot previous (type INTEGER) (default 0))          ; x(k): the last exploratory result
+  (slot coordinate (type INTEGER) (default 0))        ; parameter of the running exploratory line
+  (slot explore-improved (type SYMBOL) (default FALSE)))
+
+(deftemplate line
+  (slot kind (type SYMBOL))                           ; coordinate or pattern
+  (slot parameter (type INTEGER) (default 0))
+  (multislot origin)
+  (multislot direction)
+  (slot best (type INTEGER))                          ; evaluation id at best-lambda
+  (slot best-lambda (type NUMBER) (default 0.0))
+  (slot step (type NUMBER))                           ; signed, in lambda
+  (slot decreases (type INTEGER) (default 0))         ; consecutive decreases at this step size
+  (slot failures (type INTEGER) (default 0))          ; consecutive failures
+  (slot improved (type SYMBOL) (default FALSE))       ; found a point better than its origin
+  (slot trials (type INTEGER) (default 0))
+  (slot pending (type INTEGER) (default 0))
+  (slot pending-lambda (type NUMBER) (default 0.0))
+  (slot state (type SYMBOL))                          ; propose, wait, done
+  ;; Used only by the parabolic line search (kb/parabolic_line_search.clp): the bracket around best.
+  (slot bracketed (type SYMBOL) (default FALSE))
+  (slot lambda-a (type NUMBER) (default 0.0)) (slot f-a (type NUMBER) (default 1.0e300))
+  (slot lambda-c (type NUMBER) (default 0.0)) (slot f-c (type NUMBER) (default 1.0e300)))
+
+(deftemplate sensitivity-sample                       ; one coordinate step's normalised change
+  (slot parameter (type SYMBOL)) (slot metric (type SYMBOL)) (slot value (type NUMBER)))
+
+(deftemplate sensitivity
+  (slot parameter (type SYMBOL)) (slot metric (type SYMBOL))
+  (slot magnitude (type NUMBER)) (slot signed-mean (type NUMBER)) (slot samples (type INTEGER)))
+
+(deftemplate search-done (slot best (type INTEGER)) (slot reason (type STRING)))
+
+;;; ---- Vector arithmetic ---------------------------------------------------------------------------
+
+(deffunction point-at (?origin ?direction ?lambda)
+  (bind ?out (create$))
+  (loop-for-count (?i 1 (length$ ?origin)) do
+    (bind ?out (create$ ?out (+ (nth$ ?i ?origin) (* ?lambda (nth$ ?i ?direction))))))
+  ?out)
+
+(deffunction difference (?a ?b)
+  (bind ?out (create$))
+  (loop-for-count (?i 1 (length$ ?a)) do (bind ?out (create$ ?out (- (nth$ ?i ?a) (nth$ ?i ?b)))))
+  ?out)
+
+(deffunction all-zero (?v)
+  (loop-for-count (?i 1 (length$ ?v)) do (if (<> (nth$ ?i ?v) 0) then (return FALSE)))
+  TRUE)
+
+;; The largest relative parameter change of a move of |dlambda| along ?direction: max_i |dlambda d_i| / scale_i.
+(deffunction relative-change (?dlambda ?direction ?scale)
+  (bind ?m 0.0)
+  (loop-for-count (?i 1 (length$ ?direction)) do
+    (bind ?m (max ?m (/ (abs (* ?dlambda (nth$ ?i ?direction))) (nth$ ?i ?scale)))))
+  ?m)
+
+;; Guard: the lambda actually tried when the rules ask for ?to from ?from. A coordinate that would
+;; cross its bound (zero included, see make-bounds) stops on it: lambda is cut back to the largest value
+;; that keeps every coordinate inside.
+(deffunction clamp-lambda (?origin ?direction ?from ?to ?lower ?upper)
+  (bind ?lam ?to)
+  (loop-for-count (?i 1 (length$ ?origin)) do
+    (bind ?d (nth$ ?i ?direction))
+    (bind ?x (+ (nth$ ?i ?origin) (* ?lam ?d)))
+    (if (and (< ?x (nth$ ?i ?lower)) (<> ?d 0)) then (bind ?lam (/ (- (nth$ ?i ?lower) (nth$ ?i ?origin)) ?d)))
+    (if (and (> ?x (nth$ ?i ?upper)) (<> ?d 0)) then (bind ?lam (/ (- (nth$ ?i ?upper) (nth$ ?i ?origin)) ?d))))
+  ?lam)
+
+(deffunction value-of (?values ?index) (nth$ ?index ?values))
+
+;;; ---- Start ---------------------------------------------------------------------------------------
+
+;; Bounds and scales in index order. Choice: a parameter whose initial value is positive may not go
+;; below zero, a negative one not above zero (the text assumes no zero element and a sign that does not
+;; change: "pushed through zero" means stopped at zero). The scale is |initial|, or 1 for a zero start.
+(defrule make-bounds
+  (declare (salience 100))
+  (start (values $?v))
+  (not (bounds))
+  =>
+  (bind ?lower (create$)) (bind ?upper (create$)) (bind ?scale (create$))
+  (loop-for-count (?i 1 (length$ ?v)) do
+    (bind ?lo -1.0e300) (bind ?hi 1.0e300) (bind ?init (nth$ ?i ?v))
+    (do-for-fact ((?p parameter)) (= ?p:index ?i)
+      (bind ?lo ?p:lower) (bind ?hi ?p:‹–r) (bind ?init ?p:initial))
+    (if (> ?init 0) then (bind ?lo (max ?lo 0.0)))
+    (if (< ?init 0) then (bind ?hi (min ?hi 0.0)))
+    (bind ?lower (create$ ?lower ?lo))
+    (bind ?upper (create$ ?upper ?hi))
+    (bind ?scale (create$ ?scale (if (= ?init 0) then 1.0 else (abs ?init)))))
+  (assert (bounds (lower ?lower) (upper ?upper) (scale ?scale))))
+
+(defrule request-the-starting-point
+  (start (values $?v))
+  (bounds)
+  (not (search))
+  =>
+  (assert (request (id 1) (values ?v) (purpose initial)))
+  (assert (search (phase initial) (next-id 2))))
+
+;;; ) (explore-improved (if (or (eq ?e TRUE) (eq ?imp TRUE)) then TRUE else FALSE))))
+
+;; After the pattern line: explore again from the point it reached (y). Choice: when neither the last
+;; exploratory pass nor this pattern line improved PI, the next pass would repeat the last one, so the
+;; search ends here.
+(defrule pattern-line-done
+  ?s <- (search (phase pattern) (explore-improved ?e))
+  ?l <- (line (kind pattern) (state done) (best ?best) (improved ?imp))
+  =>
+  (retract ?l)
+  (if (and (eq ?e FALSE) (eq ?imp FALSE))
+   then (modify ?s (phase done) (base ?best))
+        (assert (search-done (best ?best) (reason "converged: no coordinate or pattern move improves PI")))
+   else (modify ?s (phase exploring) (base ?best) (coordinate 0) (explore-improved FALSE))))
+
+;;; ---- The line search (section 4.2) ---------------------------------------------------------------
+
+(defrule budget-spent
+  (declare (salience 10))
+  ?s <- (search (phase ?ph&~done) (next-id ?next) (base ?b))
+  (settings (max-evaluations ?max))
+  (test (> ?next ?max))
+  (line (state propose))
+  =>
+  (bind ?best ?b)
+  (bind ?fbest 1.0e301)
+  (do-for-all-facts ((?e evaluation)) TRUE
+    (if (< ?e:pi ?fbest) then (bind ?best ?e:id) (bind ?fbest ?e:pi)))
+  (modify ?s (phase done) (base ?best))
+  (assert (search-done (best ?best) (reason "stopped: the evaluation budget is spent"))))
+
+(defrule line-proposes-a-point
+  ?s <- (search (phase ?ph&~done) (next-id ?id))
+  (settings (max-evaluations ?max))
+  (test (<= ?id ?max))
+  ?l <- (line (state propose) (kind ?k) (origin $?o) (direction $?d) (best-lambda ?bl) (step ?h))
+  (bounds (lower $?lo) (upper $?hi))
+  =>
+  (bind ?lam (clamp-lambda ?o ?d ?bl (+ ?bl ?h) ?lo ?hi))
+  (if (= ?lam ?bl)
+   then ;; Guard: already on a bound in this direction; count it as a failed trial without an experiment.
+        (modify ?l (state wait) (pending -1) (pending-lambda ?bl))
+   else (assert (request (id ?id) (values (point-at ?o ?d ?lam)) (purpose ?k)))
+        (modify ?s (next-id (+ ?id 1)))
+        (modify ?l (state wait) (pending ?id) (pending-lambda ?lam))))
+
+;; Sensitivity at every coordinate step: for each metric m of RMS, ME, ST and the parameter p moved,
+;;   s = ((m_new - m_old) / m_old) / ((p_new - p_old) / p_old)
+;; the relative change of the metric per relative change of the parameter, "old" being the point the
+;; step started from (the line's best point). p_old = 0 uses the parameter's scale instead; a metric
+;; that is 0 at the old point, or a failed experiment at either end, gives no sample for that metric.
+(defrule sample-the-sensitivity
+  (declare (salience 20))
+  (line (kind coordinate) (state wait) (parameter ?n) (pending ?id&:(> ?id 0)) (best ?b))
+  (evaluation (id ?id) (ok TRUE) (values $?new) (rms ?r1) (me ?m1) (st ?t1))
+  (evaluation (id ?b) (ok TRUE) (values $?old) (rms ?r0) (me ?m0) (st ?t0))
+  (parameter (index ?n) (name ?name))
+  (bounds (scale $?scale))
+  (not (sensitivity-sample-of ?id))
+  =>
+  (assert (sensitivity-sample-of ?id))
+  (bind ?p0 (nth$ ?n ?old))
+  (bind ?dp (/ (- (nth$ ?n ?new) ?p0) (if (= ?p0 0) then (nth$ ?n ?scale) else ?p0)))
+  (if (<> ?~p 0) then
+    (if (<> ?r0 0) then (assert (sensitivity-sample (parameter ?name) (metric rms) (value (/ (/ (- ?r1 ?r0) ?r0) ?dp)))))
+    (if (<> ?m0 0) then (assert (sensitivity-sample (parameter ?name) (metric me) (value (/ (/ (- ?m1 ?m0) ?m0) ?dp)))))
+    (if (<> ?t0 0) then (assert (sensitivity-sample (parameter ?name) (metric st) (value (/ (/ (- ?t1 ?t0) ?t0) ?dp)))))))
+
+;; PI decreased: keep the point. Three decreases in a row: the direction is right, step x10.
+;; A decrease smaller than pi-tolerance over a move smaller than step-tolerance ends the line.
+(defrule line-accepts-a-better-point
+  ?l <- (line (state wait) (pending ?id&:(> ?id 0)) (best ?b) (best-lambda ?bl) (pending-lambda ?lam)
+              (step ?h) (decreases ?dec) (trials ?t) (direction $?d))
+  (evaluation (id ?id) (pi ?f))
+  (evaluation (id ?b) (pi ?fb&:(< ?f ?fb)))
+  (bounds (scale $?scale))
+  (settings (streak ?streak) (growth ?growth) (pi-tolerance ?pitol) (step-tolerance ?steptol)
+            (max-line-trials ?maxt))
+  =>
+  (bind ?dec (+ ?dec 1))
+  (bind ?step ?h)
+  (if (>= ?dec ?streak) then (bind ?step (* ?h ?growth)) (bind ?dec 0))
+  (bind ?small (and (< (- ?fb ?f) ?pitol) (< (relative-change (abs (- ?lam ?bl)) ?d ?scale) ?steptol)))
+  (modify ?l (best ?id) (best-lambda ?lam) (step ?step) (decreases ?dec) (failures 0) (improved TRUE)
+             (trials (+ ?t 1)) (pending 0)
+             (state (if (or ?small (>= (+ ?t 1) ?maxt)) then done else propose))))
+
+;; PI did not decrease (or the trial failed, or a bound stopped it). Choices where the text is terse:
+;; - the first failure of a line before any improvement tries the other direction with the same
+;;   10 % step ("a parameter is either increased or decreased by 10 %");
+;; - after an improvement, a failure means the minimum was passed: go back to the best value and step
+;;   ten times smaller in the reversed direction;
+;; - a failure right after a failure means PI increased in both directions: the step is divided by ten
+;;   again (and turned back to the side tried first);
+;; - the line ends when the next step would change the parameter by less than step-tolerance x |initial|
+;;   (the change in PI is then zero: no move was accepted).
+(defrule line-rejects-a-worse-point
+  ?l <- (line (state wait) (pending ?id&~0) (best ?b) (step ?h) (failures ?fails) (improved ?imp)
+              (trials ?t) (direction $?d))
+  (or (test (= ?id -1))
+      (and (evaluation (id ?id) (pi ?f))
+           (evaluation (id ?b) (pi ?fb&:(>= ?f ?fb)))))
+  (bounds (scale $?scale))
+  (settings (shrink ?shrink) (step-tolerance ?steptol) (max-line-trials ?maxt))
+  =>
+  (if (= ?fails 0)
+   then (if (eq ?imp TRUE)
+         then (bind ?step (/ (- 0 ?h) ?shrink))
+         else (bind ?step (- 0 ?h)))
+        (bind ?fails 1)
+   else (bind ?step (/ (- 0 ?h) ?shrink))
+        (bind ?fails 0))
+  (modify ?l (step ?step) (decreases 0) (failures ?fails) (trials (+ ?t 1)) (pending 0)
+             (state (if (or (< (relative-change (abs ?step) ?d ?scale) ?steptol) (>= (+ ?t 1) ?maxt))
+                     then done else propose))))
+
+;;; ---- The sensitivity table -----------------------------------------------------------------------
+
+;; When the search ends: average the samples of each (parameter, metric) cell into the table, as
+;; magnitude = mean |s| (nonnegative, Gao et al. Table 2) and signed-mean = mean s (the direction).
+(defrule tabulate-the-sensitivity
+  (search-done)
+  (parameter (name ?p))
+  (not (sensitivity (parameter ?p)))
+  =>
+  (foreach ?m (create$ rms me st)
+    (bind ?n 0) (bind ?sum 0.0) (bind ?sum-abs 0.0)
+    (do-for-all-facts ((?s sensitivity-sample)) (and (eq ?s:parameter ?p) (eq ?s:metric ?m))
+      (bind ?n (+ ?n 1)) (bind ?sum (+ ?sum ?s:value)) (bind ?sum-abs (+ ?sum-abs (abs ?s:value))))
+    (assert (sensitivity (parameter ?p) (metric ?m) (samples ?n)
+                         (magnitude (if (> ?n 0) then (/ ?sum-abs ?n) else 0.0))
+                         (signed-mean (if (> ?n 0) then (/ ?sum ?n) else 0.0))))))
