@@ -152,16 +152,8 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
         PiPlot(s, problem.region.name + ": PI against evaluation"));
   }
 
-  engine::ExperimentOutcome open_outcome;
-  if (open) {
-    open_outcome.ok = open->ok();
-    if (open->metrics) {
-      open_outcome.pi = open->metrics->pi;
-      open_outcome.rms = open->metrics->rms;
-      open_outcome.me = open->metrics->me;
-      open_outcome.st = open->metrics->st;
-    }
-  }
+  const engine::ExperimentOutcome open_outcome =
+      open ? engine::OutcomeOf(*open) : engine::ExperimentOutcome{};
   if (g.json) {
     Json sensitivity = Json::object(), signed_mean = Json::object();
     for (const auto& c : s.sensitivity) {

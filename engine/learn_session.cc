@@ -18,19 +18,22 @@ Experimenter AntennaExperimenter(const adaptive::Region& region) {
     const auto& names = adaptive::ControllerParameters::Names();
     for (size_t i = 0; i < names.size() && i < e.values.size(); ++i)
       S.Set(names[i], e.values[i]);
-    const adaptive::RunResult run = loop->Run(S);
-    ExperimentOutcome o;
-    o.ok = run.ok();
-    o.status = run.ok() ? "ok" : plants::ToString(run.summary.termination);
-    o.message = run.ok() ? "" : run.summary.message;
-    if (run.metrics) {
-      o.pi = run.metrics->pi;
-      o.rms = run.metrics->rms;
-      o.me = run.metrics->me;
-      o.st = run.metrics->st;
-    }
-    return o;
+    return OutcomeOf(loop->Run(S));
   };
+}
+
+ExperimentOutcome OutcomeOf(const adaptive::RunResult& run) {
+  ExperimentOutcome o;
+  o.ok = run.ok();
+  o.status = run.ok() ? "ok" : plants::ToString(run.summary.termination);
+  o.message = run.ok() ? "" : run.summary.message;
+  if (run.metrics) {
+    o.pi = run.metrics->pi;
+    o.rms = run.metrics->rms;
+    o.me = run.metrics->me;
+    o.st = run.metrics->st;
+  }
+  return o;
 }
 
 LearningProblem AntennaProblem(const adaptive::Region& region) {

@@ -10,6 +10,7 @@
 #include <functional>
 #include <optional>
 
+#include "adaptive/antenna_loop.h"
 #include "adaptive/region.h"
 #include "database/knowledge_base.h"
 #include "engine/evaluator_region.h"
@@ -48,6 +49,9 @@ LearningProblem EvaluatorProblem(const EvaluatorRegion& region);
 std::string SearchOptionsJson(const HookeJeevesOptions& options);
 HookeJeevesOptions SearchOptionsFromJson(const std::string& text,
                                          int max_evaluations);
+
+/// A simulated run as the rules see it (metrics, or why it failed).
+ExperimentOutcome OutcomeOf(const adaptive::RunResult& run);
 
 /// How a region's experiments are run: the built-in antenna loop.
 Experimenter AntennaExperimenter(const adaptive::Region& region);

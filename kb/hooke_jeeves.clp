@@ -138,8 +138,6 @@
     (if (and (> ?x (nth$ ?i ?upper)) (<> ?d 0)) then (bind ?lam (/ (- (nth$ ?i ?upper) (nth$ ?i ?origin)) ?d))))
   ?lam)
 
-(deffunction value-of (?values ?index) (nth$ ?index ?values))
-
 ;;; ---- Start ---------------------------------------------------------------------------------------
 
 ;; Bounds and scales in index order. Choice: a parameter whose initial value is positive may not go
