@@ -2,6 +2,8 @@
 # antenna loop. Depends on plants/ and config/.
 add_library(adaptune_adaptive
   antenna_loop.cc
+  disturbance.cc
+  scenario.cc
   metrics.cc
   mrac.cc
   reference_model.cc

@@ -11,6 +11,7 @@
 // One run = one experiment: set S in the context, simulate the horizon, measure
 // RMS / ME / ST / PI of e_y = y_m - y_p.
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -42,11 +43,23 @@ struct RunResult {
   bool ok() const { return metrics.has_value(); }
 };
 
+/// Time-varying inputs of a long run (a scenario): the command u_m(t), the
+/// force added to the actuator, and the noise added to the sensed output at
+/// sample k. Each is sampled at the controller's rate and held.
+struct LoopSignals {
+  std::function<double(double t)> command;
+  std::function<double(double t)> actuator;
+  std::function<double(long k, double t)> sensor;
+};
+
 class AntennaLoop {
  public:
   /// Builds the diagram for `region` (validated first; throws
-  /// config::ConfigError when invalid).
-  explicit AntennaLoop(const Region& region, bool open_loop = false);
+  /// config::ConfigError when invalid). With `signals`, the command and the
+  /// disturbances come from them instead of the region (a scenario's long run).
+  explicit AntennaLoop(const Region& region,
+                       bool open_loop = false,
+                       std::shared_ptr<const LoopSignals> signals = nullptr);
   AntennaLoop(const AntennaLoop&) = delete;
   AntennaLoop& operator=(const AntennaLoop&) = delete;
 
@@ -62,9 +75,23 @@ class AntennaLoop {
       bool record_trace = false,
       std::optional<plants::SimulationMethod> method = std::nullopt) const;
 
+  /// A context at t = 0 with the parameters S (for stepping a long run).
+  plants::Context Start(const ControllerParameters& S) const;
+  /// Sets one of S in a running context.
+  void SetParameter(plants::Context* context,
+                    const std::string& name,
+                    double value) const;
+  /// Advances `context` to `t_end`, calling `sample` at every sample hit (the
+  /// hit at the context's starting time included).
+  plants::SimulatorSummary Advance(
+      plants::Context* context,
+      double t_end,
+      const std::function<void(const TraceSample&)>& sample) const;
+
  private:
   Region region_;
   bool open_loop_;
+  std::shared_ptr<const LoopSignals> signals_;
   std::unique_ptr<plants::Diagram> diagram_;
   plants::SignalRef y_p_, y_m_, u_p_, deflection_, K_;
 };

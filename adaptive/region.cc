@@ -107,6 +107,12 @@ void ReferenceSettings::Serialize(config::Archive* a) {
   a->Visit("y0", &y0, "initial output y_m(0)");
   a->Visit("ydot0", &ydot0, "initial rate y_m'(0)");
   a->Visit("command", &command, "u_m, a constant command (0: regulation)");
+  // Written only when used, so that regions without slews keep their text.
+  if (a->is_reader() || alternate != 0.0) {
+    a->Visit("alternate", &alternate,
+             "s; > 0: u_m alternates +command, -command, ... this often");
+  }
+  RequireNonNegative(a, "alternate", alternate);
   RequirePositive(a, "omega", omega);
   RequirePositive(a, "zeta", zeta);
   RequireFinite(a, "y0", y0);
@@ -123,6 +129,11 @@ void PerformanceSettings::Serialize(config::Archive* a) {
     a->Fail("settling_fraction", "must be in (0, 1)");
   }
   RequireNonNegative(a, "settling_hold", settling.hold);
+  if (a->is_reader() || measure_from != 0.0) {
+    a->Visit("measure_from", &measure_from,
+             "s; the metrics cover the run from here to the horizon");
+  }
+  RequireNonNegative(a, "measure_from", measure_from);
   struct Weights {
     PerformanceWeights* w;
     void Serialize(config::Archive* a) {
@@ -164,12 +175,18 @@ void Region::Serialize(config::Archive* a) {
   a->Visit("name", &name, "the operating region's name (the database key)");
   a->Visit("description", &description, "free text");
   a->Visit("plant", &plant, "plant variant: antenna");
-  a->Visit("disturbance", &disturbance, "disturbance type: none");
+  a->Visit("disturbance", &disturbance,
+           "disturbance type: none | step | sinusoid | noise "
+           "(adaptive/disturbance.h)");
   if (name.empty()) a->Fail("name", "must not be empty");
   if (plant != "antenna")
     a->Fail("plant", "must be \"antenna\", got \"" + plant + "\"");
-  if (disturbance != "none")
-    a->Fail("disturbance", "must be \"none\", got \"" + disturbance + "\"");
+  DisturbanceKind kind;
+  if (!FromString(disturbance, &kind)) {
+    a->Fail("disturbance",
+            "must be \"none\", \"step\", \"sinusoid\" or \"noise\", got \"" +
+                disturbance + "\"");
+  }
   a->VisitTable("parameters", &parameters,
                 "S = {sigma1, sigma2, L, Ltilde}, the tuned set");
   a->VisitTable("controller", &controller,
@@ -184,6 +201,16 @@ void Region::Serialize(config::Archive* a) {
                 "the flexible structure (plants/flexible_structure.h)");
   a->VisitTable("performance", &performance, "metrics (adaptive/metrics.h)");
   a->VisitTable("simulation", &simulation, "how one run is simulated");
+  a->VisitTable("disturbance_model", &disturbance_model,
+                "size and timing of the disturbance");
+  if (kind == DisturbanceKind::kSinusoid &&
+      !(disturbance_model.frequency > 0.0))
+    a->Fail("disturbance_model", "a sinusoid needs frequency > 0");
+  if (!(performance.measure_from + 2 * controller.sample_period <=
+        simulation.horizon)) {
+    a->Fail("performance",
+            "measure_from must leave at least two samples before the horizon");
+  }
   if (controller.sample_period > simulation.horizon) {
     a->Fail("simulation",
             "horizon must be longer than controller.sample_period");
@@ -223,11 +250,25 @@ std::string RegionToToml(const Region& region, bool with_parameters) {
   Region copy = region;
   std::set<std::string> omit;
   if (!with_parameters) omit.insert("parameters");
+  if (region.disturbance == "none") omit.insert("disturbance_model");
   return "# adaptune operating region (adaptune simulate --region FILE)\n" +
          config::WriteToml([&copy](config::Archive* a) { copy.Serialize(a); },
                            omit);
 }
 
 void ValidateRegion(const Region& region) { RegionToToml(region); }
+
+double ReferenceSettings::CommandAt(double t) const {
+  if (!(alternate > 0.0)) return command;
+  const auto episode = static_cast<long>(std::floor(t / alternate + 1e-9));
+  return episode % 2 == 0 ? command : -command;
+}
+
+Disturbance DisturbanceOf(const Region& region) {
+  Disturbance d;
+  FromString(region.disturbance, &d.kind);
+  d.settings = region.disturbance_model;
+  return d;
+}
 
 }  // namespace adaptune::adaptive

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "adaptive/disturbance.h"
 #include "adaptive/metrics.h"
 #include "config/archive.h"
 #include "plants/flexible_structure.h"
@@ -37,12 +38,15 @@ struct ControllerSettings {
 };
 
 struct ReferenceSettings {
-  double omega = 2.0;  // rad/s; settles (2 %) in 2.9 s on its own
-  double zeta = 1.0;   // Gao et al. section 5: highly damped
-  double y0 = 0.1;     // initial output
-  double ydot0 = 0.0;  // initial rate
-  double command =
-      0.0;  // u_m, constant (0: regulation of the initial deflection)
+  double omega = 2.0;      // rad/s; settles (2 %) in 2.9 s on its own
+  double zeta = 1.0;       // Gao et al. section 5: highly damped
+  double y0 = 0.1;         // initial output
+  double ydot0 = 0.0;      // initial rate
+  double command = 0.0;    // u_m (0: regulation of the initial deflection)
+  double alternate = 0.0;  // s; > 0: u_m alternates +command, -command, ...
+                           // every `alternate` seconds (slews)
+  /// u_m at time t.
+  double CommandAt(double t) const;
   void Serialize(config::Archive* a);
 };
 
@@ -50,6 +54,7 @@ struct PerformanceSettings {
   PerformanceWeights weights;
   SettlingRule
       settling;  // band and hold of the settling time (adaptive/metrics.h)
+  double measure_from = 0.0;  // s; the metrics cover [measure_from, horizon]
   void Serialize(config::Archive* a);
 };
 
@@ -67,9 +72,13 @@ struct SimulationSettings {
 struct Region {
   std::string name = "antenna-initial-deflection";
   std::string description;
-  std::string plant = "antenna";     // the plant variant; "antenna" is the
-                                     // built-in flexible structure
-  std::string disturbance = "none";  // the disturbance type of the region
+  std::string plant = "antenna";  // the plant variant; "antenna" is the
+                                  // built-in flexible structure
+  std::string disturbance =
+      "none";  // the disturbance type: none | step | sinusoid | noise
+  DisturbanceSettings
+      disturbance_model;  // its size and timing ([disturbance_model],
+                          // absent when the type is none)
   ControllerParameters
       parameters;  // S, the starting point of a learning session
   ControllerSettings controller;
@@ -93,5 +102,7 @@ Region ParseRegion(const std::string& toml_text, const std::string& source);
 std::string RegionToToml(const Region& region, bool with_parameters = true);
 /// Throws config::ConfigError naming the first key out of range.
 void ValidateRegion(const Region& region);
+/// The region's disturbance as a signal source.
+Disturbance DisturbanceOf(const Region& region);
 
 }  // namespace adaptune::adaptive

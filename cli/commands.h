@@ -27,5 +27,6 @@ Action RegisterSimulate(CLI::App* app, GlobalOptions* global);
 Action RegisterQuery(CLI::App* app, GlobalOptions* global);
 Action RegisterLearn(CLI::App* app, GlobalOptions* global);
 Action RegisterTestRules(CLI::App* app, GlobalOptions* global);
+Action RegisterSupervise(CLI::App* app, GlobalOptions* global);
 
 }  // namespace adaptune::cli

@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "adaptive/antenna_loop.h"
+#include "adaptive/scenario.h"
 #include "cli/commands.h"
 #include "database/knowledge_base.h"
 #include "engine/evaluator_region.h"
@@ -35,6 +36,7 @@ struct LearnCliOptions {
   std::string rules;
   std::string strategy = "gao";
   std::string plot_file;
+  std::string scenario;
   bool quiet = false;
 };
 
@@ -261,6 +263,109 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   return 0;
 }
 
+// `learn --scenario`: one session per learned region of the scenario that has
+// no current frame yet. Every region is checked against the database before
+// any session starts, so a conflicting definition writes nothing.
+int RunLearnScenario(const LearnCliOptions& o, const GlobalOptions& g) {
+  if (!o.region_file.empty() || o.resume != 0)
+    throw UsageError("learn: --scenario does not go with --region or --resume");
+  const adaptive::Scenario scenario =
+      o.scenario == "builtin" ? adaptive::BuiltinScenario()
+                              : adaptive::LoadScenarioFile(o.scenario);
+  engine::LearnOptions options;
+  options.search.max_evaluations = o.max_evals;
+  options.search.rules_file = o.rules;
+  options.search.strategy = o.strategy;
+  std::string why;
+  if (!options.search.IsValid(&why)) throw UsageError("learn: " + why);
+  std::vector<adaptive::Region> regions;
+  for (int s = 0; s < static_cast<int>(scenario.segments.size()); ++s) {
+    if (!scenario.segments[s].learned) continue;
+    bool seen = false;
+    for (const auto& r : regions)
+      seen = seen || r.name == scenario.segments[s].region;
+    if (!seen) regions.push_back(adaptive::ScenarioRegion(scenario, s));
+  }
+  auto kb = database::KnowledgeBase::Open(g.db);
+  for (const auto& region : regions) {
+    const auto record = engine::AntennaProblem(region).region;
+    if (const auto existing = kb.FindRegion(region.name)) {
+      if (!database::SameDefinition(existing->definition, record.definition)) {
+        throw database::DatabaseError(
+            database::ErrorKind::kBadInput,
+            "scenario " + scenario.name + ": region '" + region.name +
+                "' is already in " + g.db +
+                " with a different definition; rename it in the scenario");
+      }
+    }
+  }
+  const bool terminal = !o.quiet && isatty(STDERR_FILENO) != 0;
+  Json out = Json::array();
+  report::Table t({{"region", Align::kLeft},
+                   {"session", Align::kRight},
+                   {"frame", Align::kRight},
+                   {"evaluations", Align::kRight},
+                   {"PI start", Align::kRight},
+                   {"PI S_opt", Align::kRight},
+                   {"", Align::kLeft}});
+  int failed = 0;
+  for (const auto& region : regions) {
+    if (const auto frame =
+            kb.CurrentFrame(region.name, std::string("hooke-jeeves"))) {
+      out.push_back({{"region", region.name},
+                     {"learned", false},
+                     {"frame", frame->id},
+                     {"note", "has a current frame"}});
+      t.AddRow({region.name, "", std::to_string(frame->id), "", "", "",
+                "has a current frame: not learned again"});
+      continue;
+    }
+    if (terminal)
+      std::fprintf(stderr, "learning region %s ...\n", region.name.c_str());
+    engine::LearningProblem problem = engine::AntennaProblem(region);
+    for (auto& p : problem.parameters) {
+      p.lower = p.initial / scenario.envelope;
+      p.upper = p.initial * scenario.envelope;
+    }
+    const auto r = engine::RunLearningSession(
+        &kb, problem, engine::AntennaExperimenter(region), options);
+    const auto& s = r.summary;
+    const bool ok = s.termination != engine::SearchTermination::kStartFailed;
+    failed += ok ? 0 : 1;
+    out.push_back(
+        {{"region", region.name},
+         {"learned", true},
+         {"session", r.session_id},
+         {"frame", r.frame_id != 0 ? Json(r.frame_id) : Json(nullptr)},
+         {"evaluations", s.evaluations},
+         {"initial_pi", s.initial.ok ? Json(s.initial.pi) : Json(nullptr)},
+         {"optimal_pi", s.best.ok ? Json(s.best.pi) : Json(nullptr)},
+         {"termination", engine::ToString(s.termination)}});
+    t.AddRow({region.name, std::to_string(r.session_id),
+              r.frame_id != 0 ? std::to_string(r.frame_id) : "-",
+              std::to_string(s.evaluations),
+              s.initial.ok ? FormatNumber(s.initial.pi) : "-",
+              s.best.ok ? FormatNumber(s.best.pi) : "-",
+              engine::ToString(s.termination)});
+  }
+  if (g.json) {
+    std::cout << Json{{"scenario", scenario.name}, {"regions", out}}.dump(2)
+              << "\n";
+  } else {
+    std::printf("scenario %s: %zu regions to learn, in %s\n\n%s",
+                scenario.name.c_str(), regions.size(), g.db.c_str(),
+                t.Render().c_str());
+    for (const auto& s : scenario.segments) {
+      if (!s.learned)
+        std::printf(
+            "(region %s is not learned: the scenario marks it "
+            "learned = false)\n",
+            s.region.c_str());
+    }
+  }
+  return failed > 0 ? 1 : 0;
+}
+
 }  // namespace
 
 Action RegisterLearn(CLI::App* app, GlobalOptions* global) {
@@ -283,10 +388,16 @@ Action RegisterLearn(CLI::App* app, GlobalOptions* global) {
                   "(bracket + parabola)")
       ->check(CLI::IsMember({"gao", "parabolic"}));
   app->add_option("--plot", o->plot_file, "draw PI against evaluation (SVG)");
+  app->add_option("--scenario", o->scenario,
+                  "learn every region of a scenario (TOML, or builtin) that "
+                  "has no current frame");
   app->add_flag("--quiet", o->quiet, "no progress on standard error");
   app->add_flag("--json", global->json,
                 "print one JSON document on standard output");
-  return [o, global] { return RunLearn(*o, *global); };
+  return [o, global] {
+    return o->scenario.empty() ? RunLearn(*o, *global)
+                               : RunLearnScenario(*o, *global);
+  };
 }
 
 }  // namespace adaptune::cli

@@ -45,6 +45,14 @@ int Run(int argc, char** argv) {
   Action learn_action = RegisterLearn(learn, &global);
   learn->callback([&] { action = learn_action; });
 
+  CLI::App* supervise = app.add_subcommand(
+      "supervise",
+      "run a scenario with the online supervisor and with S fixed, and "
+      "compare");
+  supervise->fallthrough();
+  Action supervise_action = RegisterSupervise(supervise, &global);
+  supervise->callback([&] { action = supervise_action; });
+
   CLI::App* test_rules =
       app.add_subcommand("test-rules",
                          "run rule unit tests: scripted experiment results in, "

@@ -402,12 +402,59 @@ std::string KnowledgeBase::IntegrityCheck() const {
   return out;
 }
 
+namespace {
+// A definition's keys and values: the TOML text without comments and blank
+// lines (a '#' inside a quoted string is kept), so that a changed comment in
+// adaptune's region writer does not make a stored region "different".
+std::string DefinitionContent(const std::string& text) {
+  std::string out, line;
+  auto flush = [&out, &line] {
+    while (!line.empty() && (line.back() == ' ' || line.back() == '\t'))
+      line.pop_back();
+    if (!line.empty()) out += line + '\n';
+    line.clear();
+  };
+  char quote = 0;
+  bool comment = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      flush();
+      quote = 0;
+      comment = false;
+      continue;
+    }
+    if (comment) continue;
+    if (quote != 0) {
+      if (c == '\\' && quote == '"' && i + 1 < text.size()) {
+        line += c;
+        line += text[++i];
+        continue;
+      }
+      if (c == quote) quote = 0;
+    } else if (c == '"' || c == '\'') {
+      quote = c;
+    } else if (c == '#') {
+      comment = true;
+      continue;
+    }
+    line += c;
+  }
+  flush();
+  return out;
+}
+}  // namespace
+
+bool SameDefinition(const std::string& a, const std::string& b) {
+  return DefinitionContent(a) == DefinitionContent(b);
+}
+
 int64_t KnowledgeBase::EnsureRegion(const RegionRecord& r) {
   if (r.name.empty()) BadInput("a region needs a name");
   ParseObject(r.reference_json, "region '" + r.name + "' reference");
   if (auto existing = FindRegion(r.name)) {
-    if (existing->definition != r.definition || existing->plant != r.plant ||
-        existing->disturbance != r.disturbance) {
+    if (!SameDefinition(existing->definition, r.definition) ||
+        existing->plant != r.plant || existing->disturbance != r.disturbance) {
       BadInput(
           "region '" + r.name + "' is already in " + path() +
           " with a different definition; give the changed region another name");

@@ -231,6 +231,10 @@ class KnowledgeBase {
   std::unique_ptr<Impl> impl_;
 };
 
+/// True when two region definitions (TOML) have the same keys and values;
+/// comments and blank lines do not count.
+bool SameDefinition(const std::string& a, const std::string& b);
+
 /// The current UTC time as ISO 8601 with milliseconds, e.g.
 /// 2026-12-12T07:49:07.123Z.
 std::string NowUtc();

@@ -3,7 +3,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -48,9 +50,10 @@ const ClipsValue& ClipsFact::operator[](const std::string& slot) const {
 }
 
 std::string ClipsNumber(double value) {
+  // The shortest text that reads back as the same double.
   char buffer[40];
-  std::snprintf(buffer, sizeof(buffer), "%.17g", value);
-  std::string s = buffer;
+  const auto end = std::to_chars(buffer, buffer + sizeof(buffer), value).ptr;
+  std::string s(buffer, end);
   if (s.find_first_of(".eEn") == std::string::npos)
     s += ".0";  // a float, not an integer
   return s;
@@ -259,6 +262,41 @@ long long ClipsEnvironment::Run(long long limit) {
   const long long fired = EnvRun(impl_->env, limit);
   impl_->ThrowIfErrors("while running the rules");
   return fired;
+}
+
+ClipsEnvironment::Activation ClipsEnvironment::NextActivation() const {
+  Activation out;
+  void* act = EnvGetNextActivation(impl_->env, nullptr);
+  if (act == nullptr) return out;
+  out.rule = EnvGetActivationName(impl_->env, act);
+  std::vector<char> buffer(4096);
+  EnvGetActivationBasisPPForm(impl_->env, buffer.data(), buffer.size(), act);
+  // "f-3,f-7,*": the facts of the patterns, '*' for a not-pattern.
+  const std::string basis = buffer.data();
+  for (size_t i = 0; (i = basis.find("f-", i)) != std::string::npos;) {
+    i += 2;
+    size_t end = i;
+    while (end < basis.size() &&
+           std::isdigit(static_cast<unsigned char>(basis[end])))
+      ++end;
+    if (end > i) out.facts.push_back(std::stoll(basis.substr(i, end - i)));
+    i = end;
+  }
+  return out;
+}
+
+std::string ClipsEnvironment::FactText(long long index) const {
+  for (void* f = EnvGetNextFact(impl_->env, nullptr); f != nullptr;
+       f = EnvGetNextFact(impl_->env, f)) {
+    if (EnvFactIndex(impl_->env, f) != index) continue;
+    std::vector<char> buffer(8192);
+    EnvGetFactPPForm(impl_->env, buffer.data(), buffer.size(), f);
+    std::string text = buffer.data();
+    // Drop the "f-N" prefix and the spaces after it.
+    const size_t open = text.find('(');
+    return open == std::string::npos ? text : text.substr(open);
+  }
+  return "";
 }
 
 void ClipsEnvironment::AssertString(const std::string& fact) {

@@ -84,6 +84,16 @@ class ClipsEnvironment {
   /// asserted after that one.
   std::vector<ClipsFact> FactsOf(const std::string& template_name,
                                  long long after_index = 0) const;
+  /// The activation that fires next: the rule's name and the indices of the
+  /// facts that matched it (not-patterns match none). Empty rule: no agenda.
+  struct Activation {
+    std::string rule;
+    std::vector<long long> facts;
+  };
+  Activation NextActivation() const;
+  /// A fact as CLIPS prints it, e.g. "(window (index 3) (rms 0.1) ...)";
+  /// empty when no fact has that index any more.
+  std::string FactText(long long index) const;
   /// Evaluates a CLIPS expression; true when it returns anything but the symbol
   /// FALSE.
   bool EvalTrue(const std::string& expression);
@@ -104,8 +114,8 @@ class ClipsEnvironment {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Formats a number so that CLIPS reads it back as the same float (17
-/// significant digits; inf as a large sentinel is the caller's business).
+/// Formats a number so that CLIPS reads it back as the same float (shortest
+/// round trip; inf as a large sentinel is the caller's business).
 std::string ClipsNumber(double value);
 /// Quotes a string for CLIPS.
 std::string ClipsString(const std::string& text);

@@ -8,6 +8,7 @@
 
 #include "adaptive/antenna_loop.h"
 #include "engine/journal.h"
+#include "engine/rule_generation.h"
 
 namespace adaptune::engine {
 
@@ -39,6 +40,7 @@ ExperimentOutcome OutcomeOf(const adaptive::RunResult& run) {
 LearningProblem AntennaProblem(const adaptive::Region& region) {
   LearningProblem p;
   p.region = RegionRecordOf(region);
+  p.weights = region.performance.weights;
   for (const auto& name : adaptive::ControllerParameters::Names()) {
     p.parameters.push_back({name, region.parameters.Get(name)});
   }
@@ -57,6 +59,7 @@ LearningProblem EvaluatorProblem(const EvaluatorRegion& region) {
       EvaluatorRegionToToml(region, /*with_parameters=*/false);
   for (const auto& [name, value] : region.parameters)
     p.parameters.push_back({name, value});
+  p.weights = region.weights;
   return p;
 }
 
@@ -259,6 +262,8 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
     frame.sensitivity.push_back(
         {c.parameter, c.metric, c.magnitude, c.signed_mean, c.samples});
   }
+  frame.region = problem.region.name;
+  frame.rules = GenerateTuningRules(frame, problem.weights);
   result.frame_id = kb->AddFrame(frame);
   kb->EndSession(result.session_id, database::SessionStatus::kFinished,
                  sum.message);

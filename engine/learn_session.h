@@ -40,6 +40,7 @@ struct LearnResult {
 struct LearningProblem {
   database::RegionRecord region;
   std::vector<ParameterSpec> parameters;
+  adaptive::PerformanceWeights weights;  // for the generated tuning rules
 };
 LearningProblem AntennaProblem(const adaptive::Region& region);
 LearningProblem EvaluatorProblem(const EvaluatorRegion& region);

@@ -125,10 +125,20 @@ RuleTestReport RunRuleTest(const std::string& path) {
     return o;
   };
   double rules_seconds = 0.0, answer_seconds = 0.0;
-  try {
-    RunRequestLoop(&env, scripted, static_cast<int>(test.replies.size()) + 1000,
-                   &rules_seconds, &answer_seconds, nullptr);
-  } catch (const RepliesExhausted&) {
+  if (test.replies.empty() && test.requests.empty()) {
+    // Rules that ask for no experiments (the supervisor's): run them out.
+    constexpr long long kLimit = 100000;
+    if (env.Run(kLimit) >= kLimit) {
+      report.failures.push_back("the rules fired " + std::to_string(kLimit) +
+                                " times without stopping");
+    }
+  } else {
+    try {
+      RunRequestLoop(&env, scripted,
+                     static_cast<int>(test.replies.size()) + 1000,
+                     &rules_seconds, &answer_seconds, nullptr);
+    } catch (const RepliesExhausted&) {
+    }
   }
   report.requests = static_cast<int>(asked.size());
 

@@ -1,0 +1,464 @@
+#include "adaptive/scenario.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+namespace adaptune::adaptive {
+namespace {
+
+void SerializeModeChange(config::Archive* a, ModeChange* m) {
+  a->Visit("mode", &m->mode, "which mode, 1-based");
+  a->Visit("frequency_scale", &m->frequency_scale,
+           "omega_i is multiplied by this");
+  a->Visit("damping_scale", &m->damping_scale, "zeta_i is multiplied by this");
+  if (m->mode < 1) a->Fail("mode", "must be 1 or more");
+  if (!(m->frequency_scale > 0.0) || !std::isfinite(m->frequency_scale))
+    a->Fail("frequency_scale", "must be a positive number");
+  if (!(m->damping_scale >= 0.0) || !std::isfinite(m->damping_scale))
+    a->Fail("damping_scale", "must be >= 0");
+}
+
+bool IsWholeMultiple(double x, double step) {
+  const double n = std::round(x / step);
+  return std::abs(x - n * step) <= 1e-9 * std::max(1.0, std::abs(x));
+}
+
+std::string Number(double x) {
+  std::ostringstream out;
+  out << x;
+  return out.str();
+}
+
+}  // namespace
+
+void Segment::Serialize(config::Archive* a) {
+  a->Visit("start", &start, "s; a multiple of the interval");
+  a->Visit("region", &region, "the operating region's name");
+  a->Visit("description", &description,
+           "free text (default: the conditions, in words)");
+  a->Visit("announced", &announced,
+           "the supervisor is told the region when the segment starts "
+           "(otherwise it identifies it from what it observes)");
+  a->Visit("learned", &learned,
+           "`adaptune learn --scenario` learns this region (false: the "
+           "supervisor meets it unprepared)");
+  a->Visit("disturbance", &disturbance,
+           "none | step | sinusoid | noise (adaptive/disturbance.h)");
+  struct ReferenceView {
+    Segment* s;
+    void Serialize(config::Archive* a) {
+      a->Visit("omega", &s->reference_omega,
+               "rad/s of the reference model (0: the base region's)");
+      a->Visit("zeta", &s->reference_zeta,
+               "damping ratio of the reference model (0: the base region's)");
+      if (!(s->reference_omega >= 0.0) || !std::isfinite(s->reference_omega))
+        a->Fail("omega", "must be >= 0");
+      if (!(s->reference_zeta >= 0.0) || !std::isfinite(s->reference_zeta))
+        a->Fail("zeta", "must be >= 0");
+    }
+  } reference_view{this};
+  a->VisitTable("reference", &reference_view, "changes to the reference model");
+  a->VisitTable("disturbance_model", &disturbance_model,
+                "size and timing of the disturbance (start: s into the "
+                "segment)");
+  a->VisitArray<ModeChange>("modes", &modes, &SerializeModeChange,
+                            "changes to the structure's modes");
+  if (region.empty()) a->Fail("region", "must name the operating region");
+  if (!(start >= 0.0) || !std::isfinite(start))
+    a->Fail("start", "must be >= 0 s");
+  DisturbanceKind kind;
+  if (!FromString(disturbance, &kind)) {
+    a->Fail("disturbance",
+            "must be \"none\", \"step\", \"sinusoid\" or \"noise\", got \"" +
+                disturbance + "\"");
+  }
+  if (kind == DisturbanceKind::kSinusoid &&
+      !(disturbance_model.frequency > 0.0)) {
+    a->Fail("disturbance_model", "a sinusoid needs frequency > 0");
+  }
+}
+
+void Scenario::Serialize(config::Archive* a) {
+  a->Visit("name", &name, "the scenario's name");
+  a->Visit("description", &description, "free text");
+  a->Visit("base_region", &base_region,
+           "region file the segments modify, relative to this file (\"\": "
+           "the built-in antenna region)");
+  a->Visit("duration", &duration, "s of simulated time");
+  a->Visit("interval", &interval,
+           "s between slews of the command: one episode, one supervisor "
+           "window");
+  a->Visit("amplitude", &amplitude,
+           "the slew: u_m steps to this, back to 0, and so on");
+  a->VisitTable("parameters", &parameters,
+                "the starting S (the fixed-parameter run keeps it)");
+  a->Visit("envelope", &envelope,
+           "offline learning keeps S within [S / envelope, S x envelope] of "
+           "the starting S (1e300: unbounded)");
+  if (!(envelope >= 1.0)) a->Fail("envelope", "must be >= 1");
+  a->VisitArray<Segment>(
+      "segments", &segments,
+      [](config::Archive* b, Segment* s) { s->Serialize(b); },
+      "the operating regions, in time order");
+  if (name.empty()) a->Fail("name", "must not be empty");
+  if (!(interval > 0.0) || !std::isfinite(interval))
+    a->Fail("interval", "must be a positive number of seconds");
+  if (!(duration >= interval) || !std::isfinite(duration))
+    a->Fail("duration", "must be at least one interval");
+  if (!IsWholeMultiple(duration, interval))
+    a->Fail("duration", "must be a whole number of intervals");
+  if (duration / interval > 1e5)
+    a->Fail("duration", "more than 100000 windows");
+  if (!(amplitude != 0.0) || !std::isfinite(amplitude))
+    a->Fail("amplitude", "must be a non-zero number");
+  if (segments.empty())
+    a->Fail("segments", "needs at least one [[segments]] table");
+  for (size_t i = 0; i < segments.size(); ++i) {
+    const auto& s = segments[i];
+    const std::string key = "segments[" + std::to_string(i + 1) + "].start";
+    if (i == 0 && s.start != 0.0) a->Fail(key, "the first segment starts at 0");
+    if (i > 0 && !(s.start > segments[i - 1].start))
+      a->Fail(key, "segments must start in increasing time order");
+    if (!(s.start < duration)) a->Fail(key, "starts after the scenario ends");
+    if (!IsWholeMultiple(s.start, interval))
+      a->Fail(key, "must be a multiple of the interval (" + Number(interval) +
+                       " s): regions change between windows");
+  }
+}
+
+int Scenario::num_windows() const {
+  return static_cast<int>(std::lround(duration / interval));
+}
+
+int Scenario::SegmentOfWindow(int w) const {
+  const double t = (w + 0.5) * interval;
+  int s = 0;
+  while (s + 1 < static_cast<int>(segments.size()) &&
+         segments[s + 1].start <= t)
+    ++s;
+  return s;
+}
+
+double Scenario::SegmentEnd(int s) const {
+  return s + 1 < static_cast<int>(segments.size()) ? segments[s + 1].start
+                                                   : duration;
+}
+
+Region ScenarioRegion(const Scenario& scenario, int s) {
+  const Segment& g = scenario.segments.at(s);
+  Region r = scenario.base;
+  r.name = g.region;
+  r.parameters = scenario.parameters;
+  r.reference.y0 = 0.0;
+  r.reference.ydot0 = 0.0;
+  r.reference.command = scenario.amplitude;
+  r.reference.alternate = scenario.interval;
+  if (g.reference_omega > 0.0) r.reference.omega = g.reference_omega;
+  if (g.reference_zeta > 0.0) r.reference.zeta = g.reference_zeta;
+  for (auto& m : r.structure.modes) m.q0 = m.qdot0 = 0.0;
+  std::ostringstream words;
+  words << "slews of u_m between +" << scenario.amplitude << " and -"
+        << scenario.amplitude << " every " << scenario.interval
+        << " s from rest, the second measured; reference omega "
+        << r.reference.omega << " rad/s, zeta " << r.reference.zeta;
+  for (const auto& c : g.modes) {
+    if (c.mode > static_cast<int>(r.structure.modes.size())) {
+      throw config::ConfigError("segment at " + Number(g.start) + " s: mode " +
+                                std::to_string(c.mode) +
+                                " does not exist (the structure has " +
+                                std::to_string(r.structure.modes.size()) + ")");
+    }
+    auto& m = r.structure.modes[c.mode - 1];
+    m.frequency *= c.frequency_scale;
+    m.damping *= c.damping_scale;
+    words << "; mode " << c.mode << " at " << m.frequency << " rad/s, zeta "
+          << m.damping;
+  }
+  r.disturbance = g.disturbance;
+  r.disturbance_model = g.disturbance_model;
+  if (g.disturbance != "none") {
+    words << "; " << g.disturbance << " disturbance of "
+          << g.disturbance_model.amplitude;
+    if (g.disturbance == "sinusoid")
+      words << " at " << g.disturbance_model.frequency << " rad/s";
+  }
+  r.description = g.description.empty() ? words.str() : g.description;
+  // Two episodes: the first brings the loop to +amplitude and adapts its gains,
+  // the second (a slew of twice the amplitude) is measured, as every window of
+  // the long run after its first is.
+  r.simulation.horizon = 2.0 * scenario.interval;
+  r.performance.measure_from = scenario.interval;
+  return r;
+}
+
+namespace {
+
+void CheckScenario(Scenario* scenario, const std::string& source) {
+  std::map<std::string, std::string> definitions;
+  for (size_t i = 0; i < scenario->segments.size(); ++i) {
+    Region r;
+    try {
+      r = ScenarioRegion(*scenario, static_cast<int>(i));
+      ValidateRegion(r);
+    } catch (const config::ConfigError& e) {
+      throw config::ConfigError(source + ": segments[" + std::to_string(i + 1) +
+                                "]: " + e.what());
+    }
+    const std::string text = RegionToToml(r, false);
+    auto [it, inserted] = definitions.emplace(r.name, text);
+    if (!inserted && it->second != text) {
+      throw config::ConfigError(
+          source + ": segments[" + std::to_string(i + 1) + "]: region '" +
+          r.name +
+          "' is used by an earlier segment with other conditions; give one "
+          "of them another name");
+    }
+  }
+}
+
+}  // namespace
+
+Scenario BuiltinScenario() {
+  Scenario s;
+  s.name = "antenna-mission";
+  s.description =
+      "The built-in antenna slews every 6 s for 288 s through six segments: "
+      "nominal, a faster reference model, an unannounced vibration near the "
+      "second mode, a softened first mode, a noisy sensor that no session has "
+      "learned, and nominal again";
+  s.base = DefaultAntennaRegion();
+  Segment nominal;
+  nominal.start = 0.0;
+  nominal.region = "slew-nominal";
+  Segment fast;
+  fast.start = 48.0;
+  fast.region = "slew-fast-reference";
+  fast.reference_omega = 3.0;
+  Segment vibration;
+  vibration.start = 96.0;
+  vibration.region = "slew-mode2-vibration";
+  vibration.announced = false;
+  vibration.disturbance = "sinusoid";
+  vibration.disturbance_model.amplitude = 0.05;
+  vibration.disturbance_model.frequency = 1.3;
+  Segment soft;
+  soft.start = 144.0;
+  soft.region = "slew-soft-structure";
+  soft.modes = {ModeChange{1, 0.75, 0.4}};
+  Segment noisy;
+  noisy.start = 192.0;
+  noisy.region = "slew-noisy-sensor";
+  noisy.learned = false;
+  noisy.disturbance = "noise";
+  noisy.disturbance_model.amplitude = 3e-4;
+  noisy.disturbance_model.seed = 7;
+  Segment back = nominal;
+  back.start = 240.0;
+  s.segments = {nominal, fast, vibration, soft, noisy, back};
+  CheckScenario(&s, "built-in scenario");
+  return s;
+}
+
+Scenario ParseScenario(const std::string& toml_text,
+                       const std::string& source,
+                       const std::string& directory) {
+  Scenario s;
+  s.segments.clear();
+  config::ReadToml(toml_text, source,
+                   [&s](config::Archive* a) { s.Serialize(a); });
+  if (s.base_region.empty()) {
+    s.base = DefaultAntennaRegion();
+  } else {
+    namespace fs = std::filesystem;
+    const fs::path p = fs::path(s.base_region).is_absolute()
+                           ? fs::path(s.base_region)
+                           : fs::path(directory) / s.base_region;
+    s.base = LoadRegionFile(p.string());
+  }
+  CheckScenario(&s, source);
+  return s;
+}
+
+Scenario LoadScenarioFile(const std::string& path) {
+  std::string text;
+  config::ReadTomlFile(path, [](config::Archive*) {});  // names a missing file
+  {
+    std::ifstream in(path);
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    text = buffer.str();
+  }
+  return ParseScenario(text, path,
+                       std::filesystem::path(path).parent_path().string());
+}
+
+std::string ScenarioToToml(const Scenario& scenario) {
+  Scenario copy = scenario;
+  return "# adaptune scenario (adaptune supervise --scenario FILE; "
+         "docs/supervisor.md)\n" +
+         config::WriteToml([&copy](config::Archive* a) { copy.Serialize(a); });
+}
+
+// ---- The long run ---------------------------------------------------------
+
+ScenarioRun::ScenarioRun(const Scenario& scenario,
+                         const ControllerParameters& start,
+                         bool record_trace)
+    : scenario_(scenario), params_(start), record_(record_trace) {
+  std::vector<Disturbance> disturbances;
+  std::vector<double> starts;
+  for (int s = 0; s < static_cast<int>(scenario.segments.size()); ++s) {
+    disturbances.push_back(DisturbanceOf(ScenarioRegion(scenario, s)));
+    starts.push_back(scenario.segments[s].start);
+  }
+  auto segment_at = [starts](double t) {
+    size_t s = 0;
+    while (s + 1 < starts.size() && starts[s + 1] <= t + 1e-9) ++s;
+    return s;
+  };
+  auto signals = std::make_shared<LoopSignals>();
+  const ReferenceSettings reference = ScenarioRegion(scenario, 0).reference;
+  signals->command = [reference](double t) { return reference.CommandAt(t); };
+  signals->actuator = [disturbances, starts, segment_at](double t) {
+    const size_t s = segment_at(t);
+    return disturbances[s].Actuator(t - starts[s]);
+  };
+  signals->sensor = [disturbances, starts, segment_at](long k, double t) {
+    const size_t s = segment_at(t);
+    return disturbances[s].Sensor(k, t - starts[s]);
+  };
+  Region long_run = ScenarioRegion(scenario, 0);
+  long_run.parameters = start;
+  long_run.simulation.horizon = scenario.duration;
+  long_run.performance.measure_from = 0.0;
+  loop_ = std::make_unique<AntennaLoop>(long_run, false, signals);
+  context_ = loop_->Start(start);
+}
+
+ScenarioRun::~ScenarioRun() = default;
+
+bool ScenarioRun::done() const {
+  return stopped_ || next_ >= scenario_.num_windows();
+}
+
+void ScenarioRun::SetParameter(const std::string& name, double value) {
+  params_.Set(name, value);
+  loop_->SetParameter(&context_, name, value);
+}
+
+void ScenarioRun::EnterSegment(int s) {
+  segment_ = s;
+  const Region r = ScenarioRegion(scenario_, s);
+  const auto& d = loop_->diagram();
+  d.SetParameter(&context_, "reference", "omega", r.reference.omega);
+  d.SetParameter(&context_, "reference", "zeta", r.reference.zeta);
+  for (size_t i = 0; i < r.structure.modes.size(); ++i) {
+    const std::string k = std::to_string(i + 1);
+    d.SetParameter(&context_, "antenna", "omega_" + k,
+                   r.structure.modes[i].frequency);
+    d.SetParameter(&context_, "antenna", "zeta_" + k,
+                   r.structure.modes[i].damping);
+  }
+}
+
+WindowReport ScenarioRun::NextWindow() {
+  WindowReport w;
+  w.index = next_;
+  const int s = scenario_.SegmentOfWindow(next_);
+  if (s != segment_) EnterSegment(s);
+  w.segment = s;
+  w.params = params_;
+  w.t0 = next_ * scenario_.interval;
+  w.t1 = next_ + 1 == scenario_.num_windows()
+             ? scenario_.duration
+             : (next_ + 1) * scenario_.interval;
+  ++next_;
+  ErrorHistory h;
+  std::vector<double> effort;
+  const bool first = w.index == 0;
+  const auto summary =
+      loop_->Advance(&context_, w.t1, [&](const TraceSample& sample) {
+        h.t.push_back(sample.t);
+        h.e.push_back(sample.e_y);
+        h.y_m.push_back(sample.y_m);
+        h.y_p.push_back(sample.y_p);
+        effort.push_back(sample.u_p);
+        // The window's first sample is the previous window's last one.
+        if (record_ && (first || h.t.size() > 1)) trace_.push_back(sample);
+      });
+  if (!summary.ok() || h.t.size() < 2) {
+    stopped_ = true;
+    w.message = summary.message;
+    return w;
+  }
+  h.y_final =
+      loop_->region().reference.CommandAt(w.t0 + 0.5 * scenario_.interval);
+  const Region& base = scenario_.base;
+  w.metrics =
+      ComputeMetrics(h, base.performance.settling, base.performance.weights);
+  // The signature of the effort over the window's second half.
+  const double half = 0.5 * (w.t0 + w.t1);
+  std::vector<double> t, u;
+  for (size_t k = 0; k < h.t.size(); ++k) {
+    if (h.t[k] < half) continue;
+    t.push_back(h.t[k]);
+    u.push_back(effort[k]);
+  }
+  w.observed = EffortSignature(t, u);
+  const Region r = ScenarioRegion(scenario_, s);
+  w.observed.reference_omega = r.reference.omega;
+  w.observed.reference_zeta = r.reference.zeta;
+  return w;
+}
+
+Signature EffortSignature(const std::vector<double>& t,
+                          const std::vector<double>& u) {
+  Signature s;
+  const size_t n = u.size();
+  if (n < 4) return s;
+  double mean = 0.0;
+  for (double x : u) mean += x;
+  mean /= static_cast<double>(n);
+  double power = 0.0;
+  for (double x : u) power += (x - mean) * (x - mean);
+  power /= static_cast<double>(n);
+  s.effort_rms = std::sqrt(power);
+  if (!(power > 0.0)) return s;
+  // Amplitude spectrum on a logarithmic grid from 0.2 to 50 rad/s.
+  const int grid = 120;
+  double best = 0.0;
+  for (int i = 0; i < grid; ++i) {
+    const double omega = 0.2 * std::pow(250.0, i / (grid - 1.0));
+    double re = 0.0, im = 0.0;
+    for (size_t k = 0; k < n; ++k) {
+      re += (u[k] - mean) * std::cos(omega * t[k]);
+      im -= (u[k] - mean) * std::sin(omega * t[k]);
+    }
+    const double amplitude = 2.0 * std::hypot(re, im) / static_cast<double>(n);
+    if (amplitude > best) {
+      best = amplitude;
+      s.effort_frequency = omega;
+    }
+  }
+  s.effort_line_share = std::min(1.0, 0.5 * best * best / power);
+  return s;
+}
+
+std::optional<double> MeanPi(const std::vector<WindowReport>& windows,
+                             int first,
+                             int last) {
+  double sum = 0.0;
+  int n = 0;
+  for (int i = first; i < last && i < static_cast<int>(windows.size()); ++i) {
+    if (!windows[i].metrics) return std::nullopt;
+    sum += windows[i].metrics->pi;
+    ++n;
+  }
+  if (n == 0) return std::nullopt;
+  return sum / n;
+}
+
+}  // namespace adaptune::adaptive

@@ -1,0 +1,390 @@
+#include "engine/supervisor.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "adaptive/antenna_loop.h"
+#include "engine/clips.h"
+
+namespace adaptune::engine {
+namespace {
+
+double L(double x, double y, double eps = 1e-12) {
+  return std::abs(std::log((std::abs(x) + eps) / (std::abs(y) + eps)));
+}
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since)
+      .count();
+}
+
+std::string Number(double x) {
+  std::ostringstream out;
+  out.precision(4);
+  out << x;
+  return out.str();
+}
+
+}  // namespace
+
+std::string DefaultSupervisorRulesFile() {
+  const char* dir = std::getenv("ADAPTUNE_KB");
+  return std::string(dir != nullptr && *dir != '\0' ? dir : ADAPTUNE_KB_DIR) +
+         "/supervisor.clp";
+}
+
+adaptive::Signature ExpectedSignature(const adaptive::Region& region,
+                                      const adaptive::ControllerParameters& S) {
+  adaptive::AntennaLoop loop(region);
+  const auto run = loop.Run(S, /*record_trace=*/true);
+  const double from =
+      0.5 * (region.performance.measure_from + region.simulation.horizon);
+  std::vector<double> t, u;
+  for (const auto& s : run.trace) {
+    if (s.t < from) continue;
+    t.push_back(s.t);
+    u.push_back(s.u_p);
+  }
+  adaptive::Signature sig = adaptive::EffortSignature(t, u);
+  sig.reference_omega = region.reference.omega;
+  sig.reference_zeta = region.reference.zeta;
+  return sig;
+}
+
+double DefinitionDistance(const adaptive::Region& a,
+                          const adaptive::Region& b) {
+  double d = L(a.reference.omega, b.reference.omega) +
+             L(a.reference.zeta, b.reference.zeta);
+  const auto& ma = a.structure.modes;
+  const auto& mb = b.structure.modes;
+  if (ma.size() != mb.size()) {
+    d += 10.0;
+  } else {
+    for (size_t i = 0; i < ma.size(); ++i) {
+      d += L(ma[i].frequency, mb[i].frequency) +
+           0.5 * L(ma[i].damping, mb[i].damping, 1e-6);
+    }
+  }
+  if (a.disturbance != b.disturbance) {
+    d += 2.0;
+  } else if (a.disturbance != "none") {
+    d += L(a.disturbance_model.amplitude, b.disturbance_model.amplitude);
+    if (a.disturbance == "sinusoid")
+      d += L(a.disturbance_model.frequency, b.disturbance_model.frequency);
+  }
+  return d;
+}
+
+double SignatureDistance(const adaptive::Signature& o,
+                         const adaptive::Signature& e) {
+  return L(o.reference_omega, e.reference_omega) +
+         L(o.reference_zeta, e.reference_zeta) + L(o.effort_rms, e.effort_rms) +
+         std::min(o.effort_line_share, e.effort_line_share) *
+             L(o.effort_frequency, e.effort_frequency);
+}
+
+std::vector<KnownRegion> LoadKnownRegions(const database::KnowledgeBase& kb,
+                                          std::vector<std::string>* notes) {
+  std::vector<KnownRegion> known;
+  for (const auto& record : kb.ListRegions()) {
+    if (record.plant != "antenna") continue;
+    auto frame = kb.CurrentFrame(record.name, std::string("hooke-jeeves"));
+    if (!frame) continue;
+    KnownRegion k;
+    try {
+      k.region = adaptive::ParseRegion(
+          record.definition, "region '" + record.name + "' in " + kb.path());
+      for (const auto& [name, value] : frame->optimal_params)
+        k.optimum.Set(name, value);
+      k.expected = ExpectedSignature(k.region, k.optimum);
+    } catch (const std::exception& e) {
+      if (notes)
+        notes->push_back("skipped region '" + record.name + "': " + e.what());
+      continue;
+    }
+    k.frame = std::move(*frame);
+    known.push_back(std::move(k));
+  }
+  return known;
+}
+
+struct Supervisor::Impl {
+  std::vector<KnownRegion> known;
+  adaptive::PerformanceWeights weights;
+  SupervisorOptions options;
+  ClipsEnvironment env;
+  std::set<int64_t> loaded_frames;
+  int active = -1;  // index into known
+  long long last_change = 0;
+  std::vector<TraceEntry> trace;
+  std::vector<RegionDecision> decisions;
+  std::vector<std::string> notes;
+  bool said_empty = false;
+  std::string announced;  // the announcement in force ("" when none)
+
+  void Enter(int k,
+             int window,
+             double t,
+             const std::string& how,
+             double distance,
+             const std::string& note) {
+    const KnownRegion& r = known[k];
+    if (loaded_frames.insert(r.frame.id).second) {
+      for (const auto& [name, value] : r.frame.optimal_params) {
+        env.AssertString("(optimum (region " + ClipsString(r.region.name) +
+                         ") (parameter " + name + ") (value " +
+                         ClipsNumber(value) + "))");
+      }
+      const std::string rules =
+          r.frame.rules.empty()
+              ? GenerateTuningRules(r.frame, weights, options.generation)
+              : r.frame.rules;
+      env.LoadString(rules, "tuning rules of frame " +
+                                std::to_string(r.frame.id) + " (region '" +
+                                r.region.name + "')");
+    }
+    active = k;
+    env.AssertString("(region-entered (window " + std::to_string(window) +
+                     ") (region " + ClipsString(r.region.name) + ") (frame " +
+                     std::to_string(r.frame.id) + ") (how " + how +
+                     ") (distance " + ClipsNumber(distance) + "))");
+    decisions.push_back(
+        {window, t, r.region.name, r.frame.id, how, distance, note});
+    if (!note.empty()) notes.push_back(note);
+  }
+
+  void Announced(const adaptive::Region& region, int window, double t) {
+    if (known.empty()) {
+      SayEmpty();
+      return;
+    }
+    if (region.name == announced) return;  // still in force
+    announced = region.name;
+    int best = -1;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < known.size(); ++i) {
+      if (known[i].region.name == region.name) {
+        best = static_cast<int>(i);
+        best_d = 0.0;
+        break;
+      }
+      const double d = DefinitionDistance(region, known[i].region);
+      if (d < best_d) {
+        best_d = d;
+        best = static_cast<int>(i);
+      }
+    }
+    if (known[best].region.name == region.name) {
+      Enter(best, window, t, "announced", 0.0, "");
+    } else {
+      Enter(best, window, t, "nearest", best_d,
+            "t = " + Number(t) + " s: region '" + region.name +
+                "' has no frame; using the nearest known region, '" +
+                known[best].region.name + "' (distance " + Number(best_d) +
+                ")");
+    }
+  }
+
+  void Identify(const adaptive::WindowReport& w) {
+    announced.clear();
+    if (known.empty()) {
+      SayEmpty();
+      return;
+    }
+    int best = -1;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < known.size(); ++i) {
+      const double d = SignatureDistance(w.observed, known[i].expected);
+      if (d < best_d) {
+        best_d = d;
+        best = static_cast<int>(i);
+      }
+    }
+    if (best == active) return;
+    if (active >= 0) {
+      const double current =
+          SignatureDistance(w.observed, known[active].expected);
+      if (!(best_d + options.switch_margin < current)) return;
+    }
+    Enter(best, w.index, w.t1, "identified", best_d,
+          "t = " + Number(w.t1) + " s: the observed window matches region '" +
+              known[best].region.name + "' (distance " + Number(best_d) +
+              (active >= 0 ? ", current '" + known[active].region.name + "' " +
+                                 Number(SignatureDistance(
+                                     w.observed, known[active].expected))
+                           : std::string()) +
+              ")");
+  }
+
+  void SayEmpty() {
+    if (said_empty) return;
+    said_empty = true;
+    notes.push_back(
+        "the knowledge base holds no frame of an antenna region: the "
+        "supervisor keeps the starting S (run `adaptune learn --scenario` "
+        "first)");
+  }
+
+  std::vector<ParameterChange> Fire(int window, double t) {
+    std::vector<ParameterChange> changes;
+    for (int n = 0;; ++n) {
+      const auto next = env.NextActivation();
+      if (next.rule.empty()) break;
+      if (n >= options.max_firings_per_cycle) {
+        throw RuleError("the supervisor's rules fired more than " +
+                        std::to_string(options.max_firings_per_cycle) +
+                        " times in one window (last: " + next.rule +
+                        "): a rule keeps re-activating itself");
+      }
+      TraceEntry entry;
+      entry.window = window;
+      entry.t = t;
+      entry.rule = next.rule;
+      for (long long f : next.facts) entry.facts.push_back(env.FactText(f));
+      env.Run(1);
+      for (const auto& c : env.FactsOf("change", last_change)) {
+        last_change = std::max(last_change, c.index);
+        ParameterChange p;
+        p.parameter = c["parameter"].text();
+        p.old_value = c["old"].number();
+        p.new_value = c["new"].number();
+        p.reason = c["reason"].text();
+        entry.changes.push_back(p);
+        changes.push_back(p);
+      }
+      trace.push_back(std::move(entry));
+    }
+    return changes;
+  }
+};
+
+Supervisor::Supervisor(std::vector<KnownRegion> known,
+                       const adaptive::ControllerParameters& start,
+                       const adaptive::PerformanceWeights& weights,
+                       const SupervisorOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->known = std::move(known);
+  impl_->weights = weights;
+  impl_->options = options;
+  auto& env = impl_->env;
+  env.LoadFile(options.rules_file.empty() ? DefaultSupervisorRulesFile()
+                                          : options.rules_file);
+  env.Reset();
+  env.AssertString("(supervisor-settings (range " + ClipsNumber(options.range) +
+                   "))");
+  for (const auto& name : adaptive::ControllerParameters::Names()) {
+    const double v = start.Get(name);
+    const double floor = v / options.envelope, ceiling = v * options.envelope;
+    env.AssertString(
+        "(parameter (name " + name + ") (value " + ClipsNumber(v) + ") (low " +
+        ClipsNumber(std::max(floor, v / options.range)) + ") (high " +
+        ClipsNumber(std::min(ceiling, v * options.range)) + ") (floor " +
+        ClipsNumber(floor) + ") (ceiling " + ClipsNumber(ceiling) + "))");
+  }
+}
+
+Supervisor::~Supervisor() = default;
+
+std::vector<ParameterChange> Supervisor::Start(
+    const adaptive::Region* announced) {
+  if (announced) {
+    impl_->Announced(*announced, -1, 0.0);
+  } else if (impl_->known.empty()) {
+    impl_->SayEmpty();
+  }
+  return impl_->Fire(-1, 0.0);
+}
+
+std::vector<ParameterChange> Supervisor::Cycle(
+    const adaptive::WindowReport& w, const adaptive::Region* announced) {
+  if (!w.metrics) return {};
+  const auto& m = *w.metrics;
+  impl_->env.AssertString(
+      "(window (index " + std::to_string(w.index) + ") (t " +
+      ClipsNumber(w.t1) + ") (rms " + ClipsNumber(m.rms) + ") (me " +
+      ClipsNumber(m.me) + ") (st " + ClipsNumber(m.st) + ") (pi " +
+      ClipsNumber(m.pi) + ") (settled " + (m.settled ? "yes" : "no") + "))");
+  if (announced) {
+    impl_->Announced(*announced, w.index, w.t1);
+  } else {
+    impl_->Identify(w);
+  }
+  return impl_->Fire(w.index, w.t1);
+}
+
+const std::vector<TraceEntry>& Supervisor::trace() const {
+  return impl_->trace;
+}
+const std::vector<RegionDecision>& Supervisor::decisions() const {
+  return impl_->decisions;
+}
+const std::vector<std::string>& Supervisor::notes() const {
+  return impl_->notes;
+}
+std::string Supervisor::active_region() const {
+  return impl_->active >= 0 ? impl_->known[impl_->active].region.name : "";
+}
+
+SupervisedScenario RunSupervisedScenario(const adaptive::Scenario& scenario,
+                                         std::vector<KnownRegion> known,
+                                         const SupervisorOptions& options,
+                                         bool record_samples) {
+  SupervisedScenario out;
+  const auto& base = scenario.base;
+  SupervisorOptions with_envelope = options;
+  with_envelope.envelope = std::min(options.envelope, scenario.envelope);
+  Supervisor supervisor(std::move(known), scenario.parameters,
+                        base.performance.weights, with_envelope);
+  // The region the scenario announces for window w, if it announces one then.
+  std::vector<adaptive::Region> regions;
+  for (int s = 0; s < static_cast<int>(scenario.segments.size()); ++s)
+    regions.push_back(adaptive::ScenarioRegion(scenario, s));
+  // The announcement in force for window w: its segment's region when the
+  // scenario announces that segment, otherwise none.
+  auto announced_for = [&](int w) -> const adaptive::Region* {
+    if (w >= scenario.num_windows()) return nullptr;
+    const int s = scenario.SegmentOfWindow(w);
+    return scenario.segments[s].announced ? &regions[s] : nullptr;
+  };
+
+  auto t0 = std::chrono::steady_clock::now();
+  adaptive::ScenarioRun supervised(scenario, scenario.parameters,
+                                   record_samples);
+  double simulation = 0.0, supervising = 0.0;
+  auto apply = [&](const std::vector<ParameterChange>& changes) {
+    for (const auto& c : changes)
+      supervised.SetParameter(c.parameter, c.new_value);
+  };
+  auto s0 = std::chrono::steady_clock::now();
+  apply(supervisor.Start(announced_for(0)));
+  supervising += Seconds(s0);
+  while (!supervised.done()) {
+    auto r0 = std::chrono::steady_clock::now();
+    auto w = supervised.NextWindow();
+    simulation += Seconds(r0);
+    auto c0 = std::chrono::steady_clock::now();
+    apply(supervisor.Cycle(w, announced_for(w.index + 1)));
+    supervising += Seconds(c0);
+    out.supervised.push_back(std::move(w));
+  }
+  auto f0 = std::chrono::steady_clock::now();
+  adaptive::ScenarioRun fixed(scenario, scenario.parameters, record_samples);
+  while (!fixed.done()) out.fixed.push_back(fixed.NextWindow());
+  simulation += Seconds(f0);
+  (void)t0;
+  out.trace = supervisor.trace();
+  out.decisions = supervisor.decisions();
+  out.notes = supervisor.notes();
+  out.supervised_samples = supervised.trace();
+  out.fixed_samples = fixed.trace();
+  out.supervisor_seconds = supervising;
+  out.simulation_seconds = simulation;
+  return out;
+}
+
+}  // namespace adaptune::engine

@@ -1,0 +1,194 @@
+;;; adaptune's online supervisor (Gao et al. section 6): the hand-written control heuristics that sit
+;;; beside the rules generated from each frame (engine/rule_generation.h).
+;;;
+;;; Protocol with C++ (engine/supervisor.cc):
+;;; - once: (supervisor-settings ...) and one (parameter (name P) (value V) (low L) (high H)) per
+;;;   parameter of S, at its starting value;
+;;; - for each frame the supervisor loads: (optimum (region R) (parameter P) (value V)) per parameter,
+;;;   and the frame's generated rules;
+;;; - at the end of every window k: (window (index k) (t T) (rms ..) (me ..) (st ..) (pi ..) (settled ..))
+;;;   and, when the supervisor switches region, (region-entered (window k) (region R) (frame F) (how ..)).
+;;; The rules keep the (parameter ...) facts and assert one (change (window k) (parameter P) (old ..)
+;;; (new ..) (rule ..) (reason ..)) for every value they change; C++ applies each change to the running
+;;; controller before the next window, and records which rule firing made it and the facts it matched.
+;;;
+;;; Generated rules only propose: (proposal (window k) (metric M) (parameter P) (factor F) (step S)
+;;; (excess E) (rule R)). The rules below choose at most one change per window.
+
+(deftemplate supervisor-settings
+  (slot range (type NUMBER) (default 4.0))        ; S stays within [S_opt / range, S_opt x range]
+  (slot worse-margin (type NUMBER) (default 0.02)) ; a change is undone when PI rose by more than this
+  (slot growth (type NUMBER) (default 1.5))       ; RMS x this per window, twice running: error growing
+  (slot tabu-windows (type INTEGER) (default 4))  ; an undone direction is not tried again this long
+  (slot memory (type INTEGER) (default 3)))       ; windows of history kept
+
+;; low / high bound the tuning now; floor / ceiling are the safe envelope that no frame may leave (the
+;; envelope offline learning kept to).
+(deftemplate parameter
+  (slot name (type SYMBOL)) (slot value (type NUMBER))
+  (slot low (type NUMBER) (default 0.0)) (slot high (type NUMBER) (default 1.0e300))
+  (slot floor (type NUMBER) (default 0.0)) (slot ceiling (type NUMBER) (default 1.0e300)))
+
+(deftemplate window
+  (slot index (type INTEGER)) (slot t (type NUMBER))
+  (slot rms (type NUMBER)) (slot me (type NUMBER)) (slot st (type NUMBER)) (slot pi (type NUMBER))
+  (slot settled (type SYMBOL) (allowed-symbols yes no) (default yes)))
+
+(deftemplate region-entered
+  (slot window (type INTEGER)) (slot region (type STRING)) (slot frame (type INTEGER) (default 0))
+  (slot how (type SYMBOL) (allowed-symbols announced identified nearest)) (slot distance (default 0.0)))
+
+(deftemplate active-region
+  (slot name (type STRING)) (slot frame (type INTEGER)) (slot since (type INTEGER)))
+
+(deftemplate optimum
+  (slot region (type STRING)) (slot parameter (type SYMBOL)) (slot value (type NUMBER)))
+
+(deftemplate sent
+  (slot window (type INTEGER)) (slot parameter (type SYMBOL)))
+
+(deftemplate proposal
+  (slot window (type INTEGER)) (slot metric (type SYMBOL)) (slot parameter (type SYMBOL))
+  (slot factor (type NUMBER)) (slot step (type NUMBER) (default 0.0)) (slot excess (type NUMBER))
+  (slot rule (type SYMBOL)))
+
+(deftemplate change
+  (slot window (type INTEGER)) (slot parameter (type SYMBOL))
+  (slot old (type NUMBER)) (slot new (type NUMBER)) (slot rule (type SYMBOL)) (slot reason (type STRING)))
+
+(deftemplate tabu
+  (slot parameter (type SYMBOL)) (slot direction (type SYMBOL) (allowed-symbols up down))
+  (slot until (type INTEGER)))
+
+;;; ---- Entering an operating region -----------------------------------------------------------------
+
+;; The region the supervisor is now in becomes the active one (the announcement is consumed); what was
+;; learned elsewhere (tabus) is forgotten.
+(defrule enter-the-region
+  (declare (salience 100))
+  ?e <- (region-entered (window ?k) (region ?r) (frame ?f))
+  =>
+  (retract ?e)
+  (do-for-all-facts ((?a active-region)) TRUE (retract ?a))
+  (do-for-all-facts ((?t tabu)) TRUE (retract ?t))
+  (assert (active-region (name ?r) (frame ?f) (since ?k))))
+
+;; Send the frame's S_opt to the controller, and bound later tuning around it (within the envelope).
+(defrule send-the-frame-optimum
+  (declare (salience 90))
+  (active-region (name ?r) (since ?k))
+  (optimum (region ?r) (parameter ?p) (value ?v))
+  (not (sent (window ?k) (parameter ?p)))
+  (supervisor-settings (range ?g))
+  ?x <- (parameter (name ?p) (value ?old) (floor ?lo) (ceiling ?hi))
+  =>
+  (assert (sent (window ?k) (parameter ?p)))
+  (modify ?x (value ?v) (low (max ?lo (/ ?v ?g))) (high (min ?hi (* ?v ?g))))
+  (if (<> ?old ?v)
+   then (assert (change (window ?k) (parameter ?p) (old ?old) (new ?v) (rule send-the-frame-optimum)
+                        (reason (str-cat "S_opt of the frame of " ?r))))))
+
+;;; ---- Heuristics that veto proposals ---------------------------------------------------------------
+
+;; The window in which the region changed, and those before it, ran with other parameters in another
+;; region: their metrics say nothing about the new S_opt, so nothing is tuned on them.
+(defrule no-tuning-on-windows-before-the-region
+  (declare (salience 30))
+  ?p <- (proposal (window ?k))
+  (active-region (since ?s&:(>= ?s ?k)))
+  =>
+  (retract ?p))
+
+;; A direction that was undone is not tried again for a while.
+(defrule drop-a-tabu-proposal
+  (declare (salience 30))
+  ?p <- (proposal (window ?k) (parameter ?x) (factor ?f))
+  (tabu (parameter ?x) (direction ?d&:(eq ?d (if (> ?f 1.0) then up else down))) (until ?u&:(<= ?k ?u)))
+  =>
+  (retract ?p))
+
+;; Never raise an adaptation gain while the error grows without bound (RMS up by the growth factor in
+;; each of the last two windows): more gain feeds the growth.
+(defrule never-raise-a-gain-while-the-error-grows
+  (declare (salience 30))
+  ?p <- (proposal (window ?k) (parameter L|Ltilde) (factor ?f&:(> ?f 1.0)))
+  (supervisor-settings (growth ?g))
+  (window (index ?k) (rms ?r2))
+  (window (index ?k1&:(= ?k1 (- ?k 1))) (rms ?r1&:(> ?r2 (* ?g ?r1))))
+  (window (index ?k0&:(= ?k0 (- ?k 2))) (rms ?r0&:(> ?r1 (* ?g ?r0))))
+  =>
+  (retract ?p))
+
+;;; ---- Undo ---------------------------------------------------------------------------------------
+
+;; A tuning change made at the end of window j is judged by window j + 1, the first run with it: when
+;; its PI is worse than window j's by more than the margin, the old value comes back, that direction
+;; becomes tabu, and nothing else changes in this window.
+(defrule undo-a-change-that-made-pi-worse
+  (declare (salience 40))
+  (change (window ?j) (parameter ?p) (old ?o) (new ?n)
+          (rule ?r&~send-the-frame-optimum&~undo-a-change-that-made-pi-worse))
+  (window (index ?k&:(= ?k (+ ?j 1))) (pi ?after))
+  (supervisor-settings (worse-margin ?m) (tabu-windows ?tw))
+  (window (index ?j) (pi ?before&:(> ?after (* ?before (+ 1.0 ?m)))))
+  (not (change (window ?k)))
+  ?x <- (parameter (name ?p) (value ?n))
+  =>
+  (modify ?x (value ?o))
+  (assert (tabu (parameter ?p) (direction (if (> ?n ?o) then up else down)) (until (+ ?k ?tw))))
+  (assert (change (window ?k) (parameter ?p) (old ?n) (new ?o) (rule undo-a-change-that-made-pi-worse)
+                  (reason (str-cat "PI rose from " (format nil "%.4g" ?before) " to " (format nil "%.4g" ?after)
+                                   " after " ?r)))))
+
+;;; ---- Choosing the change ------------------------------------------------------------------------
+
+;; Of the newest window's proposals, apply the one whose metric costs the most PI above its optimum (ties:
+;; the larger step), within the bounds around S_opt. A proposal the bounds leave without effect is
+;; dropped, and the next one gets its turn.
+(defrule apply-the-most-intolerable-proposal
+  (declare (salience -10))
+  (window (index ?k) (pi ?pi))
+  (not (window (index ?later&:(> ?later ?k))))
+  ?q <- (proposal (window ?k) (metric ?m) (parameter ?p) (factor ?f) (step ?s) (excess ?e) (rule ?why))
+  (not (proposal (window ?k) (excess ?e2&:(> ?e2 ?e))))
+  (not (proposal (window ?k) (excess ?e3&:(= ?e3 ?e)) (step ?s2&:(> ?s2 ?s))))
+  (not (change (window ?k)))
+  ?x <- (parameter (name ?p) (value ?v) (low ?lo) (high ?hi))
+  =>
+  (retract ?q)
+  (bind ?new (min ?hi (max ?lo (* ?v ?f))))
+  (if (<> ?new ?v)
+   then (modify ?x (value ?new))
+        (assert (change (window ?k) (parameter ?p) (old ?v) (new ?new) (rule ?why)
+                        (reason (str-cat ?m " costs " (format nil "%.3g" ?e) " of PI above its optimum"))))))
+
+;;; ---- Housekeeping -------------------------------------------------------------------------------
+
+(defrule forget-the-window-proposals
+  (declare (salience -20))
+  ?q <- (proposal)
+  =>
+  (retract ?q))
+
+(defrule forget-old-windows
+  (declare (salience -30))
+  (supervisor-settings (memory ?n))
+  (window (index ?k))
+  ?w <- (window (index ?j&:(> (- ?k ?j) ?n)))
+  =>
+  (retract ?w))
+
+(defrule forget-old-changes
+  (declare (salience -30))
+  (supervisor-settings (memory ?n))
+  (window (index ?k))
+  ?c <- (change (window ?j&:(> (- ?k ?j) ?n)))
+  =>
+  (retract ?c))
+
+(defrule forget-old-sent-marks
+  (declare (salience -30))
+  (active-region (since ?k))
+  ?s <- (sent (window ?j&:(< ?j ?k)))
+  =>
+  (retract ?s))
