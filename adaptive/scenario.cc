@@ -283,15 +283,12 @@ Scenario ParseScenario(const std::string& toml_text,
 }
 
 Scenario LoadScenarioFile(const std::string& path) {
-  std::string text;
-  config::ReadTomlFile(path, [](config::Archive*) {});  // names a missing file
-  {
-    std::ifstream in(path);
-    std::stringstream buffer;
-    buffer << in.rdbuf();
-    text = buffer.str();
-  }
-  return ParseScenario(text, path,
+  std::ifstream in(path);
+  if (!in || std::filesystem::is_directory(path))
+    throw config::ConfigError(path + ": cannot read the scenario file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return ParseScenario(buffer.str(), path,
                        std::filesystem::path(path).parent_path().string());
 }
 

@@ -278,27 +278,10 @@ int RunLearnScenario(const LearnCliOptions& o, const GlobalOptions& g) {
   options.search.strategy = o.strategy;
   std::string why;
   if (!options.search.IsValid(&why)) throw UsageError("learn: " + why);
-  std::vector<adaptive::Region> regions;
-  for (int s = 0; s < static_cast<int>(scenario.segments.size()); ++s) {
-    if (!scenario.segments[s].learned) continue;
-    bool seen = false;
-    for (const auto& r : regions)
-      seen = seen || r.name == scenario.segments[s].region;
-    if (!seen) regions.push_back(adaptive::ScenarioRegion(scenario, s));
-  }
+  const std::vector<adaptive::Region> regions =
+      engine::ScenarioLearningRegions(scenario);
   auto kb = database::KnowledgeBase::Open(g.db);
-  for (const auto& region : regions) {
-    const auto record = engine::AntennaProblem(region).region;
-    if (const auto existing = kb.FindRegion(region.name)) {
-      if (!database::SameDefinition(existing->definition, record.definition)) {
-        throw database::DatabaseError(
-            database::ErrorKind::kBadInput,
-            "scenario " + scenario.name + ": region '" + region.name +
-                "' is already in " + g.db +
-                " with a different definition; rename it in the scenario");
-      }
-    }
-  }
+  engine::CheckScenarioRegions(kb, scenario);
   const bool terminal = !o.quiet && isatty(STDERR_FILENO) != 0;
   Json out = Json::array();
   report::Table t({{"region", Align::kLeft},
@@ -322,13 +305,9 @@ int RunLearnScenario(const LearnCliOptions& o, const GlobalOptions& g) {
     }
     if (terminal)
       std::fprintf(stderr, "learning region %s ...\n", region.name.c_str());
-    engine::LearningProblem problem = engine::AntennaProblem(region);
-    for (auto& p : problem.parameters) {
-      p.lower = p.initial / scenario.envelope;
-      p.upper = p.initial * scenario.envelope;
-    }
     const auto r = engine::RunLearningSession(
-        &kb, problem, engine::AntennaExperimenter(region), options);
+        &kb, engine::ScenarioProblem(scenario, region),
+        engine::AntennaExperimenter(region), options);
     const auto& s = r.summary;
     const bool ok = s.termination != engine::SearchTermination::kStartFailed;
     failed += ok ? 0 : 1;

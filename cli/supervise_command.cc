@@ -31,6 +31,7 @@ struct SuperviseCliOptions {
   std::string plot_file;
   bool print_scenario = false;
   bool all_firings = false;
+  bool frames_only = false;
 };
 
 Json Optional(const std::optional<double>& v) {
@@ -135,6 +136,7 @@ int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
   }
   engine::SupervisorOptions options;
   options.rules_file = o.rules;
+  options.tuning_rules = !o.frames_only;
   const auto r = engine::RunSupervisedScenario(scenario, std::move(known),
                                                options, !o.plot_file.empty());
   notes.insert(notes.end(), r.notes.begin(), r.notes.end());
@@ -297,6 +299,9 @@ Action RegisterSupervise(CLI::App* app, GlobalOptions* global) {
                   "kb/supervisor.clp)");
   app->add_option("--plot", o->plot_file,
                   "draw output, parameters and regions against time (SVG)");
+  app->add_flag("--frames-only", o->frames_only,
+                "send each region's S_opt but load no generated tuning rules "
+                "(to see what the rules add)");
   app->add_flag("--all-firings", o->all_firings,
                 "print every rule firing and its facts, not only changes");
   app->add_flag("--json", global->json,

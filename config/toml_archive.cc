@@ -325,21 +325,21 @@ class TomlWriter final : public Archive {
   }
   void EndTable() override { stack_.pop_back(); }
   int BeginArray(const char* key, int size, const char* doc) override {
-    array_path_ = Join(stack_.back()->path, key);
-    array_doc_ = doc;
+    // A stack: an element may hold arrays of its own ([[a.b]] inside [[a]]).
+    arrays_.push_back({Join(stack_.back()->path, key), doc});
     return size;
   }
   void BeginElement(int index) override {
     auto node = std::make_unique<Node>();
-    node->path = array_path_;
-    node->doc = index == 0 ? array_doc_ : "";
+    node->path = arrays_.back().first;
+    node->doc = index == 0 ? arrays_.back().second : "";
     node->is_array_element = true;
     Node* raw = node.get();
     stack_.back()->children.push_back(std::move(node));
     stack_.push_back(raw);
   }
   void EndElement() override { stack_.pop_back(); }
-  void EndArray() override {}
+  void EndArray() override { arrays_.pop_back(); }
 
  private:
   void Line(const char* key, const std::string& value, const char* doc) {
@@ -378,8 +378,7 @@ class TomlWriter final : public Archive {
   Node root_;
   Node discarded_;
   std::vector<Node*> stack_;
-  std::string array_path_;
-  const char* array_doc_ = "";
+  std::vector<std::pair<std::string, const char*>> arrays_;  // path, doc
 };
 
 }  // namespace

@@ -47,6 +47,45 @@ LearningProblem AntennaProblem(const adaptive::Region& region) {
   return p;
 }
 
+std::vector<adaptive::Region> ScenarioLearningRegions(
+    const adaptive::Scenario& scenario) {
+  std::vector<adaptive::Region> regions;
+  for (int s = 0; s < static_cast<int>(scenario.segments.size()); ++s) {
+    if (!scenario.segments[s].learned) continue;
+    bool seen = false;
+    for (const auto& r : regions)
+      seen = seen || r.name == scenario.segments[s].region;
+    if (!seen) regions.push_back(adaptive::ScenarioRegion(scenario, s));
+  }
+  return regions;
+}
+
+LearningProblem ScenarioProblem(const adaptive::Scenario& scenario,
+                                const adaptive::Region& region) {
+  LearningProblem problem = AntennaProblem(region);
+  for (auto& p : problem.parameters) {
+    p.lower = p.initial / scenario.envelope;
+    p.upper = p.initial * scenario.envelope;
+  }
+  return problem;
+}
+
+void CheckScenarioRegions(const database::KnowledgeBase& kb,
+                          const adaptive::Scenario& scenario) {
+  for (const auto& region : ScenarioLearningRegions(scenario)) {
+    const auto record = RegionRecordOf(region);
+    const auto existing = kb.FindRegion(region.name);
+    if (existing &&
+        !database::SameDefinition(existing->definition, record.definition)) {
+      throw database::DatabaseError(
+          database::ErrorKind::kBadInput,
+          "scenario " + scenario.name + ": region '" + region.name +
+              "' is already in " + kb.path() +
+              " with other conditions; rename it in the scenario");
+    }
+  }
+}
+
 LearningProblem EvaluatorProblem(const EvaluatorRegion& region) {
   LearningProblem p;
   p.region.name = region.name;

@@ -12,6 +12,7 @@
 
 #include "adaptive/antenna_loop.h"
 #include "adaptive/region.h"
+#include "adaptive/scenario.h"
 #include "database/knowledge_base.h"
 #include "engine/evaluator_region.h"
 #include "engine/hooke_jeeves.h"
@@ -44,6 +45,20 @@ struct LearningProblem {
 };
 LearningProblem AntennaProblem(const adaptive::Region& region);
 LearningProblem EvaluatorProblem(const EvaluatorRegion& region);
+
+/// The regions `learn --scenario` learns: those of the segments marked
+/// learned, once each, in order of appearance.
+std::vector<adaptive::Region> ScenarioLearningRegions(
+    const adaptive::Scenario& scenario);
+/// A scenario region's problem: the antenna problem with each parameter kept
+/// within the scenario's envelope around the starting S.
+LearningProblem ScenarioProblem(const adaptive::Scenario& scenario,
+                                const adaptive::Region& region);
+/// Throws DatabaseError (bad input) naming the first region of the scenario
+/// that `kb` already holds under the same name with other conditions, so that
+/// nothing is learned (or written) for a conflicting scenario.
+void CheckScenarioRegions(const database::KnowledgeBase& kb,
+                          const adaptive::Scenario& scenario);
 
 /// The search options as a session stores them (JSON), and back (the budget
 /// given apart).

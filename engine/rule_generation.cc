@@ -1,5 +1,6 @@
 #include "engine/rule_generation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -85,30 +86,50 @@ std::string GenerateTuningRules(const database::FrameRecord& frame,
              "rule.\n";
       continue;
     }
-    const bool raise = top->signed_mean < 0.0;  // raising it lowers the metric
-    out << ";; " << metric << " is most sensitive to " << top->parameter
-        << " (mean |elasticity| " << Short(top->magnitude) << "); on average "
-        << (raise ? "raising" : "lowering") << " " << top->parameter
-        << " lowers " << metric << " (signed mean " << Short(top->signed_mean)
-        << ").\n";
-    for (const auto& level : options.levels) {
-      const double threshold = level.above * *optimum;
-      const double factor = raise ? 1.0 + level.step : 1.0 / (1.0 + level.step);
-      const std::string name = region + "/" + metric + "-above-" +
-                               Short(level.above) + "x-" +
-                               (raise ? "raise-" : "lower-") + top->parameter;
-      out << "(defrule " << name << "\n"
-          << "  (active-region (name " << ClipsString(frame.region) << "))\n"
-          << "  (window (index ?k) (" << metric << " ?v&:(> ?v "
-          << ClipsNumber(threshold) << ")))\n"
-          << "  =>\n"
-          << "  (assert (proposal (window ?k) (metric " << metric
-          << ") (parameter " << top->parameter << ") (factor "
-          << ClipsNumber(factor) << ") (step "
-          << ClipsNumber(std::log1p(level.step)) << ")\n"
-          << "                    (excess (* "
-          << ClipsNumber(WeightOf(weights, metric)) << " (- ?v "
-          << ClipsNumber(*optimum) << "))) (rule " << name << "))))\n";
+    // The most sensitive parameter first; the others that move the metric at
+    // least `min_share` as strongly follow, their excess scaled down by their
+    // relative sensitivity, so that one takes over when the bounds stop the
+    // first.
+    std::vector<const database::SensitivityEntry*> ranked;
+    for (const auto& e : frame.sensitivity) {
+      if (e.metric != metric || !PlainSymbol(e.parameter)) continue;
+      if (e.signed_mean == 0.0 ||
+          !(e.magnitude >= options.min_share * top->magnitude))
+        continue;
+      ranked.push_back(&e);
+    }
+    std::stable_sort(ranked.begin(), ranked.end(),
+                     [](const auto* x, const auto* y) {
+                       return x->magnitude > y->magnitude;
+                     });
+    for (const auto* e : ranked) {
+      const bool raise = e->signed_mean < 0.0;  // raising it lowers the metric
+      const double share = e->magnitude / top->magnitude;
+      out << ";; " << metric << " moves with " << e->parameter
+          << " (mean |elasticity| " << Short(e->magnitude)
+          << (e == top ? ", the most sensitive" : "") << "); on average "
+          << (raise ? "raising" : "lowering") << " it lowers " << metric
+          << " (signed mean " << Short(e->signed_mean) << ").\n";
+      for (const auto& level : options.levels) {
+        const double threshold = level.above * *optimum;
+        const double factor =
+            raise ? 1.0 + level.step : 1.0 / (1.0 + level.step);
+        const std::string name = region + "/" + metric + "-above-" +
+                                 Short(level.above) + "x-" +
+                                 (raise ? "raise-" : "lower-") + e->parameter;
+        out << "(defrule " << name << "\n"
+            << "  (active-region (name " << ClipsString(frame.region) << "))\n"
+            << "  (window (index ?k) (" << metric << " ?v&:(> ?v "
+            << ClipsNumber(threshold) << ")))\n"
+            << "  =>\n"
+            << "  (assert (proposal (window ?k) (metric " << metric
+            << ") (parameter " << e->parameter << ") (factor "
+            << ClipsNumber(factor) << ") (step "
+            << ClipsNumber(std::log1p(level.step)) << ")\n"
+            << "                    (excess (* "
+            << ClipsNumber(WeightOf(weights, metric) * share) << " (- ?v "
+            << ClipsNumber(*optimum) << "))) (rule " << name << "))))\n";
+      }
     }
   }
   return out.str();

@@ -5,7 +5,10 @@
 // level x the frame's value of that metric at S_opt, propose to move the
 // parameter the metric is most sensitive to (largest mean |elasticity| in the
 // frame's sensitivity table) in the direction that lowers it on average (the
-// sign of the signed mean), by the level's bounded factor. The rules only
+// sign of the signed mean), by the level's bounded factor. The next most
+// sensitive parameters get the same rules with a smaller claim (their excess is
+// scaled by their sensitivity relative to the first), so that one of them
+// takes over when the bounds hold the first at its limit. The rules only
 // propose; kb/supervisor.clp decides which proposal is applied, bounds it and
 // undoes it when it did not help. The text is stored with the frame and loaded
 // into the running supervisor as it is.
@@ -27,6 +30,9 @@ struct RuleGenerationOptions {
   /// Two levels: a mild excess moves 10 %, a severe one (twice the optimum's
   /// value) 25 %.
   std::vector<ToleranceLevel> levels = {{1.25, 0.10}, {2.0, 0.25}};
+  /// Parameters that move a metric at least this share as strongly as the most
+  /// sensitive one get rules too (with their excess scaled by the share).
+  double min_share = 0.1;
 };
 
 /// The CLIPS text of the tuning rules of `frame` (region, S_opt metrics and

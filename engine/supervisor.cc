@@ -127,6 +127,16 @@ struct Supervisor::Impl {
   bool said_empty = false;
   std::string announced;  // the announcement in force ("" when none)
 
+  void LoadRules(const KnownRegion& r) {
+    const std::string rules =
+        r.frame.rules.empty()
+            ? GenerateTuningRules(r.frame, weights, options.generation)
+            : r.frame.rules;
+    env.LoadString(rules, "tuning rules of frame " +
+                              std::to_string(r.frame.id) + " (region '" +
+                              r.region.name + "')");
+  }
+
   void Enter(int k,
              int window,
              double t,
@@ -140,13 +150,7 @@ struct Supervisor::Impl {
                          ") (parameter " + name + ") (value " +
                          ClipsNumber(value) + "))");
       }
-      const std::string rules =
-          r.frame.rules.empty()
-              ? GenerateTuningRules(r.frame, weights, options.generation)
-              : r.frame.rules;
-      env.LoadString(rules, "tuning rules of frame " +
-                                std::to_string(r.frame.id) + " (region '" +
-                                r.region.name + "')");
+      if (options.tuning_rules) LoadRules(r);
     }
     active = k;
     env.AssertString("(region-entered (window " + std::to_string(window) +

@@ -93,6 +93,7 @@ struct SupervisorOptions {
   double envelope = 1e300;     // and within [S / envelope, S x envelope] of
                                // the starting S
   int max_firings_per_cycle = 10000;
+  bool tuning_rules = true;  // false: frames' S_opt only, no generated rules
 };
 
 class Supervisor {

@@ -477,6 +477,87 @@ TEST_F(Cli, TestRulesRunsTheProjectsRuleTests) {
   EXPECT_THAT(w.out, HasSubstr("0 passed, 1 failed"));
 }
 
+TEST_F(Cli, SuperviseWithoutAKnowledgeBaseSaysSoAndKeepsTheStartingS) {
+  const Result r = Run("supervise --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  EXPECT_EQ(doc["scenario"], "antenna-mission");
+  EXPECT_EQ(doc["pi_supervised"], doc["pi_fixed"]);
+  ASSERT_EQ(doc["segments"].size(), 6u);
+  for (const auto& s : doc["segments"]) {
+    for (const char* key :
+         {"region", "start", "end", "pi_supervised", "pi_fixed"})
+      EXPECT_TRUE(s.contains(key)) << key;
+  }
+  for (const auto& e : doc["trace"]) EXPECT_TRUE(e["change"].empty());
+  EXPECT_THAT(doc["notes"].dump(),
+              HasSubstr("no knowledge base at adaptune.sqlite"));
+  EXPECT_FALSE(
+      fs::exists(dir_ / "adaptune.sqlite"));  // supervise writes nothing
+  const Result human = Run("supervise");
+  EXPECT_THAT(human.err, HasSubstr("keeps the starting S"));
+}
+
+TEST_F(Cli, LearnAScenarioThenSuperviseItBetterThanFixedS) {
+  const Result learn = Run("learn --scenario builtin --json");
+  ASSERT_EQ(learn.status, 0) << learn.err;
+  const auto learned = nlohmann::json::parse(learn.out);
+  ASSERT_EQ(learned["regions"].size(), 4u);  // the noisy sensor is not learned
+  for (const auto& r : learned["regions"]) EXPECT_TRUE(r["learned"]) << r;
+  // A second call finds every frame and learns nothing.
+  const auto again =
+      nlohmann::json::parse(Run("learn --scenario builtin --json").out);
+  for (const auto& r : again["regions"]) EXPECT_FALSE(r["learned"]) << r;
+
+  const Result r = Run("supervise --json --plot mission.svg");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  EXPECT_LT(doc["pi_supervised"].get<double>(), doc["pi_fixed"].get<double>());
+  int changes = 0;
+  for (const auto& e : doc["trace"]) {
+    EXPECT_TRUE(e["t"].is_number());
+    EXPECT_FALSE(e["rule"].get<std::string>().empty());
+    if (e["change"].empty()) continue;
+    ++changes;
+    EXPECT_FALSE(e["facts"].empty()) << e;
+    for (const auto& [name, values] : e["change"].items()) {
+      ASSERT_EQ(values.size(), 2u);
+      EXPECT_NE(values[0], values[1]);
+    }
+  }
+  EXPECT_GE(changes, 4);
+  EXPECT_THAT(Slurp(dir_ / "mission.svg"), HasSubstr("<svg"));
+  EXPECT_THAT(doc["notes"].dump(), HasSubstr("nearest"));
+  // The frames' rules are stored and shown by query.
+  EXPECT_THAT(Run("query rules 1").out, HasSubstr("(defrule slew-nominal/"));
+}
+
+TEST_F(Cli, BadScenariosExitTwoAndLearnNothing) {
+  std::ofstream(dir_ / "bad.toml")
+      << "name = \"x\"\nduration = 12.0\n"
+         "interval = 6.0\n[[segments]]\n"
+         "start = 0.0\nregion = \"a\"\nspeed = 2\n";
+  const Result r = Run("learn --scenario bad.toml");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("bad.toml:7"));
+  EXPECT_EQ(Run("supervise --scenario bad.toml").status, 2);
+  EXPECT_EQ(Run("supervise --scenario missing.toml").status, 2);
+  // A scenario that gives a stored region other conditions learns nothing.
+  ASSERT_EQ(Run("supervise --print-scenario").status, 0);
+  std::string text = Run("supervise --print-scenario").out;
+  std::ofstream(dir_ / "mission.toml") << text;
+  const auto at = text.find("omega = 3.0");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 11, "omega = 4.0");
+  std::ofstream(dir_ / "changed.toml") << text;
+  ASSERT_EQ(Run("learn --scenario mission.toml --max-evals 20").status, 0);
+  const auto before = Run("query sessions --json").out;
+  const Result conflict = Run("learn --scenario changed.toml");
+  EXPECT_EQ(conflict.status, 2);
+  EXPECT_THAT(conflict.err, HasSubstr("slew-fast-reference"));
+  EXPECT_EQ(Run("query sessions --json").out, before);
+}
+
 TEST_F(Cli, HelpExitsZero) {
   EXPECT_EQ(Run("--help").status, 0);
   const Result r = Run("simulate --help");

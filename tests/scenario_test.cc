@@ -1,0 +1,166 @@
+// Scenarios: the strict TOML format, the regions they define, the long run,
+// and the disturbances, checked against exact solutions.
+
+#include "adaptive/scenario.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace adaptune::adaptive {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::string Minimal(const std::string& segments) {
+  return "name = \"s\"\nduration = 12.0\ninterval = 6.0\n" + segments;
+}
+
+std::string ErrorOf(const std::string& text) {
+  try {
+    ParseScenario(text, "test.toml");
+  } catch (const config::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Scenario, TheBuiltInScenarioReadsBackFromItsOwnText) {
+  const Scenario s = BuiltinScenario();
+  const Scenario back = ParseScenario(ScenarioToToml(s), "printed");
+  EXPECT_EQ(ScenarioToToml(back), ScenarioToToml(s));
+  ASSERT_EQ(back.segments.size(), 6u);
+  EXPECT_FALSE(back.segments[2].announced);
+  EXPECT_FALSE(back.segments[4].learned);
+  EXPECT_EQ(back.num_windows(), 48);
+}
+
+TEST(Scenario, BadInputNamesTheKeyAndTheLine) {
+  EXPECT_THAT(ErrorOf(Minimal("[[segments]]\nstart = 1.0\nregion = \"a\"\n")),
+              HasSubstr("first segment starts at 0"));
+  EXPECT_THAT(ErrorOf(Minimal("[[segments]]\nstart = 0.0\nregion = \"a\"\n"
+                              "[[segments]]\nstart = 5.0\nregion = \"b\"\n")),
+              HasSubstr("multiple of the interval"));
+  EXPECT_THAT(ErrorOf(Minimal("[[segments]]\nstart = 0.0\nregion = \"a\"\n"
+                              "colour = 3\n")),
+              HasSubstr("test.toml:7"));
+  EXPECT_THAT(ErrorOf(Minimal("[[segments]]\nstart = 0.0\nregion = \"a\"\n"
+                              "disturbance = \"sinusoid\"\n")),
+              HasSubstr("frequency > 0"));
+  EXPECT_THAT(ErrorOf(Minimal("[[segments]]\nstart = 0.0\nregion = \"a\"\n"
+                              "[[segments.modes]]\nmode = 9\n")),
+              HasSubstr("mode 9 does not exist"));
+  // One name, two sets of conditions.
+  EXPECT_THAT(ErrorOf(Minimal("[[segments]]\nstart = 0.0\nregion = \"a\"\n"
+                              "[[segments]]\nstart = 6.0\nregion = \"a\"\n"
+                              "[segments.reference]\nomega = 3.0\n")),
+              HasSubstr("other conditions"));
+  EXPECT_THAT(ErrorOf("name = \"s\"\nduration = 13.0\ninterval = 6.0\n"
+                      "[[segments]]\nstart = 0.0\nregion = \"a\"\n"),
+              HasSubstr("whole number of intervals"));
+  EXPECT_THAT(ErrorOf(Minimal("")), HasSubstr("at least one [[segments]]"));
+}
+
+// A region's experiment (two slews from rest, the second measured) is the
+// long run's second window under the same conditions: two different set-ups
+// of the diagram (the region's own signals, the scenario's) give the same
+// numbers.
+TEST(Scenario, ARegionsExperimentIsTheSecondWindowOfTheLongRun) {
+  Scenario s = BuiltinScenario();
+  s.segments.resize(1);
+  s.segments[0].disturbance = "sinusoid";
+  s.segments[0].disturbance_model.amplitude = 0.05;
+  s.segments[0].disturbance_model.frequency = 1.3;
+  s.segments[0].region = "one";
+  s.duration = 12.0;
+  const Region region = ScenarioRegion(s, 0);
+  const auto experiment = AntennaLoop(region).Run(region.parameters);
+  ASSERT_TRUE(experiment.ok());
+  ScenarioRun run(s, s.parameters);
+  run.NextWindow();
+  const auto second = run.NextWindow();
+  ASSERT_TRUE(second.metrics);
+  EXPECT_NEAR(second.metrics->rms, experiment.metrics->rms,
+              1e-12 * experiment.metrics->rms);
+  EXPECT_NEAR(second.metrics->me, experiment.metrics->me, 1e-12);
+  EXPECT_NEAR(second.metrics->st, experiment.metrics->st, 1e-9);
+  EXPECT_TRUE(run.done());
+}
+
+// A step force on one mode, open loop, from rest: the exact response of
+// q'' + 2 zeta w q' + w^2 q = F is F / w^2 (1 - e^(-zeta w t) (cos wd t +
+// zeta w / wd sin wd t)). A step is held exactly by the zero-order hold.
+TEST(Disturbance, AStepForceGivesTheExactModalResponse) {
+  Region r = DefaultAntennaRegion();
+  r.structure.modes = {{2.0, 0.1, 1.0, 0.0, 0.0}};
+  r.structure.rate_blend = 0.0;
+  r.reference.y0 = 0.0;
+  r.disturbance = "step";
+  r.disturbance_model.amplitude = 0.3;
+  r.simulation.horizon = 5.0;
+  const auto run = AntennaLoop(r, /*open_loop=*/true).Run(r.parameters, true);
+  ASSERT_TRUE(run.ok());
+  const double w = 2.0, z = 0.1, F = 0.3, wd = w * std::sqrt(1 - z * z);
+  double worst = 0.0;
+  for (const auto& s : run.trace) {
+    const double exact =
+        F / (w * w) *
+        (1 - std::exp(-z * w * s.t) *
+                 (std::cos(wd * s.t) + z * w / wd * std::sin(wd * s.t)));
+    worst = std::max(worst, std::abs(s.deflection - exact));
+  }
+  EXPECT_LT(worst, 1e-10);
+}
+
+// Sensor noise enters the measured output only: y_p - y is the noise, sample
+// by sample.
+TEST(Disturbance, SensorNoiseIsAddedToTheMeasuredOutputOnly) {
+  Region r = DefaultAntennaRegion();
+  r.structure.rate_blend = 0.0;  // y = deflection
+  r.disturbance = "noise";
+  r.disturbance_model.amplitude = 1e-3;
+  r.disturbance_model.seed = 11;
+  r.simulation.horizon = 2.0;
+  const auto run = AntennaLoop(r, true).Run(r.parameters, true);
+  ASSERT_TRUE(run.ok());
+  const Disturbance d = DisturbanceOf(r);
+  for (size_t k = 0; k < run.trace.size(); ++k) {
+    const auto& s = run.trace[k];
+    ASSERT_NEAR(s.y_p - s.deflection, d.Sensor(static_cast<long>(k), s.t),
+                1e-15)
+        << "sample " << k;
+  }
+}
+
+TEST(Disturbance, TheNoiseIsStandardNormal) {
+  double sum = 0.0, squares = 0.0, fourth = 0.0;
+  const int n = 200000;
+  for (int k = 0; k < n; ++k) {
+    const double x = GaussianAt(3, k);
+    sum += x;
+    squares += x * x;
+    fourth += x * x * x * x;
+  }
+  EXPECT_NEAR(sum / n, 0.0, 0.01);
+  EXPECT_NEAR(squares / n, 1.0, 0.01);
+  EXPECT_NEAR(fourth / n, 3.0, 0.05);  // the normal distribution's kurtosis
+  EXPECT_NE(GaussianAt(3, 5), GaussianAt(4, 5));
+  EXPECT_EQ(GaussianAt(3, 5), GaussianAt(3, 5));
+}
+
+TEST(Signature, APureSinusoidIsOneLineAtItsFrequency) {
+  std::vector<double> t, u;
+  for (int k = 0; k < 300; ++k) {
+    t.push_back(0.01 * k);
+    u.push_back(0.2 + 0.05 * std::sin(7.0 * 0.01 * k));
+  }
+  const Signature s = EffortSignature(t, u);
+  EXPECT_NEAR(s.effort_rms, 0.05 / std::sqrt(2.0), 0.003);
+  EXPECT_NEAR(s.effort_frequency, 7.0, 7.0 * 0.05);  // the grid's spacing
+  EXPECT_GT(s.effort_line_share, 0.9);
+}
+
+}  // namespace
+}  // namespace adaptune::adaptive

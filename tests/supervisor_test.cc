@@ -1,0 +1,226 @@
+// The online supervisor: rules generated from a frame, region identification,
+// and the supervised scenario against the fixed one.
+
+#include "engine/supervisor.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "engine/clips.h"
+#include "engine/learn_session.h"
+
+namespace adaptune::engine {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+// A frame with a made-up sensitivity table: rms moves most with L (raising L
+// lowers it) and less with Ltilde (raising Ltilde raises it); sigma1 moves it
+// too little to count; me moves only with Ltilde; st with nothing.
+database::FrameRecord FixtureFrame() {
+  database::FrameRecord f;
+  f.id = 7;
+  f.region = "fixture region";
+  f.session_id = 3;
+  f.learner = "hooke-jeeves";
+  f.optimal_params = {
+      {"sigma1", 1.0}, {"sigma2", 10.0}, {"L", 100.0}, {"Ltilde", 100.0}};
+  f.optimal_metrics = {
+      {"rms", 0.001}, {"me", 0.004}, {"st", 3.0}, {"pi", 0.44}};
+  f.sensitivity = {{"sigma1", "rms", 0.05, 0.05, 10},
+                   {"L", "rms", 0.8, -0.6, 10},
+                   {"Ltilde", "rms", 0.4, 0.3, 10},
+                   {"Ltilde", "me", 0.5, -0.5, 10},
+                   {"L", "st", 0.0, 0.0, 10}};
+  return f;
+}
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// The rules the generator writes for the fixture are the ones the project's
+// rule tests (kb/tests/supervisor_*.toml) run; regenerate the file with
+// ADAPTUNE_UPDATE_GOLDEN=1 after a deliberate change.
+TEST(RuleGeneration, TheFixtureFramesRulesAreTheOnesTheRuleTestsLoad) {
+  const std::string text =
+      GenerateTuningRules(FixtureFrame(), adaptive::PerformanceWeights{});
+  const std::string golden =
+      std::string(ADAPTUNE_KB_DIR) + "/tests/generated/fixture-region.clp";
+  if (std::getenv("ADAPTUNE_UPDATE_GOLDEN") != nullptr) {
+    std::ofstream(golden) << text;
+  }
+  EXPECT_EQ(text, Slurp(golden));
+}
+
+TEST(RuleGeneration, ThresholdsDirectionsAndWhoGetsRules) {
+  const std::string text =
+      GenerateTuningRules(FixtureFrame(), adaptive::PerformanceWeights{});
+  // rms: L raised (signed mean < 0), Ltilde lowered, sigma1 below the share.
+  EXPECT_THAT(text,
+              HasSubstr("(defrule fixture-region/rms-above-1.25x-raise-L"));
+  EXPECT_THAT(text,
+              HasSubstr("(defrule fixture-region/rms-above-2x-lower-Ltilde"));
+  EXPECT_THAT(text, Not(HasSubstr("raise-sigma1")));
+  EXPECT_THAT(text, Not(HasSubstr("lower-sigma1")));
+  EXPECT_THAT(text,
+              HasSubstr("(defrule fixture-region/me-above-2x-raise-Ltilde"));
+  EXPECT_THAT(text, Not(HasSubstr("(defrule fixture-region/st-")));
+  EXPECT_THAT(text, HasSubstr("(rms ?v&:(> ?v 0.00125))"));  // 1.25 x 0.001
+  EXPECT_THAT(text, HasSubstr("(me ?v&:(> ?v 0.008))"));     // 2 x 0.004
+  // Ltilde's claim on rms is scaled by its share of L's sensitivity (0.5).
+  EXPECT_THAT(text, HasSubstr("(excess (* 50.0 (- ?v 0.001)))"));
+  // The text loads into CLIPS beside the supervisor's rules.
+  ClipsEnvironment env;
+  env.LoadFile(DefaultSupervisorRulesFile());
+  EXPECT_NO_THROW(env.LoadString(text, "generated"));
+}
+
+TEST(RuleGeneration, AFrameWithoutMetricsGetsNoRules) {
+  auto f = FixtureFrame();
+  f.optimal_metrics = {{"rms", std::nullopt}, {"me", 0.0}, {"st", 3.0}};
+  f.sensitivity.clear();
+  const std::string text = GenerateTuningRules(f, {});
+  EXPECT_THAT(text, Not(HasSubstr("(defrule")));
+  EXPECT_THAT(text, HasSubstr("rms: no positive value at S_opt"));
+  EXPECT_THAT(text, HasSubstr("st: the sensitivity table shows no parameter"));
+}
+
+TEST(Distances, DefinitionDistanceFollowsItsFormula) {
+  adaptive::Scenario s = adaptive::BuiltinScenario();
+  const auto nominal = adaptive::ScenarioRegion(s, 0);
+  const auto fast = adaptive::ScenarioRegion(s, 1);
+  const auto vibration = adaptive::ScenarioRegion(s, 2);
+  const auto soft = adaptive::ScenarioRegion(s, 3);
+  EXPECT_DOUBLE_EQ(DefinitionDistance(nominal, nominal), 0.0);
+  EXPECT_NEAR(DefinitionDistance(nominal, fast), std::log(1.5), 1e-9);
+  EXPECT_NEAR(DefinitionDistance(nominal, vibration), 2.0, 1e-9);
+  // Damping ratios compare with 1e-6 added, so that an undamped mode is finite.
+  EXPECT_NEAR(
+      DefinitionDistance(nominal, soft),
+      std::log(1 / 0.75) + 0.5 * std::log((0.005 + 1e-6) / (0.002 + 1e-6)),
+      1e-9);
+}
+
+TEST(Supervisor, WithoutFramesItSaysSoAndKeepsTheStartingS) {
+  const adaptive::Scenario s = adaptive::BuiltinScenario();
+  const auto r = RunSupervisedScenario(s, {}, {});
+  ASSERT_EQ(r.supervised.size(), r.fixed.size());
+  for (size_t i = 0; i < r.supervised.size(); ++i) {
+    ASSERT_TRUE(r.supervised[i].metrics);
+    EXPECT_EQ(r.supervised[i].metrics->pi, r.fixed[i].metrics->pi);
+  }
+  for (const auto& e : r.trace) EXPECT_TRUE(e.changes.empty()) << e.rule;
+  ASSERT_EQ(r.notes.size(), 1u);
+  EXPECT_THAT(r.notes[0], HasSubstr("no frame"));
+}
+
+class SupervisedScenario : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    path_ = std::filesystem::temp_directory_path() /
+            ("adaptune_supervisor_" + std::to_string(::getpid()) + ".sqlite");
+    std::filesystem::remove(path_);
+    auto kb = database::KnowledgeBase::Open(path_.string());
+    scenario_ = new adaptive::Scenario(adaptive::BuiltinScenario());
+    for (const auto& region : ScenarioLearningRegions(*scenario_)) {
+      RunLearningSession(&kb, ScenarioProblem(*scenario_, region),
+                         AntennaExperimenter(region), LearnOptions{});
+    }
+    std::vector<std::string> notes;
+    known_ = new std::vector<KnownRegion>(LoadKnownRegions(kb, &notes));
+    result_ = new engine::SupervisedScenario(
+        RunSupervisedScenario(*scenario_, *known_, SupervisorOptions{}));
+  }
+  static void TearDownTestSuite() {
+    delete result_;
+    delete known_;
+    delete scenario_;
+    std::filesystem::remove(path_);
+    std::filesystem::remove(path_.string() + "-wal");
+    std::filesystem::remove(path_.string() + "-shm");
+  }
+  static std::filesystem::path path_;
+  static adaptive::Scenario* scenario_;
+  static std::vector<KnownRegion>* known_;
+  static engine::SupervisedScenario* result_;
+};
+std::filesystem::path SupervisedScenario::path_;
+adaptive::Scenario* SupervisedScenario::scenario_ = nullptr;
+std::vector<KnownRegion>* SupervisedScenario::known_ = nullptr;
+engine::SupervisedScenario* SupervisedScenario::result_ = nullptr;
+
+TEST_F(SupervisedScenario, EveryLearnedRegionHasAFrameWithRules) {
+  ASSERT_EQ(known_->size(), 4u);
+  for (const auto& k : *known_) {
+    EXPECT_THAT(k.frame.rules, HasSubstr("(defrule")) << k.region.name;
+    // S_opt stays in the scenario's envelope around the starting S.
+    for (const auto& name : adaptive::ControllerParameters::Names()) {
+      const double v = k.optimum.Get(name),
+                   s0 = scenario_->parameters.Get(name);
+      EXPECT_GE(v, s0 / scenario_->envelope * (1 - 1e-12)) << name;
+      EXPECT_LE(v, s0 * scenario_->envelope * (1 + 1e-12)) << name;
+    }
+  }
+}
+
+TEST_F(SupervisedScenario, TheSupervisedRunBeatsTheFixedOneOverall) {
+  const int n = scenario_->num_windows();
+  const auto supervised = adaptive::MeanPi(result_->supervised, 0, n);
+  const auto fixed = adaptive::MeanPi(result_->fixed, 0, n);
+  ASSERT_TRUE(supervised && fixed);
+  EXPECT_LT(*supervised, *fixed);
+}
+
+TEST_F(SupervisedScenario, EveryChangeHasTheRuleAndTheFactsThatCausedIt) {
+  int changes = 0;
+  for (const auto& e : result_->trace) {
+    EXPECT_FALSE(e.rule.empty());
+    for (const auto& c : e.changes) {
+      ++changes;
+      EXPECT_NE(c.old_value, c.new_value);
+      // The parameter's own fact is among the facts the rule matched.
+      bool parameter_fact = false;
+      for (const auto& f : e.facts)
+        parameter_fact = parameter_fact ||
+                         f.find("(parameter (name " + c.parameter + ")") == 0;
+      EXPECT_TRUE(parameter_fact) << e.rule << " changed " << c.parameter;
+      EXPECT_FALSE(c.reason.empty());
+    }
+  }
+  EXPECT_GE(changes, 4);  // at least the first S_opt
+}
+
+TEST_F(SupervisedScenario, RegionsAreAnnouncedIdentifiedOrTakenFromTheNearest) {
+  const auto& d = result_->decisions;
+  auto find = [&](const std::string& how, const std::string& region) {
+    for (const auto& x : d)
+      if (x.how == how && x.region == region) return &x;
+    return static_cast<const RegionDecision*>(nullptr);
+  };
+  // The unannounced vibration (96 s) is identified after its first window.
+  const auto* vibration = find("identified", "slew-mode2-vibration");
+  ASSERT_NE(vibration, nullptr);
+  EXPECT_DOUBLE_EQ(vibration->t, 102.0);
+  // The noisy sensor has no frame: the nearest one is used, and said so.
+  const auto* noisy = find("nearest", "slew-nominal");
+  ASSERT_NE(noisy, nullptr);
+  EXPECT_DOUBLE_EQ(noisy->t, 192.0);
+  EXPECT_THAT(noisy->note, HasSubstr("slew-noisy-sensor"));
+  // No other identification happened: announced regions stay as told.
+  for (const auto& x : d) {
+    if (x.how == "identified") EXPECT_EQ(&x, vibration);
+  }
+}
+
+}  // namespace
+}  // namespace adaptune::engine
