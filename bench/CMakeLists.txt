@@ -23,3 +23,6 @@ if(adaptune_nlopt)
 else()
   message(STATUS "NLopt not found: bench/optimizer_comparison is not built")
 endif()
+
+add_executable(supervisor_bench supervisor_bench.cc)
+target_link_libraries(supervisor_bench PRIVATE adaptune_engine benchmark::benchmark)

@@ -286,17 +286,12 @@ ClipsEnvironment::Activation ClipsEnvironment::NextActivation() const {
 }
 
 std::string ClipsEnvironment::FactText(long long index) const {
-  for (void* f = EnvGetNextFact(impl_->env, nullptr); f != nullptr;
-       f = EnvGetNextFact(impl_->env, f)) {
-    if (EnvFactIndex(impl_->env, f) != index) continue;
-    std::vector<char> buffer(8192);
-    EnvGetFactPPForm(impl_->env, buffer.data(), buffer.size(), f);
-    std::string text = buffer.data();
-    // Drop the "f-N" prefix and the spaces after it.
-    const size_t open = text.find('(');
-    return open == std::string::npos ? text : text.substr(open);
-  }
-  return "";
+  void* f = FindIndexedFact(impl_->env, index);
+  if (f == nullptr) return "";
+  char buffer[4096];
+  EnvGetFactPPForm(impl_->env, buffer, sizeof(buffer), f);
+  const char* open = std::strchr(buffer, '(');  // after the "f-N" prefix
+  return open == nullptr ? std::string(buffer) : std::string(open);
 }
 
 void ClipsEnvironment::AssertString(const std::string& fact) {

@@ -186,6 +186,13 @@
   =>
   (retract ?c))
 
+(defrule forget-expired-tabus
+  (declare (salience -30))
+  (window (index ?k))
+  ?t <- (tabu (until ?u&:(< ?u ?k)))
+  =>
+  (retract ?t))
+
 (defrule forget-old-sent-marks
   (declare (salience -30))
   (active-region (since ?k))

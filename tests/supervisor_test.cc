@@ -218,7 +218,9 @@ TEST_F(SupervisedScenario, RegionsAreAnnouncedIdentifiedOrTakenFromTheNearest) {
   EXPECT_THAT(noisy->note, HasSubstr("slew-noisy-sensor"));
   // No other identification happened: announced regions stay as told.
   for (const auto& x : d) {
-    if (x.how == "identified") EXPECT_EQ(&x, vibration);
+    if (x.how == "identified") {
+      EXPECT_EQ(&x, vibration);
+    }
   }
 }
 
