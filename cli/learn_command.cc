@@ -267,8 +267,9 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
 // no current frame yet. Every region is checked against the database before
 // any session starts, so a conflicting definition writes nothing.
 int RunLearnScenario(const LearnCliOptions& o, const GlobalOptions& g) {
-  if (!o.region_file.empty() || o.resume != 0)
-    throw UsageError("learn: --scenario does not go with --region or --resume");
+  if (!o.region_file.empty() || o.resume != 0 || !o.plot_file.empty())
+    throw UsageError(
+        "learn: --scenario does not go with --region, --resume or --plot");
   const adaptive::Scenario scenario =
       o.scenario == "builtin" ? adaptive::BuiltinScenario()
                               : adaptive::LoadScenarioFile(o.scenario);

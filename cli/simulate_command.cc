@@ -213,6 +213,10 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
   std::printf("\n%s (y_p within +/- %.4g of its final value, horizon %.4g s)\n",
               m->settled ? "settled" : "did not settle: ST is the horizon",
               m->band, region.simulation.horizon);
+  if (region.performance.measure_from > 0.0) {
+    std::printf("(metrics measured from t = %.4g s; ST counted from there)\n",
+                region.performance.measure_from);
+  }
   return 0;
 }
 

@@ -101,7 +101,10 @@ std::string Plot(const adaptive::Scenario& scenario,
   for (const auto& w : r.supervised) {
     while (d < r.decisions.size() && r.decisions[d].window < w.index)
       current = r.decisions[d++].region;
-    const double seg = w.segment + 1.0, use = index_of(current);
+    const double seg = w.segment + 1.0;
+    const double use = scenario.segments[w.segment].region == current
+                           ? seg
+                           : index_of(current);
     truth.x.insert(truth.x.end(), {w.t0, w.t1});
     truth.y.insert(truth.y.end(), {seg, seg});
     used.x.insert(used.x.end(), {w.t0, w.t1});

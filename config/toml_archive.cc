@@ -326,7 +326,7 @@ class TomlWriter final : public Archive {
   void EndTable() override { stack_.pop_back(); }
   int BeginArray(const char* key, int size, const char* doc) override {
     // A stack: an element may hold arrays of its own ([[a.b]] inside [[a]]).
-    arrays_.push_back({Join(stack_.back()->path, key), doc});
+    arrays_.emplace_back(Join(stack_.back()->path, key), doc);
     return size;
   }
   void BeginElement(int index) override {

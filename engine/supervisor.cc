@@ -228,7 +228,7 @@ struct Supervisor::Impl {
   void SayEmpty() {
     if (said_empty) return;
     said_empty = true;
-    notes.push_back(
+    notes.emplace_back(
         "the knowledge base holds no frame of an antenna region: the "
         "supervisor keeps the starting S (run `adaptune learn --scenario` "
         "first)");

@@ -105,6 +105,28 @@ TEST_F(KnowledgeBaseTest, RegionsAreKeyedByNameAndAChangedDefinitionIsRefused) {
   EXPECT_EQ(kb.ListRegions().size(), 1u);
 }
 
+// A definition is its keys and values: comments (which adaptune's writer may
+// word differently from one version to the next) and blank lines do not make
+// it another region; a '#' inside a string is a value, not a comment.
+TEST_F(KnowledgeBaseTest, CommentsDoNotMakeADefinitionDifferent) {
+  auto kb = KnowledgeBase::Open(db());
+  const int64_t id = kb.EnsureRegion(
+      Region("r", "name = \"a # b\"  # the name\n\n[x]\nk = 1.0\n"));
+  EXPECT_EQ(
+      kb.EnsureRegion(Region(
+          "r", "# header\nname = \"a # b\"   # reworded\n[x]\nk = 1.0\n")),
+      id);
+  EXPECT_EQ(KindOf([&] {
+              kb.EnsureRegion(Region("r", "name = \"a # c\"\n[x]\nk = 1.0\n"));
+            }),
+            ErrorKind::kBadInput);
+  EXPECT_EQ(KindOf([&] {
+              kb.EnsureRegion(Region("r", "name = \"a # b\"\n[x]\nk = 2.0\n"));
+            }),
+            ErrorKind::kBadInput);
+  EXPECT_TRUE(SameDefinition("a = 'x#y' # c\n", "a = 'x#y'\n"));
+}
+
 TEST_F(KnowledgeBaseTest, NamesWithQuotesSqlAndNonAsciiAreStoredLiterally) {
   auto kb = KnowledgeBase::Open(db());
   const std::string evil =
