@@ -9,14 +9,7 @@ add_dependencies(database_bench adaptune)
 add_executable(learn_bench learn_bench.cc)
 target_link_libraries(learn_bench PRIVATE adaptune_engine benchmark::benchmark)
 
-# NLopt is only needed for the comparison of search strategies (libnlopt-cxx-dev). Debian installs two
-# CMake configs with different target names; take whichever is there.
-find_package(NLopt CONFIG QUIET)
-if(TARGET NLopt::nlopt_cxx)
-  set(adaptune_nlopt NLopt::nlopt_cxx)
-elseif(TARGET NLopt::nlopt)
-  set(adaptune_nlopt NLopt::nlopt)
-endif()
+set(adaptune_nlopt ${ADAPTUNE_NLOPT})
 if(adaptune_nlopt)
   add_executable(optimizer_comparison optimizer_comparison.cc)
   target_link_libraries(optimizer_comparison PRIVATE adaptune_engine ${adaptune_nlopt})

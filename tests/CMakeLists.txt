@@ -41,3 +41,4 @@ target_compile_definitions(cli_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adapt
 add_dependencies(cli_test adaptune)
 adaptune_test(supervisor_test adaptune_engine)
 target_compile_definitions(supervisor_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SOURCE_DIR}/kb")
+adaptune_test(mnmv_test adaptune_uncertainty)

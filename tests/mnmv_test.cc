@@ -1,0 +1,281 @@
+// Lim's minimum norm model-validating uncertainty: the LFT algebra against the
+// direct closed-loop formula, bounds on data generated from a known Delta, the
+// assumptions' failures, the null-space freedom, the frequency-response file.
+
+#include "uncertainty/mnmv.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "config/archive.h"
+#include "uncertainty/frequency_data.h"
+
+namespace adaptune::uncertainty {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+struct Random {
+  std::mt19937 gen{12345};
+  std::normal_distribution<double> normal{0.0, 1.0};
+  Complex c() { return {normal(gen), normal(gen)}; }
+  Matrix m(int r, int k, double scale = 1.0) {
+    Matrix out(r, k);
+    for (int i = 0; i < r; ++i)
+      for (int j = 0; j < k; ++j) out(i, j) = scale * c();
+    return out;
+  }
+  Vector v(int n) { return m(n, 1).col(0); }
+};
+
+Matrix BlockDiagonal(Random* rnd,
+                     const std::vector<BlockSize>& blocks,
+                     double scale) {
+  int m = 0, n = 0;
+  for (const auto& b : blocks) {
+    m += b.m;
+    n += b.n;
+  }
+  Matrix D = Matrix::Zero(m, n);
+  int i = 0, j = 0;
+  for (const auto& b : blocks) {
+    D.block(i, j, b.m, b.n) = rnd->m(b.m, b.n, scale);
+    i += b.m;
+    j += b.n;
+  }
+  return D;
+}
+
+AugmentedPlant RandomPlant(Random* rnd, int n_eta, int n_xi, int n_y, int n_u) {
+  return {rnd->m(n_eta, n_xi, 0.3), rnd->m(n_eta, n_u), rnd->m(n_y, n_xi),
+          rnd->m(n_y, n_u)};
+}
+
+// Lemma 1 against eq. 8: the LFT form of the closed loop is the closed loop of
+// F_u(P, Delta) and K, computed directly.
+TEST(Lft, LemmaOneIsTheClosedLoopOfThePerturbedPlant) {
+  Random rnd;
+  for (int trial = 0; trial < 50; ++trial) {
+    const AugmentedPlant P = RandomPlant(&rnd, 3, 2, 2, 3);
+    const Matrix K = rnd.m(3, 2, 0.3), Delta = rnd.m(2, 3, 0.3);
+    const LemmaOne R = ClosedLoopR(P, K);
+    const AugmentedPlant Rp{R.R11, R.R12, R.R21, R.R22};
+    const Matrix via_lemma = UpperLft(Rp, Delta);
+    const Matrix direct = PerturbedT(P, K, Delta);
+    EXPECT_LT((via_lemma - direct).norm(), 1e-10 * direct.norm());
+    EXPECT_LT((UpperLft(P, Matrix::Zero(2, 3)) - P.P22).norm(), 1e-15);
+    EXPECT_LT(
+        (NominalT(P.P22, K) - PerturbedT(P, K, Matrix::Zero(2, 3))).norm(),
+        1e-12);
+  }
+}
+
+FrequencyPoint DataFrom(const AugmentedPlant& P,
+                        const std::optional<Matrix>& K,
+                        const Matrix& Delta,
+                        const Vector& r) {
+  FrequencyPoint p;
+  p.P = P;
+  p.r = r;
+  if (K) {
+    p.K = K;
+    Vector rn(P.n_u() + P.n_y());
+    rn << r, Vector::Zero(P.n_y());
+    const Vector yu = PerturbedT(P, *K, Delta) * rn;
+    p.y = yu.head(P.n_y());
+    p.u = yu.tail(P.n_u());
+  } else {
+    p.y = UpperLft(P, Delta) * r;
+  }
+  return p;
+}
+
+// The acceptance check: data generated from a known Delta_true with n_xi =
+// n_y; the bound never exceeds sigma_max(Delta_true) and the constructed Delta
+// reproduces the data to round-off.
+TEST(Mnmv, TheBoundNeverExceedsTheTrueUncertaintyAndTheResidualIsRoundOff) {
+  Random rnd;
+  const std::vector<BlockSize> blocks = {{1, 1}, {2, 1}, {1, 2}};  // n_xi = 4
+  for (bool closed : {false, true}) {
+    for (int trial = 0; trial < 100; ++trial) {
+      const AugmentedPlant P = RandomPlant(&rnd, 4, 4, 4, 2);
+      const Matrix Delta = BlockDiagonal(&rnd, blocks, 0.2);
+      const std::optional<Matrix> K =
+          closed ? std::optional<Matrix>(rnd.m(2, 4, 0.2)) : std::nullopt;
+      const auto result = SolveMnmv(DataFrom(P, K, Delta, rnd.v(2)), blocks);
+      EXPECT_LE(result.at_zero.delta, SigmaMax(Delta) * (1 + 1e-9));
+      EXPECT_LT(result.at_zero.residual, 1e-10);
+      // Each block: no larger than the true block.
+      int i = 0, j = 0;
+      for (size_t b = 0; b < blocks.size(); ++b) {
+        const double truth =
+            SigmaMax(Delta.block(i, j, blocks[b].m, blocks[b].n));
+        EXPECT_LE(result.at_zero.blocks[b], truth * (1 + 1e-9));
+        i += blocks[b].m;
+        j += blocks[b].n;
+      }
+      EXPECT_NEAR(SigmaMax(result.at_zero.Delta), result.at_zero.delta,
+                  1e-12 * (1 + result.at_zero.delta));
+    }
+  }
+}
+
+TEST(Mnmv, OpenLoopIsTheClosedLoopWithKZero) {
+  Random rnd;
+  const std::vector<BlockSize> blocks = {{1, 1}, {1, 1}};
+  const AugmentedPlant P = RandomPlant(&rnd, 2, 2, 2, 2);
+  const Matrix Delta = BlockDiagonal(&rnd, blocks, 0.3);
+  const FrequencyPoint open = DataFrom(P, std::nullopt, Delta, rnd.v(2));
+  FrequencyPoint closed = open;
+  closed.K = Matrix::Zero(2, 2);
+  closed.u = open.r;
+  const auto a = SolveMnmv(open, blocks), b = SolveMnmv(closed, blocks);
+  EXPECT_NEAR(a.at_zero.delta, b.at_zero.delta, 1e-12);
+  // With one scalar block per output and n_xi = n_y the data fix Delta: the
+  // bound is the true one.
+  EXPECT_NEAR(a.at_zero.blocks[0], std::abs(Delta(0, 0)), 1e-9);
+  EXPECT_NEAR(a.at_zero.blocks[1], std::abs(Delta(1, 1)), 1e-9);
+}
+
+int AssumptionOf(const FrequencyPoint& p,
+                 const std::vector<BlockSize>& blocks,
+                 std::string* message) {
+  try {
+    SolveMnmv(p, blocks);
+  } catch (const AssumptionError& e) {
+    *message = e.what();
+    return e.assumption();
+  }
+  return 0;
+}
+
+TEST(Mnmv, EachFailedAssumptionIsNamedWithItsFrequency) {
+  Random rnd;
+  std::string why;
+  // 1: two outputs, one uncertainty output.
+  FrequencyPoint p = DataFrom(RandomPlant(&rnd, 1, 1, 2, 1), std::nullopt,
+                              Matrix::Constant(1, 1, 0.1), rnd.v(1));
+  p.omega = 2.5;
+  EXPECT_EQ(AssumptionOf(p, {{1, 1}}, &why), 1);
+  EXPECT_THAT(why, HasSubstr("omega = 2.5 rad/s"));
+  EXPECT_THAT(why, HasSubstr("n_xi = 1 < n_y = 2"));
+  // 2: P21 of rank 1 with two outputs.
+  AugmentedPlant P = RandomPlant(&rnd, 2, 2, 2, 1);
+  P.P21.row(1) = 2.0 * P.P21.row(0);
+  p = DataFrom(P, std::nullopt, Matrix::Identity(2, 2) * 0.1, rnd.v(1));
+  EXPECT_EQ(AssumptionOf(p, {{1, 1}, {1, 1}}, &why), 2);
+  EXPECT_THAT(why, HasSubstr("P21 has rank 1"));
+  // 5: block 1 sees no input (its row of P12 and of P11 are zero) but must
+  // produce an output to explain the data.
+  P = RandomPlant(&rnd, 2, 2, 2, 1);
+  P.P11.setZero();
+  P.P12(0, 0) = 0.0;
+  p.P = P;
+  p.r = rnd.v(1);
+  p.y = P.P22 * p.r + rnd.v(2);  // a residual both blocks must explain
+  EXPECT_EQ(AssumptionOf(p, {{1, 1}, {1, 1}}, &why), 5);
+  // 4: no signal reaches the uncertainty (P12 = 0), so only Delta = 1 / P11
+  // explains the residual, and then I - P11 Delta is singular.
+  FrequencyPoint q;
+  q.P = {Matrix::Constant(1, 1, 0.5), Matrix::Zero(1, 1),
+         Matrix::Constant(1, 1, 1.0), Matrix::Constant(1, 1, 2.0)};
+  q.r = Vector::Constant(1, 1.0);
+  q.y = Vector::Constant(1, 2.3);
+  EXPECT_EQ(AssumptionOf(q, {{1, 1}}, &why), 4);
+  EXPECT_THAT(why, HasSubstr("I - R11 Delta is singular"));
+  // Shapes that do not fit are bad input, named.
+  q.y = Vector::Constant(2, 1.0);
+  EXPECT_THROW(SolveMnmv(q, {{1, 1}}), std::invalid_argument);
+}
+
+// The null-space freedom: never worse than phi = 0, still reproducing the
+// data, and as good as a brute-force search over phi.
+TEST(Mnmv, OptimisingPhiIsNeverWorseAndMatchesABruteForceSearch) {
+  std::vector<double> truth;
+  const FrequencyData data = ExampleData(true, &truth);
+  MnmvOptions o;
+  o.optimise_phi = true;
+  int lower = 0;
+  for (size_t i = 0; i < data.points.size(); ++i) {
+    const auto r = SolveMnmv(data.points[i], data.blocks, o);
+    ASSERT_TRUE(r.optimised);
+    EXPECT_LE(r.optimised->delta, r.at_zero.delta);
+    EXPECT_LT(r.optimised->residual, 1e-10);
+    EXPECT_LE(r.optimised->delta, truth[i] * (1 + 1e-6)) << "omega " << r.omega;
+    lower += r.optimised->delta < 0.99 * r.at_zero.delta ? 1 : 0;
+  }
+  EXPECT_GT(lower, 0);
+  // Brute force at one frequency: phi = c N (one complex c, as n_xi - n_y =
+  // 1) over a 241 x 241 grid around the optimiser's answer.
+  const auto& p = data.points[10];
+  const auto best = SolveMnmv(p, data.blocks, o);
+  const Bound zero = BoundAtNullCoefficients(p, data.blocks, {0.0, 0.0});
+  EXPECT_NEAR(zero.delta, best.at_zero.delta, 1e-14);
+  const double span = 3.0 * std::max(best.at_zero.Delta.norm(), 1.0) *
+                      std::max(p.y.norm(), 1.0);
+  double grid_best = 1e300;
+  for (int a = -120; a <= 120; ++a) {
+    for (int b = -120; b <= 120; ++b) {
+      const double re = span * a / 120.0, im = span * b / 120.0;
+      try {
+        grid_best = std::min(
+            grid_best, BoundAtNullCoefficients(p, data.blocks, {re, im}).delta);
+      } catch (const AssumptionError&) {
+      }
+    }
+  }
+  EXPECT_LE(best.optimised->delta, grid_best * (1 + 1e-3));
+}
+
+TEST(FrequencyData, ExamplesRoundTripThroughTheFileFormat) {
+  for (bool closed : {false, true}) {
+    const FrequencyData data = ExampleData(closed, nullptr);
+    const std::string text = FrequencyDataToJson(data);
+    const FrequencyData back = ParseFrequencyData(text, "example.json");
+    ASSERT_EQ(back.points.size(), data.points.size());
+    EXPECT_EQ(FrequencyDataToJson(back), text);
+    EXPECT_EQ(back.points[0].K.has_value(), closed);
+  }
+}
+
+std::string ErrorOf(const std::string& text) {
+  try {
+    ParseFrequencyData(text, "f.json");
+  } catch (const config::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(FrequencyData, BadFilesNameTheJsonPath) {
+  const std::string m = R"({"re": [[1]], "im": [[0]]})";
+  const std::string v = R"({"re": [1], "im": [0]})";
+  const std::string f = R"({"omega": 1, "P11": )" + m + R"(, "P12": )" + m +
+                        R"(, "P21": )" + m + R"(, "P22": )" + m + R"(, "r": )" +
+                        v + R"(, "y": )" + v;
+  EXPECT_THAT(ErrorOf("{"), HasSubstr("not JSON"));
+  EXPECT_THAT(ErrorOf(R"({"blocks": [[1, 1]], "frequencies": [)" + f + "}]}"),
+              Not(HasSubstr("f.json")));
+  EXPECT_THAT(ErrorOf(R"({"blocks": [[1, 0]], "frequencies": [)" + f + "}]}"),
+              HasSubstr("blocks[0]"));
+  EXPECT_THAT(ErrorOf(R"({"blocks": [[1, 1]], "frequencies": [)" + f +
+                      R"(, "Q": 1}]})"),
+              HasSubstr("frequencies[0].Q: unknown key"));
+  EXPECT_THAT(ErrorOf(R"({"blocks": [[1, 1]], "frequencies": [)" + f +
+                      R"(, "K": )" + m + "}]}"),
+              HasSubstr("needs \"u\""));
+  std::string bad = f;
+  bad.replace(bad.find(m), m.size(), R"({"re": [[1, 2]], "im": [[0]]})");
+  EXPECT_THAT(ErrorOf(R"({"blocks": [[1, 1]], "frequencies": [)" + bad + "}]}"),
+              HasSubstr("frequencies[0].P11.re[0]"));
+  EXPECT_THAT(ErrorOf(R"({"blocks": [[1, 1]], "frequencies": [)" + f +
+                      R"(, "omega": -1}]})"),
+              HasSubstr("omega"));
+}
+
+}  // namespace
+}  // namespace adaptune::uncertainty

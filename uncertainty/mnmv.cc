@@ -1,0 +1,256 @@
+#include "uncertainty/mnmv.h"
+
+#include <cmath>
+#include <limits>
+#include <nlopt.hpp>
+#include <sstream>
+
+namespace adaptune::uncertainty {
+namespace {
+
+std::string At(double omega) {
+  std::ostringstream out;
+  out << "omega = " << omega << " rad/s: ";
+  return out.str();
+}
+
+void Require(bool ok, double omega, const std::string& what) {
+  if (!ok) throw std::invalid_argument(At(omega) + what);
+}
+
+std::string Shape(const Matrix& m) {
+  return std::to_string(m.rows()) + " x " + std::to_string(m.cols());
+}
+
+// What the closed form needs at one frequency, computed once.
+struct Problem {
+  double omega = 0.0;
+  std::vector<BlockSize> blocks;
+  LemmaOne R;
+  Matrix P21, N;  // N: orthonormal basis of the null space of P21
+  Vector M12, rhs, w;
+  double scale = 1.0;  // |rhs|, for relative residuals
+  MnmvOptions options;
+};
+
+// delta and the per-block bounds for y = w + phi; Delta when asked.
+// Returns +inf when a block has x_j = 0 but y_j != 0 (assumption 5).
+double Evaluate(const Problem& p, const Vector& phi, Bound* out) {
+  const Vector y = p.w + phi;
+  const Vector x = p.M12 + p.R.R11 * y;
+  const double tiny = 1e-14 * (x.norm() + y.norm() + 1e-300);
+  double delta = 0.0;
+  int at_eta = 0, at_xi = 0;
+  if (out) {
+    out->blocks.clear();
+    out->Delta = Matrix::Zero(y.size(), x.size());
+  }
+  for (const auto& b : p.blocks) {
+    const Vector xj = x.segment(at_eta, b.n), yj = y.segment(at_xi, b.m);
+    double bound = 0.0;
+    if (xj.norm() <= tiny) {
+      if (yj.norm() > tiny) return std::numeric_limits<double>::infinity();
+    } else {
+      bound = yj.norm() / xj.norm();
+      if (out) {
+        out->Delta.block(at_xi, at_eta, b.m, b.n) =
+            yj * xj.adjoint() / xj.squaredNorm();
+      }
+    }
+    if (out) out->blocks.push_back(bound);
+    delta = std::max(delta, bound);
+    at_eta += b.n;
+    at_xi += b.m;
+  }
+  return delta;
+}
+
+Bound Construct(const Problem& p, const Vector& phi) {
+  Bound b;
+  b.phi = phi;
+  b.delta = Evaluate(p, phi, &b);
+  if (!std::isfinite(b.delta)) {
+    throw AssumptionError(
+        5, At(p.omega) +
+               "assumption 5 fails: a block's input x_j is zero while its "
+               "output y_j is not (no finite Delta reproduces the data)");
+  }
+  const auto n_eta = b.Delta.cols();
+  const Matrix loop = Matrix::Identity(n_eta, n_eta) - p.R.R11 * b.Delta;
+  Eigen::JacobiSVD<Matrix> svd(loop);
+  const auto& s = svd.singularValues();
+  if (n_eta > 0 && !(s(s.size() - 1) > p.options.singular_tolerance * s(0))) {
+    throw AssumptionError(
+        4, At(p.omega) +
+               "assumption 4 fails: I - R11 Delta is singular (the loop of "
+               "R11 and the constructed Delta is not well posed)");
+  }
+  const Vector xi = b.Delta * loop.inverse() * p.M12;
+  b.residual = (p.P21 * xi - p.rhs).norm() / p.scale;
+  return b;
+}
+
+}  // namespace
+
+double SigmaMax(const Matrix& A) {
+  if (A.size() == 0) return 0.0;
+  Eigen::JacobiSVD<Matrix> svd(A);
+  return svd.singularValues()(0);
+}
+
+namespace {
+
+Problem Prepare(const FrequencyPoint& point,
+                const std::vector<BlockSize>& blocks,
+                const MnmvOptions& options) {
+  const double omega = point.omega;
+  const AugmentedPlant& P = point.P;
+  const int n_eta = P.n_eta(), n_xi = P.n_xi(), n_y = P.n_y(), n_u = P.n_u();
+  int sum_m = 0, sum_n = 0;
+  for (const auto& b : blocks) {
+    Require(b.m >= 1 && b.n >= 1, omega, "block sizes must be 1 or more");
+    sum_m += b.m;
+    sum_n += b.n;
+  }
+  Require(!blocks.empty(), omega, "no uncertainty blocks");
+  Require(sum_n == n_eta, omega,
+          "the blocks take " + std::to_string(sum_n) + " inputs eta, P11 has " +
+              std::to_string(n_eta) + " rows");
+  Require(sum_m == n_xi, omega,
+          "the blocks give " + std::to_string(sum_m) + " outputs xi, P11 has " +
+              std::to_string(n_xi) + " columns");
+  Require(
+      P.P12.rows() == n_eta, omega,
+      "P12 is " + Shape(P.P12) + ", needs " + std::to_string(n_eta) + " rows");
+  Require(P.P21.cols() == n_xi, omega,
+          "P21 is " + Shape(P.P21) + ", needs " + std::to_string(n_xi) +
+              " columns");
+  Require(P.P22.rows() == n_y && P.P22.cols() == n_u, omega,
+          "P22 is " + Shape(P.P22) + ", needs " + std::to_string(n_y) + " x " +
+              std::to_string(n_u));
+  const Matrix K = point.K ? *point.K : Matrix::Zero(n_u, n_y);
+  Require(K.rows() == n_u && K.cols() == n_y, omega,
+          "K is " + Shape(K) + ", needs " + std::to_string(n_u) + " x " +
+              std::to_string(n_y));
+  Require(point.r.size() == n_u, omega,
+          "r has " + std::to_string(point.r.size()) +
+              " entries, needs n_u = " + std::to_string(n_u));
+  Require(point.y.size() == n_y, omega,
+          "y has " + std::to_string(point.y.size()) +
+              " entries, needs n_y = " + std::to_string(n_y));
+  const Vector n = point.n.size() == 0 ? Vector::Zero(n_y) : point.n;
+  Require(n.size() == n_y, omega, "n needs n_y entries");
+  Vector u = point.u;
+  if (u.size() == 0) {
+    Require(!point.K, omega, "u is needed in closed loop");
+    u = point.r;
+  }
+  Require(u.size() == n_u, omega, "u needs n_u entries");
+
+  if (n_xi < n_y) {
+    throw AssumptionError(
+        1, At(omega) + "assumption 1 fails: n_xi = " + std::to_string(n_xi) +
+               " < n_y = " + std::to_string(n_y) +
+               " (fewer uncertainty outputs than measured outputs)");
+  }
+  Eigen::JacobiSVD<Matrix> svd(P.P21,
+                               Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const auto& s = svd.singularValues();
+  int rank = 0;
+  for (int i = 0; i < s.size(); ++i)
+    rank += s(i) > options.rank_tolerance * std::max(s(0), 1e-300) ? 1 : 0;
+  if (rank < n_y) {
+    throw AssumptionError(2, At(omega) + "assumption 2 fails: P21 has rank " +
+                                 std::to_string(rank) +
+                                 " < n_y = " + std::to_string(n_y));
+  }
+
+  Problem p;
+  p.omega = omega;
+  p.blocks = blocks;
+  p.options = options;
+  p.R = ClosedLoopR(P, K);
+  p.P21 = P.P21;
+  Vector rn(n_u + n_y), yu(n_y + n_u);
+  rn << point.r, n;
+  yu << point.y, u;
+  const Vector e_o = yu - p.R.R22 * rn;                              // eq. 19
+  p.M12 = p.R.R12 * rn;                                              // eq. 20
+  p.rhs = (Matrix::Identity(n_y, n_y) - P.P22 * K) * e_o.head(n_y);  // eq. 31
+  p.scale = std::max(p.rhs.norm(), 1e-300);
+  // w = V S^+ U^* rhs (eqs. 34-35)
+  const Matrix& U = svd.matrixU();
+  const Matrix& V = svd.matrixV();
+  Vector coeff = U.adjoint() * p.rhs;
+  for (int i = 0; i < n_y; ++i) coeff(i) /= s(i);
+  p.w = V.leftCols(n_y) * coeff;
+  p.N = V.rightCols(n_xi - n_y);
+
+  return p;
+}
+
+Vector PhiOf(const Problem& p, const std::vector<double>& c) {
+  const auto k = p.N.cols();
+  Vector coefficients(k);
+  for (Eigen::Index i = 0; i < k; ++i)
+    coefficients(i) = Complex(c[2 * i], c[2 * i + 1]);
+  return p.N * coefficients;
+}
+
+}  // namespace
+
+Bound BoundAtNullCoefficients(const FrequencyPoint& point,
+                              const std::vector<BlockSize>& blocks,
+                              const std::vector<double>& c,
+                              const MnmvOptions& options) {
+  const Problem p = Prepare(point, blocks, options);
+  if (c.size() != static_cast<size_t>(2 * p.N.cols()))
+    throw std::invalid_argument(
+        "BoundAtNullCoefficients: needs 2 (n_xi - n_y) numbers");
+  return Construct(p, PhiOf(p, c));
+}
+
+MnmvResult SolveMnmv(const FrequencyPoint& point,
+                     const std::vector<BlockSize>& blocks,
+                     const MnmvOptions& options) {
+  const Problem p = Prepare(point, blocks, options);
+  const double omega = point.omega;
+  const int n_xi = point.P.n_xi(), n_y = point.P.n_y();
+  MnmvResult result;
+  result.omega = omega;
+  result.at_zero = Construct(p, Vector::Zero(n_xi));
+  if (options.optimise_phi && n_xi > n_y && result.at_zero.delta > 0.0) {
+    // phi = N c, c complex: 2 (n_xi - n_y) real unknowns. delta(phi) is a max
+    // of ratios (not smooth): a derivative-free simplex search, started at 0
+    // with steps on the scale of |w|.
+    const int k = n_xi - n_y;
+    nlopt::opt opt(nlopt::LN_SBPLX, 2 * k);
+    opt.set_min_objective(
+        [](const std::vector<double>& c, std::vector<double>&, void* d) {
+          const auto* problem = static_cast<const Problem*>(d);
+          const double v = Evaluate(*problem, PhiOf(*problem, c), nullptr);
+          return std::isfinite(v) ? v : 1e300;
+        },
+        const_cast<Problem*>(&p));
+    opt.set_initial_step(std::max(p.w.norm(), 1e-12));
+    opt.set_maxeval(options.max_evaluations);
+    opt.set_xtol_rel(1e-10);
+    std::vector<double> c(2 * k, 0.0);
+    double value = result.at_zero.delta;
+    try {
+      opt.optimize(c, value);
+    } catch (const std::exception&) {
+      // NLopt gave up (round-off): keep the best point it reached.
+    }
+    Bound b = Construct(p, PhiOf(p, c));
+    if (b.delta <= result.at_zero.delta)
+      result.optimised = std::move(b);
+    else
+      result.optimised = result.at_zero;
+  } else if (options.optimise_phi) {
+    result.optimised = result.at_zero;  // no freedom: the same bound
+  }
+  return result;
+}
+
+}  // namespace adaptune::uncertainty
