@@ -28,5 +28,6 @@ Action RegisterQuery(CLI::App* app, GlobalOptions* global);
 Action RegisterLearn(CLI::App* app, GlobalOptions* global);
 Action RegisterTestRules(CLI::App* app, GlobalOptions* global);
 Action RegisterSupervise(CLI::App* app, GlobalOptions* global);
+Action RegisterMnmv(CLI::App* app, GlobalOptions* global);
 
 }  // namespace adaptune::cli

@@ -53,6 +53,14 @@ int Run(int argc, char** argv) {
   Action supervise_action = RegisterSupervise(supervise, &global);
   supervise->callback([&] { action = supervise_action; });
 
+  CLI::App* mnmv = app.add_subcommand(
+      "mnmv",
+      "uncertainty learner: minimum norm model-validating uncertainty "
+      "(Lim) per frequency");
+  mnmv->fallthrough();
+  Action mnmv_action = RegisterMnmv(mnmv, &global);
+  mnmv->callback([&] { action = mnmv_action; });
+
   CLI::App* test_rules =
       app.add_subcommand("test-rules",
                          "run rule unit tests: scripted experiment results in, "

@@ -236,7 +236,31 @@ int Frame(const GlobalOptions& g, const QueryOptions& o) {
               FormatNumber(Find(*metrics, "st")),
               FormatNumber(Find(*metrics, "pi"))});
   }
-  h << t.Render() << "\n" << SensitivityText(f);
+  if (f.optimal_params.empty() && f.sensitivity.empty() &&
+      !f.bounds_json.empty()) {
+    // An uncertainty frame: its bounds, not a parameter set.
+    const Json& b = rec["bounds"];
+    double lo = 1e300, hi = 0.0;
+    size_t n = 0;
+    if (b.is_object() && b.contains("bounds")) {
+      for (const auto& x : b["bounds"]) {
+        if (!x.contains("delta") || !x["delta"].is_number()) continue;
+        lo = std::min(lo, x["delta"].get<double>());
+        hi = std::max(hi, x["delta"].get<double>());
+        ++n;
+      }
+    }
+    h << "uncertainty bounds at " << n << " frequencies";
+    if (n > 0)
+      h << ", delta from " << FormatNumber(lo) << " to " << FormatNumber(hi);
+    h << "\n";
+    if (b.is_object() && b.contains("overbound") && b["overbound"].is_object())
+      h << "uncertainty weight W(s) = "
+        << b["overbound"].value("transfer_function", std::string("?")) << "\n";
+    h << "(query frame " << f.id << " --json has them all)\n";
+  } else {
+    h << t.Render() << "\n" << SensitivityText(f);
+  }
   if (!f.rules.empty())
     h << "\n"
       << std::count(f.rules.begin(), f.rules.end(), '\n')

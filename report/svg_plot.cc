@@ -86,21 +86,33 @@ std::string RenderSvg(const Figure& f) {
       << Escape(f.title) << "</text>\n";
   }
   // Shared x range.
+  auto tx = [&](double x) { return f.log_x ? std::log10(x) : x; };
+  auto x_ok = [&](double x) { return std::isfinite(x) && (!f.log_x || x > 0); };
   double x_lo = std::numeric_limits<double>::infinity(), x_hi = -x_lo;
   for (const auto& p : f.panels) {
     for (const auto& se : p.series) {
       for (double x : se.x) {
-        if (std::isfinite(x))
-          x_lo = std::min(x_lo, x), x_hi = std::max(x_hi, x);
+        if (x_ok(x)) x_lo = std::min(x_lo, tx(x)), x_hi = std::max(x_hi, tx(x));
       }
     }
   }
   if (!std::isfinite(x_lo)) x_lo = 0.0, x_hi = 1.0;
-  const auto xt = NiceTicks(x_lo, x_hi);
+  std::vector<double> xt;
+  if (f.log_x) {  // decades
+    for (double e = std::floor(x_lo); e <= std::ceil(x_hi); e += 1.0)
+      xt.push_back(e);
+    if (xt.size() < 2) xt.push_back(xt.back() + 1.0);
+  } else {
+    xt = NiceTicks(x_lo, x_hi);
+  }
   x_lo = xt.front();
   x_hi = xt.back();
   auto px = [&](double x) {
-    return left + (x - x_lo) / (x_hi - x_lo) * plot_w;
+    return left + (tx(x) - x_lo) / (x_hi - x_lo) * plot_w;
+  };
+  // Tick positions are in transformed units; place them directly.
+  auto px_tick = [&](double t) {
+    return left + (t - x_lo) / (x_hi - x_lo) * plot_w;
   };
 
   for (int i = 0; i < static_cast<int>(f.panels.size()); ++i) {
@@ -139,11 +151,13 @@ std::string RenderSvg(const Figure& f) {
         << "</text>\n";
     }
     for (double t : xt) {
-      s << "<line x1=\"" << Num(px(t)) << "\" x2=\"" << Num(px(t)) << "\" y1=\""
-        << y0 << "\" y2=\"" << y0 + f.panel_height << "\" stroke=\"#eee\"/>\n";
+      s << "<line x1=\"" << Num(px_tick(t)) << "\" x2=\"" << Num(px_tick(t))
+        << "\" y1=\"" << y0 << "\" y2=\"" << y0 + f.panel_height
+        << "\" stroke=\"#eee\"/>\n";
       if (i + 1 == static_cast<int>(f.panels.size())) {
-        s << "<text x=\"" << Num(px(t)) << "\" y=\"" << y0 + f.panel_height + 16
-          << "\" text-anchor=\"middle\">" << Num(t) << "</text>\n";
+        s << "<text x=\"" << Num(px_tick(t)) << "\" y=\""
+          << y0 + f.panel_height + 16 << "\" text-anchor=\"middle\">"
+          << (f.log_x ? "1e" + Num(t) : Num(t)) << "</text>\n";
       }
     }
     s << "<text transform=\"translate(16," << y0 + f.panel_height / 2
@@ -157,6 +171,7 @@ std::string RenderSvg(const Figure& f) {
         << (se.dashed ? " stroke-dasharray=\"6 4\"" : "") << " points=\"";
       for (size_t j = 0; j < se.x.size() && j < se.y.size(); ++j) {
         if (!std::isfinite(se.y[j]) || (p.log_y && se.y[j] <= 0.0)) continue;
+        if (!x_ok(se.x[j])) continue;
         s << Num(px(se.x[j])) << "," << Num(py(tr(se.y[j]))) << " ";
       }
       s << "\"/>\n";

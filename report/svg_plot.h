@@ -26,6 +26,7 @@ struct Figure {
   std::string title;
   std::string x_label;
   std::vector<Panel> panels;
+  bool log_x = false;  // logarithmic x axis, shared (values <= 0 are skipped)
   int width = 860;
   int panel_height = 260;
 };

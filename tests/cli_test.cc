@@ -558,6 +558,58 @@ TEST_F(Cli, BadScenariosExitTwoAndLearnNothing) {
   EXPECT_EQ(Run("query sessions --json").out, before);
 }
 
+TEST_F(Cli, MnmvBoundsTheShippedExamplesAndStoresAFrame) {
+  for (const char* kind : {"open-loop", "closed-loop"}) {
+    const Result ex = Run(std::string("mnmv --example ") + kind);
+    ASSERT_EQ(ex.status, 0) << ex.err;
+    std::ofstream(dir_ / "data.json") << ex.out;
+    const Result r = Run(
+        "mnmv --frequency-data data.json --optimise-phi --json --plot d.svg");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto doc = nlohmann::json::parse(r.out);
+    ASSERT_EQ(doc["bounds"].size(), 30u);
+    for (const auto& b : doc["bounds"]) {
+      EXPECT_TRUE(b["omega"].is_number());
+      EXPECT_LE(b["delta"].get<double>(), b["phi_zero"]["delta"].get<double>());
+      EXPECT_EQ(b["blocks"].size(), 2u);
+      EXPECT_LT(b["residual"].get<double>(), 1e-10);
+      EXPECT_GE(b["overbound"].get<double>(),
+                b["delta"].get<double>() * (1 - 1e-12));
+    }
+    EXPECT_TRUE(doc["frame"].is_null());
+    EXPECT_THAT(Slurp(dir_ / "d.svg"), HasSubstr("<svg"));
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "adaptune.sqlite"));
+  // Storing needs a region in the knowledge base: none yet, so exit 2 and
+  // nothing written.
+  const Result missing = Run(
+      "mnmv --frequency-data data.json --region antenna-initial-deflection");
+  EXPECT_EQ(missing.status, 2);
+  EXPECT_THAT(missing.err, HasSubstr("antenna-initial-deflection"));
+  ASSERT_EQ(Run("simulate --record").status, 0);
+  const Result stored =
+      Run("mnmv --frequency-data data.json --region antenna-initial-deflection "
+          "--json");
+  ASSERT_EQ(stored.status, 0) << stored.err;
+  const auto frame = nlohmann::json::parse(stored.out)["frame"];
+  ASSERT_TRUE(frame.is_number());
+  const auto frames = nlohmann::json::parse(Run("query frames --json").out);
+  bool found = false;
+  for (const auto& f : frames)
+    found = found || (f["id"] == frame && f["learner"] == "mnmv");
+  EXPECT_TRUE(found) << frames.dump();
+}
+
+TEST_F(Cli, MnmvRejectsBadDataNamingThePath) {
+  std::ofstream(dir_ / "bad.json")
+      << R"({"blocks": [[1, 1]], "frequencies": [{"omega": 1}]})";
+  const Result r = Run("mnmv --frequency-data bad.json");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("bad.json: frequencies[0]"));
+  EXPECT_EQ(Run("mnmv --frequency-data nothing.json").status, 2);
+  EXPECT_EQ(Run("mnmv").status, 2);
+}
+
 TEST_F(Cli, HelpExitsZero) {
   EXPECT_EQ(Run("--help").status, 0);
   const Result r = Run("simulate --help");

@@ -8,10 +8,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <random>
+#include <sstream>
 
 #include "config/archive.h"
 #include "uncertainty/frequency_data.h"
+#include "uncertainty/overbound.h"
 
 namespace adaptune::uncertainty {
 namespace {
@@ -275,6 +278,51 @@ TEST(FrequencyData, BadFilesNameTheJsonPath) {
   EXPECT_THAT(ErrorOf(R"({"blocks": [[1, 1]], "frequencies": [)" + f +
                       R"(, "omega": -1}]})"),
               HasSubstr("omega"));
+}
+
+TEST(Overbound, TheWeightBoundsEveryPointAndFitsClosely) {
+  std::vector<double> truth;
+  const FrequencyData data = ExampleData(false, &truth);
+  MnmvOptions o;
+  o.optimise_phi = true;
+  std::vector<double> omega, delta;
+  for (const auto& p : data.points) {
+    omega.push_back(p.omega);
+    delta.push_back(SolveMnmv(p, data.blocks, o).best().delta);
+  }
+  double top = 0.0;
+  for (double d : delta) top = std::max(top, d);
+  const Overbound constant = FitOverbound(omega, delta, 0);
+  EXPECT_DOUBLE_EQ(constant.gain, top);
+  for (int order : {1, 2}) {
+    const Overbound w = FitOverbound(omega, delta, order);
+    ASSERT_EQ(w.zeros.size(), static_cast<size_t>(order));
+    for (size_t i = 0; i < omega.size(); ++i) {
+      EXPECT_GE(w.Magnitude(omega[i]), delta[i] * (1 - 1e-12)) << omega[i];
+    }
+    EXPECT_GE(w.mean_excess_db, 0.0);
+    EXPECT_LE(w.mean_excess_db, constant.mean_excess_db + 1e-9);
+    for (double z : w.zeros) EXPECT_GT(z, 0.0);  // minimum phase
+    for (double p : w.poles) EXPECT_GT(p, 0.0);  // stable
+  }
+  EXPECT_LT(FitOverbound(omega, delta, 2).mean_excess_db, 2.0);
+  EXPECT_THROW(FitOverbound(omega, {1.0}, 1), std::invalid_argument);
+  EXPECT_THROW(FitOverbound(omega, std::vector<double>(omega.size(), 0.0), 1),
+               std::invalid_argument);
+}
+
+// The example files the README runs are the generator's output.
+TEST(FrequencyData, TheShippedExamplesAreTheGeneratorsOutput) {
+  for (bool closed : {false, true}) {
+    const std::string path =
+        std::string(EXAMPLES_DIR) +
+        (closed ? "/mnmv-closed-loop.json" : "/mnmv-open-loop.json");
+    std::ifstream in(path);
+    std::stringstream text;
+    text << in.rdbuf();
+    EXPECT_EQ(text.str(), FrequencyDataToJson(ExampleData(closed, nullptr)))
+        << path;
+  }
 }
 
 }  // namespace
