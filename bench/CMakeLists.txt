@@ -19,3 +19,6 @@ endif()
 
 add_executable(supervisor_bench supervisor_bench.cc)
 target_link_libraries(supervisor_bench PRIVATE adaptune_engine benchmark::benchmark)
+
+add_executable(mnmv_bench mnmv_bench.cc)
+target_link_libraries(mnmv_bench PRIVATE adaptune_uncertainty benchmark::benchmark)

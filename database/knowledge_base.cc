@@ -918,7 +918,8 @@ ImportSummary KnowledgeBase::ImportJson(const std::string& text,
   Json doc;
   try {
     doc = Json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for a number too large for a double.
     BadInput(source + ": not valid JSON (" + e.what() + ")");
   }
   if (!doc.is_object())

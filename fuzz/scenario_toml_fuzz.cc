@@ -15,8 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     const auto scenario = ParseScenario(text, "fuzz.toml", "/nonexistent");
     const std::string printed = ScenarioToToml(scenario);
-    if (ScenarioToToml(ParseScenario(printed, "printed.toml", "/nonexistent")) !=
-        printed) {
+    if (ScenarioToToml(ParseScenario(printed, "printed.toml",
+                                     "/nonexistent")) != printed) {
       std::abort();  // a scenario that does not survive its own round trip
     }
   } catch (const adaptune::config::ConfigError&) {

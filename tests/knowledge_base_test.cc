@@ -242,6 +242,21 @@ TEST_F(KnowledgeBaseTest, ExportThenImportReproducesTheKnowledgeElsewhere) {
   EXPECT_EQ(other.ImportJson(doc, "export.json").regions_matched, 1);
 }
 
+// Found by the frequency_json fuzzer in the same JSON library: a number too
+// large for a double is an out_of_range exception, not a parse_error.
+TEST_F(KnowledgeBaseTest, AnImportWithANumberTooLargeIsBadInput) {
+  auto kb = KnowledgeBase::Open(db());
+  std::string message;
+  EXPECT_EQ(KindOf(
+                [&] {
+                  kb.ImportJson("{\"version\": 1" + std::string(400, '1') + "}",
+                                "big.json");
+                },
+                &message),
+            ErrorKind::kBadInput);
+  EXPECT_THAT(message, HasSubstr("big.json: not valid JSON"));
+}
+
 TEST_F(KnowledgeBaseTest, AMalformedOrInconsistentImportIsRejectedWhole) {
   auto source = KnowledgeBase::Open(Path("source.sqlite"));
   const int64_t region = source.EnsureRegion(Region("antenna"));

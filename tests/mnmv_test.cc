@@ -261,6 +261,10 @@ TEST(FrequencyData, BadFilesNameTheJsonPath) {
                         R"(, "P21": )" + m + R"(, "P22": )" + m + R"(, "r": )" +
                         v + R"(, "y": )" + v;
   EXPECT_THAT(ErrorOf("{"), HasSubstr("not JSON"));
+  // A number too large for a double (found by the fuzzer: it was an uncaught
+  // exception of the JSON library).
+  EXPECT_THAT(ErrorOf("[1" + std::string(400, '1') + "]"),
+              HasSubstr("not JSON"));
   EXPECT_THAT(ErrorOf(R"({"blocks": [[1, 1]], "frequencies": [)" + f + "}]}"),
               Not(HasSubstr("f.json")));
   EXPECT_THAT(ErrorOf(R"({"blocks": [[1, 0]], "frequencies": [)" + f + "}]}"),

@@ -113,7 +113,7 @@ FrequencyData ParseFrequencyData(const std::string& text,
   Json doc;
   try {
     doc = Json::parse(text);
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // parse_error, or a number too large
     throw config::ConfigError(source + ": not JSON: " + e.what());
   }
   rd.Keys(doc, "document", {"blocks", "frequencies"});
