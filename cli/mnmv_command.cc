@@ -16,6 +16,7 @@
 #include "report/svg_plot.h"
 #include "report/table.h"
 #include "uncertainty/frequency_data.h"
+#include "uncertainty/time_history.h"
 
 namespace adaptune::cli {
 namespace {
@@ -25,6 +26,8 @@ using Align = report::Table::Align;
 
 struct MnmvCliOptions {
   std::string frequency_data;
+  std::string plant_file, data_file;
+  double excitation = 1e-6;
   std::string example;
   bool optimise_phi = false;
   int order = 2;
@@ -77,15 +80,41 @@ std::string Plot(const engine::MnmvRun& run) {
 }
 
 int RunMnmvCommand(const MnmvCliOptions& o, const GlobalOptions& g) {
+  if (o.example == "plant") {
+    std::cout << uncertainty::PlantModelToToml(
+        uncertainty::ExamplePlantModel());
+    return 0;
+  }
+  if (o.example == "time-history") {
+    std::cout << uncertainty::TimeHistoryToCsv(
+        uncertainty::ExampleTimeHistory(nullptr));
+    return 0;
+  }
   if (!o.example.empty()) {
     std::cout << uncertainty::FrequencyDataToJson(
         uncertainty::ExampleData(o.example == "closed-loop", nullptr));
     return 0;
   }
-  if (o.frequency_data.empty())
-    throw UsageError("mnmv: give --frequency-data FILE.json (or --example)");
+  const bool time_domain = !o.plant_file.empty() || !o.data_file.empty();
+  if (time_domain == !o.frequency_data.empty() ||
+      (time_domain && (o.plant_file.empty() || o.data_file.empty()))) {
+    throw UsageError(
+        "mnmv: give either --frequency-data FILE.json, or --plant FILE.toml "
+        "and --data FILE.csv (or --example)");
+  }
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
-  const auto data = uncertainty::LoadFrequencyDataFile(o.frequency_data);
+  uncertainty::FrequencyData data;
+  std::string source = o.frequency_data;
+  if (time_domain) {
+    const auto model = uncertainty::LoadPlantModelFile(o.plant_file);
+    const auto history =
+        uncertainty::LoadTimeHistoryCsv(o.data_file, model.n_u, model.n_y);
+    data = uncertainty::FrequencyDataFromTimeHistory(model, history,
+                                                     o.excitation, o.data_file);
+    source = o.plant_file + " + " + o.data_file;
+  } else {
+    data = uncertainty::LoadFrequencyDataFile(o.frequency_data);
+  }
   std::optional<database::KnowledgeBase> kb;
   if (!o.region.empty()) {
     kb.emplace(database::KnowledgeBase::Open(g.db));
@@ -97,7 +126,7 @@ int RunMnmvCommand(const MnmvCliOptions& o, const GlobalOptions& g) {
   }
   uncertainty::MnmvOptions options;
   options.optimise_phi = o.optimise_phi;
-  const auto run = engine::RunMnmv(data, options, o.frequency_data, o.order);
+  const auto run = engine::RunMnmv(data, options, source, o.order);
   std::optional<engine::StoredMnmv> stored;
   if (kb) stored = engine::StoreMnmv(&*kb, o.region, run);
   if (!o.plot_file.empty()) report::WriteFileAtomically(o.plot_file, Plot(run));
@@ -159,9 +188,20 @@ Action RegisterMnmv(CLI::App* app, GlobalOptions* global) {
   auto o = std::make_shared<MnmvCliOptions>();
   app->add_option("--frequency-data", o->frequency_data,
                   "measured frequency responses (JSON, INTERFACE.md)");
+  app->add_option("--plant", o->plant_file,
+                  "state-space nominal augmented plant (TOML), with --data");
+  app->add_option("--data", o->data_file,
+                  "time histories t, r.., u.., y.. (CSV); the DFT is taken and "
+                  "the excited bins are used");
+  app->add_option("--excitation", o->excitation,
+                  "a bin is excited when |R(k)| exceeds this share of the "
+                  "largest (default 1e-6)")
+      ->check(CLI::PositiveNumber);
   app->add_option("--example", o->example,
-                  "print a shipped example data set and stop")
-      ->check(CLI::IsMember({"open-loop", "closed-loop"}));
+                  "print a shipped example and stop: open-loop, closed-loop "
+                  "(frequency data), plant, time-history")
+      ->check(
+          CLI::IsMember({"open-loop", "closed-loop", "plant", "time-history"}));
   app->add_flag("--optimise-phi", o->optimise_phi,
                 "also use the null-space freedom phi (n_xi > n_y) to lower "
                 "delta; both bounds are reported");

@@ -610,6 +610,23 @@ TEST_F(Cli, MnmvRejectsBadDataNamingThePath) {
   EXPECT_EQ(Run("mnmv").status, 2);
 }
 
+TEST_F(Cli, MnmvWorksFromAStateSpaceModelAndATimeHistory) {
+  std::ofstream(dir_ / "p.toml") << Run("mnmv --example plant").out;
+  std::ofstream(dir_ / "r.csv") << Run("mnmv --example time-history").out;
+  const Result r =
+      Run("mnmv --plant p.toml --data r.csv --optimise-phi --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  ASSERT_EQ(doc["bounds"].size(), 12u);
+  for (const auto& b : doc["bounds"])
+    EXPECT_LE(b["delta"].get<double>(), 0.2 + 1e-9);
+  EXPECT_EQ(Run("mnmv --plant p.toml").status, 2);  // --data missing
+  std::ofstream(dir_ / "bad.csv") << "t,r1,r2,u1,u2,y1\n0,1,2,3,4,5\n";
+  const Result bad = Run("mnmv --plant p.toml --data bad.csv");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_THAT(bad.err, HasSubstr("bad.csv:1: missing column 'y2'"));
+}
+
 TEST_F(Cli, HelpExitsZero) {
   EXPECT_EQ(Run("--help").status, 0);
   const Result r = Run("simulate --help");

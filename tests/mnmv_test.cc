@@ -15,6 +15,7 @@
 #include "config/archive.h"
 #include "uncertainty/frequency_data.h"
 #include "uncertainty/overbound.h"
+#include "uncertainty/time_history.h"
 
 namespace adaptune::uncertainty {
 namespace {
@@ -326,6 +327,77 @@ TEST(FrequencyData, TheShippedExamplesAreTheGeneratorsOutput) {
     text << in.rdbuf();
     EXPECT_EQ(text.str(), FrequencyDataToJson(ExampleData(closed, nullptr)))
         << path;
+  }
+}
+
+// The time-domain way in: the DFT of one period of a multisine in periodic
+// steady state, at the excited bins, gives data the constructed Delta
+// reproduces to round-off, and the optimised bound stays below the true
+// (constant) Delta's norm.
+TEST(TimeHistory, TheExampleRecordIsBoundedAtItsTwelveExcitedLines) {
+  double truth = 0.0;
+  const TimeHistory h = ExampleTimeHistory(&truth);
+  EXPECT_NEAR(truth, 0.2, 1e-12);
+  const PlantModel model = ExamplePlantModel();
+  const FrequencyData data =
+      FrequencyDataFromTimeHistory(model, h, 1e-6, "example");
+  ASSERT_EQ(data.points.size(), 12u);  // lines 1..12 of a 10 s period
+  EXPECT_NEAR(data.points[0].omega, 2 * M_PI / 10.0, 1e-12);
+  MnmvOptions o;
+  o.optimise_phi = true;
+  for (const auto& p : data.points) {
+    const auto r = SolveMnmv(p, data.blocks, o);
+    EXPECT_LT(r.best().residual, 1e-10);
+    EXPECT_LE(r.optimised->delta, truth * (1 + 1e-6)) << p.omega;
+  }
+  // The record and the model read back from their files unchanged.
+  const TimeHistory back =
+      ParseTimeHistoryCsv(TimeHistoryToCsv(h), "r.csv", 2, 2);
+  EXPECT_EQ(TimeHistoryToCsv(back), TimeHistoryToCsv(h));
+  EXPECT_EQ(
+      PlantModelToToml(ParsePlantModel(PlantModelToToml(model), "p.toml")),
+      PlantModelToToml(model));
+  // The shipped files are the generator's output.
+  for (const auto& [file, text] :
+       {std::pair{"/mnmv-plant.toml", PlantModelToToml(model)},
+        std::pair{"/mnmv-run.csv", TimeHistoryToCsv(h)}}) {
+    std::ifstream in(std::string(EXAMPLES_DIR) + file);
+    std::stringstream shipped;
+    shipped << in.rdbuf();
+    EXPECT_EQ(shipped.str(), text) << file;
+  }
+}
+
+std::string CsvError(const std::string& text) {
+  try {
+    ParseTimeHistoryCsv(text, "run.csv", 1, 1);
+  } catch (const config::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TimeHistory, BadRecordsNameTheFileLineAndColumn) {
+  const std::string ok = "t,r1,y1\n0,1,2\n0.1,1,2\n0.2,1,2\n0.3,1,2\n";
+  EXPECT_EQ(CsvError(ok), "");
+  EXPECT_THAT(CsvError("t,r1,y1,z\n0,1,2,3\n"),
+              HasSubstr("run.csv:1: unknown column 'z'"));
+  EXPECT_THAT(CsvError("t,r1\n0,1\n"), HasSubstr("missing column 'y1'"));
+  EXPECT_THAT(CsvError("t,r1,y1\n0,1,2\n0.1,x,2\n0.2,1,2\n0.3,1,2\n"),
+              HasSubstr("run.csv:3: column 'r1': not a finite number: 'x'"));
+  EXPECT_THAT(CsvError("t,r1,y1\n0,1,2\n0.1,1,2\n0.25,1,2\n0.3,1,2\n"),
+              HasSubstr("run.csv:4: the time steps are not even"));
+  EXPECT_THAT(CsvError("t,r1,y1\n0,1,2\n0.1,1\n"),
+              HasSubstr("run.csv:3: expected 3 cells"));
+  // A model whose matrices do not fit its partition.
+  std::string model = PlantModelToToml(ExamplePlantModel());
+  model.replace(model.find("B = [0.05"), 9, "B = [0.05, 7.0");
+  try {
+    ParsePlantModel(model, "p.toml");
+    ADD_FAILURE() << "no error";
+  } catch (const config::ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("p.toml"));
+    EXPECT_THAT(e.what(), HasSubstr("needs 20 numbers (4 x 5, row-major)"));
   }
 }
 
