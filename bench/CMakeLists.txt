@@ -22,3 +22,6 @@ target_link_libraries(supervisor_bench PRIVATE adaptune_engine benchmark::benchm
 
 add_executable(mnmv_bench mnmv_bench.cc)
 target_link_libraries(mnmv_bench PRIVATE adaptune_uncertainty benchmark::benchmark)
+
+add_executable(ilc_bench ilc_bench.cc)
+target_link_libraries(ilc_bench PRIVATE adaptune_ilc benchmark::benchmark)

@@ -29,5 +29,6 @@ Action RegisterLearn(CLI::App* app, GlobalOptions* global);
 Action RegisterTestRules(CLI::App* app, GlobalOptions* global);
 Action RegisterSupervise(CLI::App* app, GlobalOptions* global);
 Action RegisterMnmv(CLI::App* app, GlobalOptions* global);
+Action RegisterIlc(CLI::App* app, GlobalOptions* global);
 
 }  // namespace adaptune::cli

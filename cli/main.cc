@@ -61,6 +61,14 @@ int Run(int argc, char** argv) {
   Action mnmv_action = RegisterMnmv(mnmv, &global);
   mnmv->callback([&] { action = mnmv_action; });
 
+  CLI::App* ilc = app.add_subcommand(
+      "ilc",
+      "iterative learning control of a repeated task (generalized secant "
+      "method)");
+  ilc->fallthrough();
+  Action ilc_action = RegisterIlc(ilc, &global);
+  ilc->callback([&] { action = ilc_action; });
+
   CLI::App* test_rules =
       app.add_subcommand("test-rules",
                          "run rule unit tests: scripted experiment results in, "

@@ -258,6 +258,20 @@ int Frame(const GlobalOptions& g, const QueryOptions& o) {
       h << "uncertainty weight W(s) = "
         << b["overbound"].value("transfer_function", std::string("?")) << "\n";
     h << "(query frame " << f.id << " --json has them all)\n";
+  } else if (f.optimal_params.empty() && f.sensitivity.empty() &&
+             !f.ilc_json.empty()) {
+    // A learning-control frame: the learned input and lifted model.
+    const Json& ilc = rec["ilc"];
+    const size_t steps =
+        ilc.is_object() && ilc.contains("u") ? ilc["u"].size() : 0;
+    h << "learned input of " << steps << " steps and a " << steps << " x "
+      << steps << " lifted model P";
+    if (ilc.is_object() && ilc.contains("sse") && !ilc["sse"].empty() &&
+        ilc["sse"][0].get<double>() > 0.0) {
+      h << "; SSE " << FormatNumber(ilc["sse"].front().get<double>()) << " -> "
+        << FormatNumber(ilc["sse"].back().get<double>());
+    }
+    h << "\n(query frame " << f.id << " --json has them)\n";
   } else {
     h << t.Render() << "\n" << SensitivityText(f);
   }

@@ -627,6 +627,35 @@ TEST_F(Cli, MnmvWorksFromAStateSpaceModelAndATimeHistory) {
   EXPECT_THAT(bad.err, HasSubstr("bad.csv:1: missing column 'y2'"));
 }
 
+TEST_F(Cli, IlcLearnsTheLinearPlantAndStoresTheTask) {
+  const Result r = Run("ilc --json --plot sse.svg");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  for (const char* key : {"method", "steps", "inputs", "outputs", "sse",
+                          "rejected", "converged_at", "u"})
+    EXPECT_TRUE(doc.contains(key)) << key;
+  EXPECT_EQ(doc["method"], "secant");
+  EXPECT_EQ(doc["steps"], 9);
+  ASSERT_TRUE(doc["converged_at"].is_number());
+  EXPECT_LE(doc["converged_at"].get<int>(), 10);
+  EXPECT_EQ(doc["sse"].size(), doc["rejected"].size());
+  EXPECT_EQ(doc["u"].size(), 9u);
+  EXPECT_FALSE(fs::exists(dir_ / "adaptune.sqlite"));
+  EXPECT_THAT(Slurp(dir_ / "sse.svg"), HasSubstr("<svg"));
+  const Result stored =
+      Run("ilc --plant pendulum --p0 model --reps 30 --store --json");
+  ASSERT_EQ(stored.status, 0) << stored.err;
+  const auto s = nlohmann::json::parse(stored.out);
+  ASSERT_TRUE(s["frame"].is_number());
+  const auto frame = nlohmann::json::parse(
+      Run("query frame " + std::to_string(s["frame"].get<int>()) + " --json")
+          .out);
+  EXPECT_EQ(frame[0]["ilc"]["u"].size(), 9u);
+  EXPECT_EQ(frame[0]["ilc"]["P"].size(), 9u);
+  EXPECT_EQ(Run("ilc --plant crane").status, 2);
+  EXPECT_EQ(Run("ilc --rho 2").status, 2);
+}
+
 TEST_F(Cli, HelpExitsZero) {
   EXPECT_EQ(Run("--help").status, 0);
   const Result r = Run("simulate --help");

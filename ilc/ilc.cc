@@ -1,0 +1,228 @@
+#include "ilc/ilc.h"
+
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include "plants/diagram.h"
+#include "plants/mechanical.h"
+#include "plants/primitives.h"
+#include "plants/simulator.h"
+
+namespace adaptune::ilc {
+
+bool IlcOptions::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& w) {
+    if (why) *why = w;
+    return false;
+  };
+  if (method != "secant" && method != "p-type" && method != "inverse")
+    return fail("method must be secant, p-type or inverse, got " + method);
+  if (max_repetitions < 1) return fail("the repetition limit must be >= 1");
+  if (!(tolerance >= 0.0)) return fail("tol must be >= 0");
+  if (!(rho >= 0.0 && rho < 1.0)) return fail("rho must be in [0, 1)");
+  if (!(small_step > 0.0)) return fail("the small step must be > 0");
+  if (!std::isfinite(gain)) return fail("the gain must be finite");
+  return true;
+}
+
+Eigen::VectorXd Lift(const Eigen::MatrixXd& history) {
+  Eigen::VectorXd v(history.size());
+  for (Eigen::Index t = 0; t < history.rows(); ++t)
+    v.segment(t * history.cols(), history.cols()) = history.row(t).transpose();
+  return v;
+}
+
+Eigen::MatrixXd Unlift(const Eigen::VectorXd& lifted, int columns) {
+  const auto rows = lifted.size() / columns;
+  Eigen::MatrixXd m(rows, columns);
+  for (Eigen::Index t = 0; t < rows; ++t)
+    m.row(t) = lifted.segment(t * columns, columns).transpose();
+  return m;
+}
+
+namespace {
+
+Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& P) {
+  return P.completeOrthogonalDecomposition().pseudoInverse();
+}
+
+// The part of v orthogonal to the span of `steps` (modified Gram-Schmidt).
+Eigen::VectorXd Orthogonal(const Eigen::VectorXd& v,
+                           const std::vector<Eigen::VectorXd>& steps) {
+  std::vector<Eigen::VectorXd> basis;
+  for (const auto& s : steps) {
+    Eigen::VectorXd q = s;
+    for (const auto& b : basis) q -= b.dot(q) * b;
+    const double n = q.norm();
+    if (n > 1e-12 * (s.norm() + 1e-300)) basis.push_back(q / n);
+  }
+  Eigen::VectorXd z = v;
+  for (const auto& b : basis) z -= b.dot(z) * b;
+  return z;
+}
+
+}  // namespace
+
+IlcResult RunIlc(const Repetition& repeat,
+                 const Eigen::MatrixXd& y_desired,
+                 const Eigen::MatrixXd& u0,
+                 const Eigen::MatrixXd& P0,
+                 const IlcOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("ilc: " + why);
+  const int m = static_cast<int>(u0.cols()),
+            q = static_cast<int>(y_desired.cols());
+  const auto p = u0.rows();
+  if (y_desired.rows() != p)
+    throw std::invalid_argument("ilc: u0 and y_D differ in steps");
+  if (P0.rows() != q * p || P0.cols() != m * p)
+    throw std::invalid_argument("ilc: P0 must be qp x mp");
+  IlcResult r;
+  r.u = u0;
+  r.P = P0;
+  const Eigen::VectorXd yd = Lift(y_desired);
+  Eigen::VectorXd e = Lift(repeat(r.u)) - yd;
+  r.sse.push_back(e.squaredNorm());
+  r.rejected.push_back(false);
+  const double sse0 = r.sse[0];
+  if (sse0 == 0.0) {
+    r.converged_at = 0;
+    r.message = "the initial input already tracks exactly";
+    return r;
+  }
+  const Eigen::MatrixXd P0_pinv = PseudoInverse(P0);
+  const auto n = static_cast<size_t>(m * p);  // at most mp independent steps
+  std::vector<Eigen::VectorXd> steps;
+  for (int k = 0; k < options.max_repetitions; ++k) {
+    if (r.sse.back() <= options.tolerance * sse0) {
+      r.converged_at = k;
+      break;
+    }
+    Eigen::VectorXd v;
+    Eigen::VectorXd z;
+    bool rejected = false;
+    if (options.method == "p-type") {
+      // u(t) += -gain e(t + 1): the output of step t is y at t + 1.
+      if (q != m)
+        throw std::invalid_argument(
+            "ilc: p-type needs as many outputs as inputs");
+      v = -options.gain * e;
+    } else if (options.method == "inverse") {
+      v = -P0_pinv * e;
+    } else {
+      v = -PseudoInverse(r.P) * e;
+      std::vector<Eigen::VectorXd> window;
+      for (size_t j = steps.size() > n - 1 ? steps.size() - (n - 1) : 0;
+           j < steps.size(); ++j)
+        window.push_back(steps[j]);
+      z = Orthogonal(v, window);
+      const double cosine = z.norm() > 0.0 && v.norm() > 0.0
+                                ? std::abs(z.dot(v)) / (z.norm() * v.norm())
+                                : 0.0;
+      if (options.rho > 0.0 && !(cosine > options.rho)) {
+        // Barnes' test failed: a small step along the update direction z
+        // (a fresh direction when v lies in the span of the window).
+        rejected = true;
+        if (!(z.norm() > 0.0)) {
+          for (Eigen::Index i = 0; i < v.size() && !(z.norm() > 0.0); ++i)
+            z = Orthogonal(Eigen::VectorXd::Unit(v.size(), i), window);
+        }
+        v = options.small_step * (1.0 + Lift(r.u).norm()) * z / z.norm();
+      }
+    }
+    const Eigen::MatrixXd u_next = r.u + Unlift(v, m);
+    Eigen::VectorXd e_next;
+    try {
+      e_next = Lift(repeat(u_next)) - yd;
+    } catch (const std::runtime_error& failure) {
+      // A repetition that fails (the plant ran away, the rig refused) ends the
+      // learning cleanly with the last good input.
+      r.message =
+          "repetition " + std::to_string(k + 1) + " failed: " + failure.what();
+      r.failed = true;
+      return r;
+    }
+    if (options.method == "secant") {
+      const double zv = z.dot(v);
+      if (zv != 0.0) r.P += (e_next - e - r.P * v) * z.transpose() / zv;
+      steps.push_back(v);
+    }
+    r.u = u_next;
+    e = e_next;
+    r.sse.push_back(e.squaredNorm());
+    r.rejected.push_back(rejected);
+  }
+  if (r.converged_at < 0 && r.sse.back() <= options.tolerance * sse0)
+    r.converged_at = static_cast<int>(r.sse.size()) - 1;
+  r.message = r.converged_at >= 0
+                  ? "converged at repetition " + std::to_string(r.converged_at)
+                  : "the repetition limit was reached";
+  return r;
+}
+
+Repetition PlantRepetition(const std::string& plant,
+                           int steps,
+                           double horizon) {
+  plants::MechanicalPlantKind kind;
+  if (!plants::FromString(plant, &kind))
+    throw std::invalid_argument("unknown plant '" + plant +
+                                "' (linear-msd, nonlinear-msd or pendulum)");
+  if (steps < 1 || !(horizon > 0.0))
+    throw std::invalid_argument("ilc: steps >= 1 and horizon > 0 needed");
+  const double h = horizon / steps;
+  return [kind, steps, h](const Eigen::MatrixXd& u) {
+    auto input = std::make_shared<Eigen::MatrixXd>(u);
+    plants::DiagramBuilder b;
+    b.AddBlock<plants::SampledSignal>(
+        "input", h, 1,
+        [input, h, steps](double t, Eigen::Ref<Eigen::VectorXd> y) {
+          const long k = std::min<long>(std::lround(t / h), steps - 1);
+          y[0] = (*input)(k, 0);
+        });
+    b.AddBlock<plants::MechanicalPlant>("plant", kind);
+    b.Connect("input", "y", "plant", "T");
+    const auto diagram = b.Build();
+    const auto alpha = diagram->Signal("plant", "alpha");
+    plants::Context context = diagram->CreateDefaultContext();
+    plants::SimulatorOptions o;
+    o.t_final = steps * h;
+    o.cvode.rtol = 1e-12;
+    o.cvode.atol = 1e-14;
+    Eigen::MatrixXd y(steps, 1);
+    long hit = 0;
+    const auto summary =
+        plants::Simulate(*diagram, o, &context,
+                         [&](const plants::Diagram&, const plants::Context& c) {
+                           if (hit >= 1 && hit <= steps)
+                             y(hit - 1, 0) = c.signals[alpha.offset];
+                           ++hit;
+                         });
+    if (!summary.ok())
+      throw std::runtime_error("the repetition failed: " + summary.message);
+    return y;
+  };
+}
+
+Eigen::MatrixXd DefaultTrajectory(int steps, double horizon) {
+  Eigen::MatrixXd y(steps, 1);
+  for (int t = 1; t <= steps; ++t)
+    y(t - 1, 0) = 1.0 - std::cos(std::numbers::pi * t / steps);
+  (void)horizon;  // the shape is in units of the horizon
+  return y;
+}
+
+Eigen::MatrixXd LinearMsdModel(int steps, double horizon) {
+  const auto repeat = PlantRepetition("linear-msd", steps, horizon);
+  // The response to a unit input over step 0 gives the Markov parameters;
+  // the plant is time invariant, so the matrix is Toeplitz.
+  Eigen::MatrixXd unit = Eigen::MatrixXd::Zero(steps, 1);
+  unit(0, 0) = 1.0;
+  const Eigen::MatrixXd markov = repeat(unit);
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(steps, steps);
+  for (int i = 0; i < steps; ++i)
+    for (int j = 0; j <= i; ++j) P(i, j) = markov(i - j, 0);
+  return P;
+}
+
+}  // namespace adaptune::ilc

@@ -1,0 +1,77 @@
+#pragma once
+// Iterative learning control in the repetition domain (Beigi, Li & Longman).
+// A task of p steps with m inputs and q outputs is repeated from the same
+// initial state; repetition k applies u^k (p x m, held over each step of length
+// h) and measures y^k (p x q at t = h, 2h, ..., ph). Lifted, with e^k = y^k -
+// y_D stacked step by step (eq. 3):
+//   e^{k+1} = e^k + P (u^{k+1} - u^k)                (P: qp x mp, unknown)
+// Learners (all counted in repetitions):
+// - secant: the generalized secant method (eqs. 16-21): v^k = -pinv(P^k) e^k,
+//   u^{k+1} = u^k + v^k, P^{k+1} = P^k + (e^{k+1} - e^k - P^k v^k) z^T /
+//   (z^T v^k), z^k the part of v^k orthogonal to the previous n - 1 steps
+//   (Gram-Schmidt). Barnes' test (eq. 37) rejects a step with |z^T v| / (|z|
+//   |v|) <= rho and takes instead a small step along z (size small_step x (1 +
+//   |u^k|)), which the paper found stable where Barnes' full-size step is not;
+// - p-type: u^{k+1}(t) = u^k(t) - gain e^k(t + 1) (Arimoto);
+// - inverse: v^k = -pinv(P^0) e^k with the fixed initial model.
+// The plant is behind a `Repetition` function: built-in plants, a foreign
+// simulator or a rig (external process) are alike to the learner.
+
+#include <Eigen/Dense>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace adaptune::ilc {
+
+/// One repetition: the input history (p x m) in, the output history (p x q)
+/// out. Throws std::runtime_error when the experiment fails.
+using Repetition = std::function<Eigen::MatrixXd(const Eigen::MatrixXd& u)>;
+
+struct IlcOptions {
+  std::string method = "secant";  // secant | p-type | inverse
+  int max_repetitions = 20;       // repetitions after the initial one
+  double tolerance = 1e-20;       // converged: SSE^k <= tolerance x SSE^0
+  double rho = 1e-4;              // Barnes' threshold (0: no rejection test)
+  double small_step = 1e-8;       // replacement step, relative to 1 + |u|
+  double gain = 1.0;              // p-type learning gain
+  bool IsValid(std::string* why) const;
+};
+
+struct IlcResult {
+  std::vector<double> sse;     // repetition 0 (the initial input), 1, ...
+  std::vector<bool> rejected;  // per repetition: its step was replaced
+  int converged_at = -1;       // first repetition with SSE <= tol SSE^0
+  Eigen::MatrixXd u;           // the last input applied (p x m)
+  Eigen::MatrixXd P;           // the learned (or fixed) lifted model
+  std::string message;         // why it stopped
+  bool failed = false;         // a repetition failed (message says why)
+};
+
+/// Runs the learner from u^0 with the initial model P0 (qp x mp).
+IlcResult RunIlc(const Repetition& repeat,
+                 const Eigen::MatrixXd& y_desired,
+                 const Eigen::MatrixXd& u0,
+                 const Eigen::MatrixXd& P0,
+                 const IlcOptions& options);
+
+/// Stacks a p x c history step by step into a pc vector, and back.
+Eigen::VectorXd Lift(const Eigen::MatrixXd& history);
+Eigen::MatrixXd Unlift(const Eigen::VectorXd& lifted, int columns);
+
+/// A built-in plant of Beigi et al. (linear-msd, nonlinear-msd, pendulum) as
+/// a Repetition: from rest, the input held over steps of h = horizon / p,
+/// alpha sampled at h, 2h, ..., ph (plants/mechanical.h; CVODE for the
+/// nonlinear ones, the exact discretisation for the linear one).
+Repetition PlantRepetition(const std::string& plant, int steps, double horizon);
+
+/// The built-in desired trajectory: alpha_D(t) = 1 - cos(pi t / horizon), a
+/// smooth swing from 0 to 2 rad with zero rate at both ends, at t = h .. ph.
+Eigen::MatrixXd DefaultTrajectory(int steps, double horizon);
+
+/// The exact lifted model of the linear mass-spring-dashpot (m = c = k = 1)
+/// held over steps of h: lower triangular, entry (i, j) the response at step
+/// i + 1 to a unit input over step j. The other plants' crude initial model.
+Eigen::MatrixXd LinearMsdModel(int steps, double horizon);
+
+}  // namespace adaptune::ilc

@@ -1,0 +1,111 @@
+// The generalized secant learner (Beigi, Li & Longman) and its rivals on the
+// built-in plants: zero tracking error within mp + 1 repetitions on the linear
+// plant, the lifted model checked against the plant, the nonlinear plants.
+
+#include "ilc/ilc.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+
+namespace adaptune::ilc {
+namespace {
+
+constexpr int kSteps = 9;
+constexpr double kHorizon = 2.0;
+
+IlcResult Learn(const std::string& plant,
+                const Eigen::MatrixXd& P0,
+                IlcOptions o = {}) {
+  o.max_repetitions = 40;
+  return RunIlc(PlantRepetition(plant, kSteps, kHorizon),
+                DefaultTrajectory(kSteps, kHorizon),
+                Eigen::MatrixXd::Zero(kSteps, 1), P0, o);
+}
+
+// The plant is linear, so its lifted model maps any input change exactly.
+TEST(Ilc, TheLinearPlantsLiftedModelPredictsEveryRepetition) {
+  const auto repeat = PlantRepetition("linear-msd", kSteps, kHorizon);
+  const Eigen::MatrixXd P = LinearMsdModel(kSteps, kHorizon);
+  std::mt19937 g(3);
+  std::normal_distribution<double> n;
+  for (int trial = 0; trial < 5; ++trial) {
+    Eigen::MatrixXd u(kSteps, 1);
+    for (int t = 0; t < kSteps; ++t) u(t, 0) = n(g);
+    const Eigen::VectorXd predicted = P * Lift(u);
+    EXPECT_LT((Lift(repeat(u)) - predicted).norm(), 1e-12 * predicted.norm());
+  }
+  // Lower triangular: an input never acts before it is applied.
+  EXPECT_LT(P.triangularView<Eigen::StrictlyUpper>().toDenseMatrix().norm(),
+            1e-300);
+  EXPECT_GT(P(0, 0), 0.0);
+}
+
+TEST(Ilc, SecantReachesZeroErrorWithinMpPlusOneRepetitions) {
+  const auto r =
+      Learn("linear-msd", 0.05 * Eigen::MatrixXd::Identity(kSteps, kSteps));
+  ASSERT_GE(r.converged_at, 0) << r.message;
+  EXPECT_LE(r.converged_at, kSteps + 1);
+  EXPECT_LE(r.sse[r.converged_at], 1e-20 * r.sse[0]);
+  // With the exact model the first learned input is already the answer.
+  const auto exact = Learn("linear-msd", LinearMsdModel(kSteps, kHorizon));
+  EXPECT_EQ(exact.converged_at, 1);
+}
+
+// From perturbed models: at mp + 1 the error is what round-off in the secant
+// updates leaves (3e-16 to 1e-11 relative here), and zero (1e-20) one
+// repetition later.
+TEST(Ilc, SecantConvergesFromPerturbedModels) {
+  std::mt19937 g(1);
+  std::normal_distribution<double> n;
+  const Eigen::MatrixXd P = LinearMsdModel(kSteps, kHorizon);
+  IlcOptions no_rejection;
+  no_rejection.rho = 0.0;
+  for (int trial = 0; trial < 6; ++trial) {
+    Eigen::MatrixXd P0 = P;
+    for (int i = 0; i < kSteps; ++i)
+      for (int j = 0; j < kSteps; ++j) P0(i, j) += 0.05 * n(g);
+    const auto r = Learn("linear-msd", P0, no_rejection);
+    ASSERT_GE(r.converged_at, 0) << r.message;
+    EXPECT_LE(r.converged_at, kSteps + 2);
+    EXPECT_LE(r.sse[kSteps + 1], 1e-8 * r.sse[0]);
+    std::printf("perturbed P0 %d: SSE at mp + 1 %.1e, converged at %d\n", trial,
+                r.sse[kSteps + 1] / r.sse[0], r.converged_at);
+  }
+}
+
+TEST(Ilc, SecantLearnsTheNonlinearPlants) {
+  for (const char* plant : {"nonlinear-msd", "pendulum"}) {
+    const auto r = Learn(plant, LinearMsdModel(kSteps, kHorizon));
+    ASSERT_GE(r.converged_at, 0) << plant << ": " << r.message;
+    EXPECT_LE(r.sse[r.converged_at], 1e-20 * r.sse[0]);
+    EXPECT_LE(r.converged_at, 25) << plant;  // the paper: 8 and 9 (ceiling 10)
+  }
+}
+
+TEST(Ilc, RivalsAndFailures) {
+  const Eigen::MatrixXd P = LinearMsdModel(kSteps, kHorizon);
+  IlcOptions inverse;
+  inverse.method = "inverse";
+  EXPECT_EQ(Learn("linear-msd", P, inverse).converged_at, 1);
+  // The model-inverse law with a crude model stalls on a nonlinear plant that
+  // the secant method learns; a repetition that fails ends the run cleanly.
+  const auto pendulum = Learn(
+      "pendulum", 0.05 * Eigen::MatrixXd::Identity(kSteps, kSteps), inverse);
+  EXPECT_TRUE(pendulum.failed || pendulum.converged_at < 0);
+  IlcOptions ptype;
+  ptype.method = "p-type";
+  ptype.gain = 1.0;
+  const auto p = Learn("linear-msd", P, ptype);
+  EXPECT_LT(p.sse[1], p.sse[0]);  // it learns, slowly
+  EXPECT_THROW(RunIlc(PlantRepetition("linear-msd", kSteps, kHorizon),
+                      DefaultTrajectory(kSteps, kHorizon),
+                      Eigen::MatrixXd::Zero(kSteps, 1),
+                      Eigen::MatrixXd::Identity(2, 2), {}),
+               std::invalid_argument);
+  EXPECT_THROW(PlantRepetition("crane", 9, 2.0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace adaptune::ilc
