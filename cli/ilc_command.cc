@@ -10,6 +10,7 @@
 
 #include "cli/commands.h"
 #include "database/knowledge_base.h"
+#include "engine/ilc_process.h"
 #include "ilc/ilc.h"
 #include "report/files.h"
 #include "report/svg_plot.h"
@@ -30,6 +31,10 @@ struct IlcCliOptions {
   double p0_scale = 0.05;
   std::string plot_file;
   bool store = false;
+  std::string process;     // --process CMD
+  int inputs = 1;          // m, with --process
+  std::string trajectory;  // --trajectory FILE.csv
+  double timeout_s = 30.0;
   ilc::IlcOptions options;
 };
 
@@ -59,42 +64,160 @@ std::string Plot(const ilc::IlcResult& r,
     sse.y.push_back(r.sse[k] / r.sse[0]);
   }
   f.panels.push_back({"relative SSE (log)", {sse}, true});
-  report::Series want{"desired alpha", {}, {}, "#7f7f7f", true};
-  report::Series got{"final repetition", {}, {}, "#d62728", false};
-  for (Eigen::Index t = 0; t < yd.rows(); ++t) {
-    want.x.push_back(static_cast<double>(t + 1));
-    want.y.push_back(yd(t, 0));
-    got.x.push_back(static_cast<double>(t + 1));
-    got.y.push_back(y(t, 0));
+  report::Panel tracking{"output", {}, false};
+  for (Eigen::Index i = 0; i < yd.cols(); ++i) {
+    const std::string n = yd.cols() > 1 ? " " + std::to_string(i + 1) : "";
+    report::Series want{"desired" + n, {}, {}, "", true};
+    report::Series got{"final repetition" + n, {}, {}, "", false};
+    for (Eigen::Index t = 0; t < yd.rows(); ++t) {
+      want.x.push_back(static_cast<double>(t + 1));
+      want.y.push_back(yd(t, i));
+      got.x.push_back(static_cast<double>(t + 1));
+      got.y.push_back(y(t, i));
+    }
+    tracking.series.push_back(std::move(want));
+    tracking.series.push_back(std::move(got));
   }
-  f.panels.push_back({"alpha (rad)", {want, got}, false});
+  f.panels.push_back(std::move(tracking));
   return report::RenderSvg(f);
+}
+
+// Files the task as a region, the repetitions as a session's trials and the
+// learned input and P as a frame, in one transaction.
+void Store(const GlobalOptions& g,
+           const std::string& task,
+           const IlcCliOptions& o,
+           int steps,
+           double horizon,
+           const ilc::IlcResult& r,
+           Json* doc) {
+  auto kb = database::KnowledgeBase::Open(g.db);
+  database::RegionRecord region;
+  std::ostringstream name;
+  name << "ilc-" << task << "-p" << steps << "-T" << horizon;
+  if (!o.trajectory.empty()) name << "-" << o.trajectory;
+  if (!o.process.empty()) {
+    // Another command is another task: tell them apart by an FNV-1a hash.
+    uint32_t hash = 2166136261u;
+    for (unsigned char c : o.process) hash = (hash ^ c) * 16777619u;
+    char hex[16];
+    std::snprintf(hex, sizeof(hex), "%08x", hash);
+    name << "-" << hex;
+  }
+  region.name = name.str();
+  region.plant = o.process.empty() ? o.plant : "external";
+  region.disturbance = "none";
+  region.reference_json = Json{
+      {"trajectory",
+       o.trajectory.empty() ? "1 - cos(pi t / horizon)" : o.trajectory},
+      {"horizon", horizon}}.dump();
+  region.description = "repeated task: " + task + ", " + std::to_string(steps) +
+                       " steps over " + FormatNumber(horizon) + " s";
+  region.definition = "task = \"" + task + "\"\nprocess = \"" + o.process +
+                      "\"\ntrajectory = \"" + o.trajectory +
+                      "\"\nsteps = " + std::to_string(steps) +
+                      "\nhorizon = " + FormatNumber(horizon, 17) + "\n";
+  auto batch = kb.BeginBatch();
+  const int64_t region_id = kb.EnsureRegion(region);
+  const int64_t session = kb.BeginSession(
+      region_id, o.options.method + "-ilc",
+      Json{{"rho", o.options.rho}, {"tol", o.options.tolerance}, {"p0", o.p0}}
+          .dump());
+  for (size_t k = 0; k < r.sse.size(); ++k) {
+    database::TrialRecord t;
+    t.session_id = session;
+    t.seq = static_cast<int64_t>(k + 1);
+    t.params = {{"repetition", static_cast<double>(k)}};
+    t.metrics = {{"sse", r.sse[k]}};
+    t.objective = r.sse[k];
+    t.detail_json = Json{{"rejected", static_cast<bool>(r.rejected[k])}}.dump();
+    kb.AddTrial(t);
+  }
+  database::FrameRecord frame;
+  frame.region_id = region_id;
+  frame.session_id = session;
+  frame.learner = o.options.method + "-ilc";
+  frame.evaluations = static_cast<int64_t>(r.sse.size());
+  frame.status = r.converged_at >= 0 ? database::FrameStatus::kFinished
+                                     : database::FrameStatus::kPartial;
+  frame.ilc_json =
+      Json{{"u", Rows(r.u)}, {"P", Rows(r.P)}, {"sse", r.sse}}.dump();
+  (*doc)["frame"] = kb.AddFrame(frame);
+  kb.EndSession(session,
+                r.failed ? database::SessionStatus::kFailed
+                         : database::SessionStatus::kFinished,
+                r.message);
+  batch.Commit();
+  (*doc)["session"] = session;
+  (*doc)["region"] = region.name;
 }
 
 int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
   std::string why;
   if (!o.options.IsValid(&why)) throw UsageError("ilc: " + why);
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
-  const auto repeat = ilc::PlantRepetition(o.plant, o.steps, o.horizon);
-  const Eigen::MatrixXd yd = ilc::DefaultTrajectory(o.steps, o.horizon);
-  const Eigen::MatrixXd P0 =
-      o.p0 == "model" ? ilc::LinearMsdModel(o.steps, o.horizon)
-                      : Eigen::MatrixXd(o.p0_scale * Eigen::MatrixXd::Identity(
-                                                         o.steps, o.steps));
-  const auto r =
-      ilc::RunIlc(repeat, yd, Eigen::MatrixXd::Zero(o.steps, 1), P0, o.options);
-  if (!o.plot_file.empty()) {
-    report::WriteFileAtomically(o.plot_file,
-                                Plot(r, yd, repeat(r.u),
-                                     o.plant + ", " + o.options.method +
-                                         ", p = " + std::to_string(o.steps)));
+  // The task: the built-in swing, or a trajectory file (p, h and q from it).
+  int steps = o.steps;
+  double horizon = o.horizon;
+  Eigen::MatrixXd yd;
+  if (!o.trajectory.empty()) {
+    const auto tr = ilc::LoadTrajectoryCsv(o.trajectory);
+    yd = tr.y;
+    steps = static_cast<int>(yd.rows());
+    horizon = tr.h * steps;
+  } else {
+    yd = ilc::DefaultTrajectory(steps, horizon);
   }
+  const int q = static_cast<int>(yd.cols());
+  const bool external = !o.process.empty();
+  const int m = external ? o.inputs : 1;
+  if (!external && q != 1) {
+    throw UsageError(
+        "ilc: the built-in plants have one output; the trajectory "
+        "has " +
+        std::to_string(q) + " (use --process for MIMO)");
+  }
+  if (o.p0 == "model" && external) {
+    throw UsageError(
+        "ilc: --p0 model is the linear-msd model, for the built-in plants");
+  }
+  std::unique_ptr<engine::LineProcess> process;
+  ilc::Repetition repeat;
+  if (external) {
+    process = std::make_unique<engine::LineProcess>(o.process, o.timeout_s, "");
+    repeat = engine::ProcessRepetition(process.get(), steps, q);
+  } else {
+    repeat = ilc::PlantRepetition(o.plant, steps, horizon);
+  }
+  const Eigen::MatrixXd P0 =
+      o.p0 == "model" ? ilc::LinearMsdModel(steps, horizon)
+                      : Eigen::MatrixXd(o.p0_scale * Eigen::MatrixXd::Identity(
+                                                         q * steps, m * steps));
+  const auto r =
+      ilc::RunIlc(repeat, yd, Eigen::MatrixXd::Zero(steps, m), P0, o.options);
+  const std::string task = external ? "process" : o.plant;
+  if (!o.plot_file.empty()) {
+    Eigen::MatrixXd y_final = yd;
+    if (!r.failed) {
+      try {
+        y_final = repeat(r.u);
+      } catch (const std::runtime_error&) {
+      }
+    }
+    report::WriteFileAtomically(o.plot_file,
+                                Plot(r, yd, y_final,
+                                     task + ", " + o.options.method +
+                                         ", p = " + std::to_string(steps)));
+  }
+  process.reset();  // the session is over: close the process's input
+  if (r.failed) std::fprintf(stderr, "ilc: %s\n", r.message.c_str());
   Json doc = {{"method", o.options.method},
-              {"plant", o.plant},
-              {"steps", o.steps},
-              {"inputs", 1},
-              {"outputs", 1},
-              {"horizon", o.horizon},
+              {"plant", external ? Json(nullptr) : Json(o.plant)},
+              {"process", external ? Json(o.process) : Json(nullptr)},
+              {"steps", steps},
+              {"inputs", m},
+              {"outputs", q},
+              {"horizon", horizon},
               {"sse", r.sse},
               {"rejected", r.rejected},
               {"converged_at",
@@ -102,59 +225,10 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
               {"u", Rows(r.u)},
               {"message", r.message},
               {"failed", r.failed}};
-  if (o.store) {
-    // The task is a region of its own: plant, steps, horizon, trajectory.
-    auto kb = database::KnowledgeBase::Open(g.db);
-    database::RegionRecord region;
-    std::ostringstream name;
-    name << "ilc-" << o.plant << "-p" << o.steps << "-T" << o.horizon;
-    region.name = name.str();
-    region.plant = o.plant;
-    region.disturbance = "none";
-    region.reference_json = Json{
-        {"trajectory", "1 - cos(pi t / horizon)"},
-        {"horizon", o.horizon}}.dump();
-    region.description = "repeated task: " + o.plant +
-                         " swinging 0 -> 2 rad in " + FormatNumber(o.horizon) +
-                         " s, " + std::to_string(o.steps) + " steps";
-    region.definition = "plant = \"" + o.plant +
-                        "\"\nsteps = " + std::to_string(o.steps) +
-                        "\nhorizon = " + FormatNumber(o.horizon, 17) + "\n";
-    auto batch = kb.BeginBatch();
-    const int64_t region_id = kb.EnsureRegion(region);
-    const int64_t session = kb.BeginSession(
-        region_id, o.options.method + "-ilc",
-        Json{{"rho", o.options.rho}, {"tol", o.options.tolerance}, {"p0", o.p0}}
-            .dump());
-    for (size_t k = 0; k < r.sse.size(); ++k) {
-      database::TrialRecord t;
-      t.session_id = session;
-      t.seq = static_cast<int64_t>(k + 1);
-      t.params = {{"repetition", static_cast<double>(k)}};
-      t.metrics = {{"sse", r.sse[k]}};
-      t.objective = r.sse[k];
-      t.detail_json =
-          Json{{"rejected", static_cast<bool>(r.rejected[k])}}.dump();
-      kb.AddTrial(t);
-    }
-    database::FrameRecord frame;
-    frame.region_id = region_id;
-    frame.session_id = session;
-    frame.learner = o.options.method + "-ilc";
-    frame.evaluations = static_cast<int64_t>(r.sse.size());
-    frame.status = r.converged_at >= 0 ? database::FrameStatus::kFinished
-                                       : database::FrameStatus::kPartial;
-    frame.ilc_json =
-        Json{{"u", Rows(r.u)}, {"P", Rows(r.P)}, {"sse", r.sse}}.dump();
-    doc["frame"] = kb.AddFrame(frame);
-    kb.EndSession(session, database::SessionStatus::kFinished, r.message);
-    batch.Commit();
-    doc["session"] = session;
-    doc["region"] = region.name;
-  }
+  if (o.store) Store(g, task, o, steps, horizon, r, &doc);
   if (g.json) {
     std::cout << doc.dump(2) << "\n";
-    return 0;
+    return r.failed ? 1 : 0;
   }
   report::Table t({{"repetition", Align::kRight},
                    {"SSE", Align::kRight},
@@ -167,14 +241,14 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
          r.rejected[k] ? "step rejected (Barnes): small step along z" : ""});
   }
   std::printf("%s, %s, p = %d steps over %s s (m p = %d)\n\n%s\n%s\n",
-              o.plant.c_str(), o.options.method.c_str(), o.steps,
-              FormatNumber(o.horizon).c_str(), o.steps, t.Render().c_str(),
+              task.c_str(), o.options.method.c_str(), steps,
+              FormatNumber(horizon).c_str(), m * steps, t.Render().c_str(),
               r.message.c_str());
   if (doc.contains("frame"))
     std::printf("stored as frame %lld of region %s\n",
                 static_cast<long long>(doc["frame"].get<int64_t>()),
                 doc["region"].get<std::string>().c_str());
-  return 0;
+  return r.failed ? 1 : 0;
 }
 
 }  // namespace
@@ -209,6 +283,18 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
   app->add_option("--p0-scale", o->p0_scale, "scale of the identity P0 (0.05)");
   app->add_option("--plot", o->plot_file,
                   "SSE against repetition (log) and the final tracking (SVG)");
+  app->add_option("--process", o->process,
+                  "learn on an external process (JSON lines, INTERFACE.md) "
+                  "instead of a built-in plant");
+  app->add_option("--inputs", o->inputs,
+                  "m, the process's inputs (with --process)")
+      ->check(CLI::Range(1, 1000));
+  app->add_option("--trajectory", o->trajectory,
+                  "desired outputs (CSV: t = h .. p h, then q columns)")
+      ->check(CLI::ExistingFile);
+  app->add_option("--timeout", o->timeout_s,
+                  "s per repetition of a process (default 30)")
+      ->check(CLI::PositiveNumber);
   app->add_flag("--store", o->store,
                 "store the repetitions, the learned input and P as a frame");
   app->add_flag("--json", global->json,

@@ -43,15 +43,11 @@ std::string ExitText(int status) {
 
 }  // namespace
 
-ProcessEvaluator::ProcessEvaluator(std::string command,
-                                   double timeout_s,
-                                   adaptive::PerformanceWeights weights,
-                                   std::vector<std::string> names,
-                                   std::string directory)
+LineProcess::LineProcess(std::string command,
+                         double timeout_s,
+                         std::string directory)
     : command_(std::move(command)),
       timeout_s_(timeout_s),
-      weights_(weights),
-      names_(std::move(names)),
       directory_(std::move(directory)) {
   // A write to a process that has exited must be an error code, not a signal
   // that kills adaptune.
@@ -60,9 +56,18 @@ ProcessEvaluator::ProcessEvaluator(std::string command,
   sigaction(SIGPIPE, &ignore, nullptr);
 }
 
-ProcessEvaluator::~ProcessEvaluator() { Stop(false); }
+LineProcess::~LineProcess() { Stop(false); }
 
-bool ProcessEvaluator::Start(std::string* why) {
+ProcessEvaluator::ProcessEvaluator(std::string command,
+                                   double timeout_s,
+                                   adaptive::PerformanceWeights weights,
+                                   std::vector<std::string> names,
+                                   std::string directory)
+    : process_(std::move(command), timeout_s, std::move(directory)),
+      weights_(weights),
+      names_(std::move(names)) {}
+
+bool LineProcess::Start(std::string* why) {
   int in[2], out[2];
   if (pipe(in) != 0) {
     *why = std::string("pipe: ") + std::strerror(errno);
@@ -103,7 +108,7 @@ bool ProcessEvaluator::Start(std::string* why) {
   return true;
 }
 
-void ProcessEvaluator::Stop(bool kill_now) {
+void LineProcess::Stop(bool kill_now) {
   if (pid_ < 0) return;
   if (to_child_ >= 0)
     close(to_child_);  // end of the session for a well-behaved process
@@ -127,44 +132,42 @@ void ProcessEvaluator::Stop(bool kill_now) {
   buffer_.clear();
 }
 
-ExperimentOutcome ProcessEvaluator::Evaluate(
-    const std::vector<double>& values) {
+bool LineProcess::Exchange(const std::string& request_line,
+                           std::string* reply,
+                           std::string* status,
+                           std::string* message) {
   std::string why;
-  if (pid_ < 0 && !Start(&why))
-    return Failed("failed", "cannot start `" + command_ + "`: " + why);
-
-  nlohmann::ordered_json params = nlohmann::ordered_json::object();
-  for (size_t i = 0; i < names_.size() && i < values.size(); ++i)
-    params[names_[i]] = values[i];
-  const std::string request =
-      nlohmann::ordered_json{{"params", params}}.dump() + "\n";
-
+  if (pid_ < 0 && !Start(&why)) {
+    *status = "failed";
+    *message = "cannot start `" + command_ + "`: " + why;
+    return false;
+  }
+  const std::string request = request_line + "\n";
   // Any fault below leaves the process in an unknown state: kill it, start
   // afresh next time.
-  auto fault = [this](const std::string& status, const std::string& message) {
+  auto fault = [&](const std::string& s, const std::string& m) {
     Stop(true);
-    return Failed(status, message);
+    *status = s;
+    *message = m;
+    return false;
   };
-
   for (size_t sent = 0; sent < request.size();) {
     const ssize_t n =
         write(to_child_, request.data() + sent, request.size() - sent);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0)
-      return fault("exited", "the evaluator stopped reading its input (" +
+      return fault("exited", "the process stopped reading its input (" +
                                  std::string(std::strerror(errno)) + ")");
     sent += static_cast<size_t>(n);
   }
-
   const auto deadline = std::chrono::steady_clock::now() +
                         std::chrono::duration<double>(timeout_s_);
-  std::string line;
   for (;;) {
     const auto newline = buffer_.find('\n');
     if (newline != std::string::npos) {
-      line = buffer_.substr(0, newline);
+      *reply = buffer_.substr(0, newline);
       buffer_.erase(0, newline + 1);
-      break;
+      return true;
     }
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());
@@ -181,23 +184,40 @@ ExperimentOutcome ProcessEvaluator::Evaluate(
     const ssize_t n = read(from_child_, chunk, sizeof(chunk));
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
-      int status = 0;
+      int exit_status = 0;
       const std::string partial = buffer_;
-      waitpid(pid_, &status, 0);
+      waitpid(pid_, &exit_status, 0);
       pid_ = -1;  // reaped
       Stop(true);
-      return Failed(
-          "exited",
-          "the evaluator exited (" + ExitText(status) + ")" +
-              (partial.empty() ? " before answering"
-                               : " after half a line: " + Shorten(partial)));
+      *status = "exited";
+      *message = "the process exited (" + ExitText(exit_status) + ")" +
+                 (partial.empty() ? " before answering"
+                                  : " after half a line: " + Shorten(partial));
+      return false;
     }
     buffer_.append(chunk, static_cast<size_t>(n));
   }
+}
 
+ExperimentOutcome ProcessEvaluator::Evaluate(
+    const std::vector<double>& values) {
+  nlohmann::ordered_json params = nlohmann::ordered_json::object();
+  for (size_t i = 0; i < names_.size() && i < values.size(); ++i)
+    params[names_[i]] = values[i];
+  std::string line, status, message;
+  if (!process_.Exchange(nlohmann::ordered_json{{"params", params}}.dump(),
+                         &line, &status, &message)) {
+    // The evaluator's words for the process, as before.
+    for (const char* from : {"the process"}) {
+      const auto at = message.find(from);
+      if (at != std::string::npos)
+        message.replace(at, std::strlen(from), "the evaluator");
+    }
+    return Failed(status, message);
+  }
   bool bad = false;
   ExperimentOutcome o = ParseEvaluatorReply(line, weights_, &bad);
-  if (bad) Stop(true);
+  if (bad) process_.Restart();
   return o;
 }
 

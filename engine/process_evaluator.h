@@ -31,6 +31,40 @@ ExperimentOutcome ParseEvaluatorReply(
     const adaptive::PerformanceWeights& weights,
     bool* fault);
 
+/// A command run once through /bin/sh -c that answers one JSON line per
+/// request line, with the fault handling above: the transport under both
+/// external-process protocols (parameter tuning and learning control).
+class LineProcess {
+ public:
+  LineProcess(std::string command, double timeout_s, std::string directory);
+  ~LineProcess();  // closes standard input, waits briefly, then kills
+  LineProcess(const LineProcess&) = delete;
+  LineProcess& operator=(const LineProcess&) = delete;
+  /// Sends `request` (one line, newline added) and reads one reply line. On a
+  /// fault returns false with `status` (exited, timeout, failed) and
+  /// `message`, and the process is gone (the next exchange starts a new one).
+  bool Exchange(const std::string& request,
+                std::string* reply,
+                std::string* status,
+                std::string* message);
+  /// Kills the process (after a reply that was not a valid answer).
+  void Restart() { Stop(true); }
+  int starts() const { return starts_; }
+  const std::string& command() const { return command_; }
+
+ private:
+  bool Start(std::string* why);
+  void Stop(bool kill_now);
+  std::string command_;
+  double timeout_s_;
+  std::string directory_;
+  pid_t pid_ = -1;
+  int to_child_ = -1;
+  int from_child_ = -1;
+  std::string buffer_;  // bytes read past the last line
+  int starts_ = 0;
+};
+
 class ProcessEvaluator {
  public:
   /// `directory`: where the command runs (the region file's folder); empty: the
@@ -40,27 +74,16 @@ class ProcessEvaluator {
                    adaptive::PerformanceWeights weights,
                    std::vector<std::string> names,
                    std::string directory = "");
-  ~ProcessEvaluator();  // closes standard input (the session is over), then
-                        // waits briefly, then kills
   ProcessEvaluator(const ProcessEvaluator&) = delete;
   ProcessEvaluator& operator=(const ProcessEvaluator&) = delete;
 
   ExperimentOutcome Evaluate(const std::vector<double>& values);
-  int starts() const { return starts_; }  // processes started so far
+  int starts() const { return process_.starts(); }  // processes started so far
 
  private:
-  bool Start(std::string* why);
-  void Stop(bool kill_now);
-  std::string command_;
-  double timeout_s_;
+  LineProcess process_;
   adaptive::PerformanceWeights weights_;
   std::vector<std::string> names_;
-  std::string directory_;
-  pid_t pid_ = -1;
-  int to_child_ = -1;
-  int from_child_ = -1;
-  std::string buffer_;  // bytes read past the last line
-  int starts_ = 0;
 };
 
 }  // namespace adaptune::engine

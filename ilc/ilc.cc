@@ -1,7 +1,10 @@
 #include "ilc/ilc.h"
 
+#include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <numbers>
+#include <sstream>
 #include <stdexcept>
 
 #include "plants/diagram.h"
@@ -223,6 +226,78 @@ Eigen::MatrixXd LinearMsdModel(int steps, double horizon) {
   for (int i = 0; i < steps; ++i)
     for (int j = 0; j <= i; ++j) P(i, j) = markov(i - j, 0);
   return P;
+}
+
+Trajectory ParseTrajectoryCsv(const std::string& text,
+                              const std::string& source) {
+  std::istringstream in(text);
+  std::string line;
+  int line_no = 0;
+  auto fail = [&](const std::string& what) {
+    throw std::invalid_argument(source + ":" + std::to_string(line_no) + ": " +
+                                what);
+  };
+  std::vector<std::vector<double>> rows;
+  size_t columns = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line_no == 1) {
+      columns =
+          static_cast<size_t>(std::count(line.begin(), line.end(), ',')) + 1;
+      if (columns < 2)
+        fail("the header needs t and at least one output column");
+      continue;
+    }
+    if (line.empty()) continue;
+    std::vector<double> row;
+    std::istringstream cells(line);
+    std::string cell;
+    while (std::getline(cells, cell, ',')) {
+      char* end = nullptr;
+      const double x = std::strtod(cell.c_str(), &end);
+      while (end && *end == ' ') ++end;
+      if (cell.empty() || (end && *end != '\0') || !std::isfinite(x))
+        fail("not a finite number: '" + cell + "'");
+      row.push_back(x);
+    }
+    if (row.size() != columns)
+      fail("expected " + std::to_string(columns) + " values, got " +
+           std::to_string(row.size()));
+    rows.push_back(std::move(row));
+  }
+  if (line_no == 0) fail("empty file: expected a header row");
+  if (rows.empty()) fail("no steps after the header");
+  Trajectory tr;
+  tr.h = rows[0][0];
+  if (!(tr.h > 0.0)) {
+    line_no = 2;
+    fail("the first step's time must be h > 0 (rows are t = h, 2h, ..., p h)");
+  }
+  tr.y.resize(static_cast<Eigen::Index>(rows.size()),
+              static_cast<Eigen::Index>(columns - 1));
+  for (size_t k = 0; k < rows.size(); ++k) {
+    if (std::abs(rows[k][0] - tr.h * static_cast<double>(k + 1)) >
+        1e-6 * tr.h) {
+      line_no = static_cast<int>(k) + 2;
+      fail("time " + std::to_string(rows[k][0]) + " is not step " +
+           std::to_string(k + 1) +
+           " x h = " + std::to_string(tr.h * static_cast<double>(k + 1)));
+    }
+    for (size_t i = 1; i < columns; ++i)
+      tr.y(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(i - 1)) =
+          rows[k][i];
+  }
+  return tr;
+}
+
+Trajectory LoadTrajectoryCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in)
+    throw std::invalid_argument(path + ": cannot read the trajectory file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return ParseTrajectoryCsv(buffer.str(), path);
 }
 
 }  // namespace adaptune::ilc

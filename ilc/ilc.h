@@ -74,4 +74,16 @@ Eigen::MatrixXd DefaultTrajectory(int steps, double horizon);
 /// i + 1 to a unit input over step j. The other plants' crude initial model.
 Eigen::MatrixXd LinearMsdModel(int steps, double horizon);
 
+/// A desired trajectory from CSV (INTERFACE.md): a header row, then one row
+/// per step t = h, 2h, ..., p h: the time, then the q desired outputs. p, h and
+/// q come from the file; a malformed file throws std::invalid_argument naming
+/// file:line.
+struct Trajectory {
+  double h = 0.0;
+  Eigen::MatrixXd y;  // p x q
+};
+Trajectory LoadTrajectoryCsv(const std::string& path);
+Trajectory ParseTrajectoryCsv(const std::string& text,
+                              const std::string& source);
+
 }  // namespace adaptune::ilc

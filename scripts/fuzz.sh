@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-10}
-targets=(region_toml scenario_toml frequency_json time_history_csv evaluator_region evaluator_reply import_json rule_file)
+targets=(region_toml scenario_toml frequency_json time_history_csv trajectory_csv ilc_reply evaluator_region evaluator_reply import_json rule_file)
 cmake -S . -B build-fuzz -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DADAPTUNE_FUZZ=ON -DADAPTUNE_BUILD_TESTS=OFF -DADAPTUNE_BUILD_BENCH=OFF >/dev/null
 cmake --build build-fuzz -j "$(nproc)" --target "${targets[@]/%/_fuzz}" >/dev/null

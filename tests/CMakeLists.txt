@@ -35,10 +35,13 @@ foreach(rule_test ${rule_tests})
   add_test(NAME rules.${name} COMMAND adaptune test-rules ${rule_test})
 endforeach()
 
+add_executable(ilc_rig ilc_rig.cc)
+target_link_libraries(ilc_rig PRIVATE nlohmann_json::nlohmann_json)
 adaptune_test(cli_test nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>"
-  EVALUATORS="${CMAKE_CURRENT_SOURCE_DIR}/evaluators" KB_DIR="${PROJECT_SOURCE_DIR}/kb")
-add_dependencies(cli_test adaptune)
+  EVALUATORS="${CMAKE_CURRENT_SOURCE_DIR}/evaluators" KB_DIR="${PROJECT_SOURCE_DIR}/kb"
+  ILC_RIG="$<TARGET_FILE:ilc_rig>")
+add_dependencies(cli_test adaptune ilc_rig)
 adaptune_test(supervisor_test adaptune_engine)
 target_compile_definitions(supervisor_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SOURCE_DIR}/kb")
 adaptune_test(mnmv_test adaptune_uncertainty)

@@ -656,6 +656,61 @@ TEST_F(Cli, IlcLearnsTheLinearPlantAndStoresTheTask) {
   EXPECT_EQ(Run("ilc --rho 2").status, 2);
 }
 
+// A MIMO rig behind the JSON-lines protocol: the learner needs no equations.
+TEST_F(Cli, IlcLearnsAnExternalMimoProcess) {
+  std::ofstream csv(dir_ / "track.csv");
+  csv << "t,y1,y2\n";
+  for (int k = 1; k <= 6; ++k)
+    csv << 0.1 * k << "," << 0.1 * k << "," << -0.05 * k * k << "\n";
+  csv.close();
+  const std::string rig = std::string("'") + ILC_RIG + "'";
+  const Result r =
+      Run("ilc --process \"" + rig +
+          " ok\" --inputs 2 --trajectory track.csv --json --reps 30");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  EXPECT_EQ(doc["inputs"], 2);
+  EXPECT_EQ(doc["outputs"], 2);
+  EXPECT_EQ(doc["steps"], 6);
+  ASSERT_TRUE(doc["converged_at"].is_number()) << doc["message"];
+  EXPECT_LE(doc["converged_at"].get<int>(), 2 * 6 + 1);  // mp + 1
+  EXPECT_EQ(doc["u"][0].size(), 2u);
+}
+
+// Protocol faults end the learning cleanly: exit status 1, the reason on
+// standard error, the repetitions before the fault reported, nothing stored
+// half-written.
+TEST_F(Cli, IlcProcessFaultsEndTheLearningWithTheirReason) {
+  std::ofstream csv(dir_ / "track.csv");
+  csv << "t,y1,y2\n0.1,0.1,0\n0.2,0.2,0\n0.3,0.3,0\n";
+  csv.close();
+  const std::string rig = std::string("'") + ILC_RIG + "'";
+  const std::pair<const char*, const char*> faults[] = {
+      {"exit:0", "exited"},      {"half:2", "half a line"},
+      {"nonjson:2", "not JSON"}, {"nan:2", "not a finite number"},
+      {"shape:2", "rows"},       {"error:2", "brake engaged"},
+      {"sleep:2", "timeout"}};
+  for (const auto& [mode, reason] : faults) {
+    const Result r = Run("ilc --process \"" + rig + " " + mode +
+                         "\" --inputs 2 --trajectory track.csv --timeout 1 "
+                         "--json --store");
+    EXPECT_EQ(r.status, 1) << mode << ": " << r.err;
+    EXPECT_THAT(r.err, HasSubstr(reason)) << mode;
+    if (r.out.empty()) continue;
+    const auto doc = nlohmann::json::parse(r.out);
+    EXPECT_TRUE(doc["failed"].get<bool>()) << mode;
+    EXPECT_TRUE(doc["converged_at"].is_null()) << mode;
+  }
+  // The stored sessions are whole and say they failed.
+  const auto sessions = nlohmann::json::parse(Run("query sessions --json").out);
+  for (const auto& s : sessions) EXPECT_EQ(s["status"], "failed") << s;
+  // A flood on standard error changes nothing.
+  const Result flood =
+      Run("ilc --process \"" + rig +
+          " flood\" --inputs 2 --trajectory track.csv --json 2>/dev/null");
+  EXPECT_EQ(flood.status, 0);
+}
+
 TEST_F(Cli, HelpExitsZero) {
   EXPECT_EQ(Run("--help").status, 0);
   const Result r = Run("simulate --help");
