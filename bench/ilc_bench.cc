@@ -2,11 +2,15 @@
 // replaced by a fixed lifted model), for p = 10, 100, 1000 steps.
 //   build/bench/ilc_bench --benchmark_repetitions=3
 //   --benchmark_report_aggregates_only=true
-// Each repetition solves v = -pinv(P^k) e^k by a complete orthogonal
-// decomposition of P^k (the direct path, O((mp)^3)) and updates P^k by the
-// rank-one secant correction (O((mp)^2)).
+// Rank-one path: P^-1 kept by Sherman-Morrison updates, O((mp)^2) per
+// repetition, after one O((mp)^3) factorisation of P^0 (counted here: 3
+// repetitions per run). Direct path: a complete orthogonal decomposition of P^k
+// every repetition, O((mp)^3).
 
 #include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cmath>
 
 #include "ilc/ilc.h"
 
@@ -14,9 +18,10 @@ namespace {
 
 using namespace adaptune::ilc;
 
-void BM_SecantRepetition(benchmark::State& state) {
+void Repetitions(benchmark::State& state, const std::string& update) {
   const int p = static_cast<int>(state.range(0));
-  // A lower-triangular Toeplitz model with decaying Markov parameters.
+  // A lower-triangular Toeplitz model with decaying Markov parameters stands
+  // in for the plant (its cost, one matrix-vector product, is in both runs).
   Eigen::MatrixXd P = Eigen::MatrixXd::Zero(p, p);
   for (int i = 0; i < p; ++i)
     for (int j = 0; j <= i; ++j) P(i, j) = 0.05 * std::pow(0.97, i - j);
@@ -24,22 +29,44 @@ void BM_SecantRepetition(benchmark::State& state) {
   const Repetition linear = [&P](const Eigen::MatrixXd& u) {
     return Unlift(P * Lift(u), 1);
   };
-  IlcOptions o;
-  o.max_repetitions = 3;
-  o.tolerance = 0.0;
-  for (auto _ : state) {
+  auto run = [&](int repetitions) {
+    IlcOptions o;
+    o.max_repetitions = repetitions;
+    o.tolerance = 0.0;
+    o.update = update;
+    const auto t0 = std::chrono::steady_clock::now();
     auto r = RunIlc(linear, yd, Eigen::MatrixXd::Zero(p, 1),
                     0.05 * Eigen::MatrixXd::Identity(p, p), o);
     benchmark::DoNotOptimize(r);
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+        .count();
+  };
+  // The marginal cost of a repetition: (12 repetitions - 2 repetitions) / 10,
+  // so the one-off factorisation of P^0 cancels.
+  double marginal = 0.0;
+  for (auto _ : state) {
+    const double two = run(2), twelve = run(12);
+    marginal = (twelve - two) / 10.0;
+    state.SetIterationTime(marginal);
   }
-  state.counters["s_per_repetition"] = benchmark::Counter(
-      3.0 * state.iterations(),
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["s_per_repetition"] = marginal;
 }
-BENCHMARK(BM_SecantRepetition)
+
+void BM_SecantRankOne(benchmark::State& state) {
+  Repetitions(state, "rank-one");
+}
+void BM_SecantDirect(benchmark::State& state) { Repetitions(state, "direct"); }
+BENCHMARK(BM_SecantRankOne)
     ->Arg(10)
     ->Arg(100)
     ->Arg(1000)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SecantDirect)
+    ->Arg(10)
+    ->Arg(100)
+    ->Arg(1000)
+    ->UseManualTime()
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

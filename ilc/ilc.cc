@@ -26,6 +26,8 @@ bool IlcOptions::IsValid(std::string* why) const {
   if (!(rho >= 0.0 && rho < 1.0)) return fail("rho must be in [0, 1)");
   if (!(small_step > 0.0)) return fail("the small step must be > 0");
   if (!std::isfinite(gain)) return fail("the gain must be finite");
+  if (update != "rank-one" && update != "direct")
+    return fail("update must be rank-one or direct, got " + update);
   return true;
 }
 
@@ -48,21 +50,6 @@ namespace {
 
 Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& P) {
   return P.completeOrthogonalDecomposition().pseudoInverse();
-}
-
-// The part of v orthogonal to the span of `steps` (modified Gram-Schmidt).
-Eigen::VectorXd Orthogonal(const Eigen::VectorXd& v,
-                           const std::vector<Eigen::VectorXd>& steps) {
-  std::vector<Eigen::VectorXd> basis;
-  for (const auto& s : steps) {
-    Eigen::VectorXd q = s;
-    for (const auto& b : basis) q -= b.dot(q) * b;
-    const double n = q.norm();
-    if (n > 1e-12 * (s.norm() + 1e-300)) basis.push_back(q / n);
-  }
-  Eigen::VectorXd z = v;
-  for (const auto& b : basis) z -= b.dot(z) * b;
-  return z;
 }
 
 }  // namespace
@@ -96,7 +83,36 @@ IlcResult RunIlc(const Repetition& repeat,
   }
   const Eigen::MatrixXd P0_pinv = PseudoInverse(P0);
   const auto n = static_cast<size_t>(m * p);  // at most mp independent steps
+  // The window of previous steps, kept as an orthonormal basis grown one step
+  // at a time (O(mp) per vector); it is rebuilt only when the window is full
+  // and its oldest step drops out.
   std::vector<Eigen::VectorXd> steps;
+  std::vector<Eigen::VectorXd> basis;
+  auto add_to_basis = [&basis](const Eigen::VectorXd& s) {
+    Eigen::VectorXd q = s;
+    for (const auto& b : basis) q -= b.dot(q) * b;
+    const double norm = q.norm();
+    if (norm > 1e-12 * (s.norm() + 1e-300)) basis.push_back(q / norm);
+  };
+  auto orthogonal = [&basis](const Eigen::VectorXd& v) {
+    Eigen::VectorXd z = v;
+    for (const auto& b : basis) z -= b.dot(z) * b;
+    return z;
+  };
+  // The inverse of P^k kept by Sherman-Morrison rank-one updates (O((mp)^2))
+  // when P is square and invertible; otherwise, or when an update is near
+  // singular, the pseudo-inverse is computed afresh (O((mp)^3)).
+  const bool square = P0.rows() == P0.cols();
+  bool have_inverse = false;
+  Eigen::MatrixXd inverse;
+  auto refresh = [&]() {
+    if (square) {
+      Eigen::FullPivLU<Eigen::MatrixXd> lu(r.P);
+      have_inverse = lu.isInvertible();
+      if (have_inverse) inverse = lu.inverse();
+    }
+  };
+  if (options.method == "secant" && options.update == "rank-one") refresh();
   for (int k = 0; k < options.max_repetitions; ++k) {
     if (r.sse.back() <= options.tolerance * sse0) {
       r.converged_at = k;
@@ -114,12 +130,9 @@ IlcResult RunIlc(const Repetition& repeat,
     } else if (options.method == "inverse") {
       v = -P0_pinv * e;
     } else {
-      v = -PseudoInverse(r.P) * e;
-      std::vector<Eigen::VectorXd> window;
-      for (size_t j = steps.size() > n - 1 ? steps.size() - (n - 1) : 0;
-           j < steps.size(); ++j)
-        window.push_back(steps[j]);
-      z = Orthogonal(v, window);
+      v = have_inverse ? Eigen::VectorXd(-inverse * e)
+                       : Eigen::VectorXd(-PseudoInverse(r.P) * e);
+      z = orthogonal(v);
       const double cosine = z.norm() > 0.0 && v.norm() > 0.0
                                 ? std::abs(z.dot(v)) / (z.norm() * v.norm())
                                 : 0.0;
@@ -129,7 +142,7 @@ IlcResult RunIlc(const Repetition& repeat,
         rejected = true;
         if (!(z.norm() > 0.0)) {
           for (Eigen::Index i = 0; i < v.size() && !(z.norm() > 0.0); ++i)
-            z = Orthogonal(Eigen::VectorXd::Unit(v.size(), i), window);
+            z = orthogonal(Eigen::VectorXd::Unit(v.size(), i));
         }
         v = options.small_step * (1.0 + Lift(r.u).norm()) * z / z.norm();
       }
@@ -148,8 +161,29 @@ IlcResult RunIlc(const Repetition& repeat,
     }
     if (options.method == "secant") {
       const double zv = z.dot(v);
-      if (zv != 0.0) r.P += (e_next - e - r.P * v) * z.transpose() / zv;
+      if (zv != 0.0) {
+        const Eigen::VectorXd a = (e_next - e - r.P * v) / zv;
+        r.P += a * z.transpose();
+        if (have_inverse) {
+          const Eigen::VectorXd Ia = inverse * a;
+          const Eigen::RowVectorXd zI = z.transpose() * inverse;
+          const double denominator = 1.0 + zI.dot(a);
+          if (std::abs(denominator) > 1e-10) {
+            inverse -= Ia * zI / denominator;
+          } else {
+            refresh();
+          }
+        }
+      }
       steps.push_back(v);
+      if (steps.size() > n - 1) {
+        // The oldest step leaves the window: rebuild its basis.
+        basis.clear();
+        for (size_t j = steps.size() - (n - 1); j < steps.size(); ++j)
+          add_to_basis(steps[j]);
+      } else {
+        add_to_basis(v);
+      }
     }
     r.u = u_next;
     e = e_next;

@@ -35,6 +35,10 @@ struct IlcOptions {
   double rho = 1e-4;              // Barnes' threshold (0: no rejection test)
   double small_step = 1e-8;       // replacement step, relative to 1 + |u|
   double gain = 1.0;              // p-type learning gain
+  /// How the secant learner solves v = -pinv(P^k) e^k: "rank-one" keeps P^-1
+  /// by Sherman-Morrison updates (square invertible P; O((mp)^2) per
+  /// repetition), "direct" factorises P^k every repetition (O((mp)^3)).
+  std::string update = "rank-one";
   bool IsValid(std::string* why) const;
 };
 

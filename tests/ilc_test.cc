@@ -84,6 +84,29 @@ TEST(Ilc, SecantLearnsTheNonlinearPlants) {
   }
 }
 
+// The rank-one (Sherman-Morrison) path and the direct path take the same
+// steps: the same SSE history and the same learned P, to round-off.
+TEST(Ilc, TheRankOneUpdateMatchesTheDirectComputation) {
+  for (const char* plant : {"linear-msd", "pendulum"}) {
+    IlcOptions fast, direct;
+    direct.update = "direct";
+    const Eigen::MatrixXd P0 = LinearMsdModel(kSteps, kHorizon) +
+                               0.01 * Eigen::MatrixXd::Identity(kSteps, kSteps);
+    const auto a = Learn(plant, P0, fast), b = Learn(plant, P0, direct);
+    ASSERT_EQ(a.sse.size(), b.sse.size()) << plant;
+    for (size_t k = 0; k < a.sse.size(); ++k) {
+      if (b.sse[k] < 1e-12 * b.sse[0]) break;  // round-off from here on
+      EXPECT_NEAR(a.sse[k], b.sse[k], 1e-6 * b.sse[k] + 1e-14)
+          << plant << " " << k;
+    }
+    EXPECT_EQ(a.converged_at, b.converged_at) << plant;
+    // The learned P agrees too on the linear plant; on the pendulum the last
+    // updates are made from errors at round-off, where the paths part.
+    if (std::string(plant) == "linear-msd")
+      EXPECT_LT((a.P - b.P).norm(), 1e-6 * b.P.norm());
+  }
+}
+
 TEST(Ilc, RivalsAndFailures) {
   const Eigen::MatrixXd P = LinearMsdModel(kSteps, kHorizon);
   IlcOptions inverse;
