@@ -102,8 +102,9 @@ TEST(Ilc, TheRankOneUpdateMatchesTheDirectComputation) {
     EXPECT_EQ(a.converged_at, b.converged_at) << plant;
     // The learned P agrees too on the linear plant; on the pendulum the last
     // updates are made from errors at round-off, where the paths part.
-    if (std::string(plant) == "linear-msd")
+    if (std::string(plant) == "linear-msd") {
       EXPECT_LT((a.P - b.P).norm(), 1e-6 * b.P.norm());
+    }
   }
 }
 
