@@ -308,7 +308,8 @@ ScenarioRun::ScenarioRun(const Scenario& scenario,
   std::vector<Disturbance> disturbances;
   std::vector<double> starts;
   for (int s = 0; s < static_cast<int>(scenario.segments.size()); ++s) {
-    disturbances.push_back(DisturbanceOf(ScenarioRegion(scenario, s)));
+    regions_.push_back(ScenarioRegion(scenario, s));
+    disturbances.push_back(DisturbanceOf(regions_.back()));
     starts.push_back(scenario.segments[s].start);
   }
   auto segment_at = [starts](double t) {
@@ -317,7 +318,7 @@ ScenarioRun::ScenarioRun(const Scenario& scenario,
     return s;
   };
   auto signals = std::make_shared<LoopSignals>();
-  const ReferenceSettings reference = ScenarioRegion(scenario, 0).reference;
+  const ReferenceSettings reference = regions_[0].reference;
   signals->command = [reference](double t) { return reference.CommandAt(t); };
   signals->actuator = [disturbances, starts, segment_at](double t) {
     const size_t s = segment_at(t);
@@ -327,7 +328,7 @@ ScenarioRun::ScenarioRun(const Scenario& scenario,
     const size_t s = segment_at(t);
     return disturbances[s].Sensor(k, t - starts[s]);
   };
-  Region long_run = ScenarioRegion(scenario, 0);
+  Region long_run = regions_[0];
   long_run.parameters = start;
   long_run.simulation.horizon = scenario.duration;
   long_run.performance.measure_from = 0.0;
@@ -348,7 +349,7 @@ void ScenarioRun::SetParameter(const std::string& name, double value) {
 
 void ScenarioRun::EnterSegment(int s) {
   segment_ = s;
-  const Region r = ScenarioRegion(scenario_, s);
+  const Region& r = regions_[s];
   const auto& d = loop_->diagram();
   d.SetParameter(&context_, "reference", "omega", r.reference.omega);
   d.SetParameter(&context_, "reference", "zeta", r.reference.zeta);
@@ -405,7 +406,7 @@ WindowReport ScenarioRun::NextWindow() {
     u.push_back(effort[k]);
   }
   w.observed = EffortSignature(t, u);
-  const Region r = ScenarioRegion(scenario_, s);
+  const Region& r = regions_[s];
   w.observed.reference_omega = r.reference.omega;
   w.observed.reference_zeta = r.reference.zeta;
   return w;

@@ -133,6 +133,7 @@ class ScenarioRun {
  private:
   void EnterSegment(int s);
   const Scenario& scenario_;
+  std::vector<Region> regions_;  // each segment's region (ScenarioRegion)
   ControllerParameters params_;
   bool record_;
   std::unique_ptr<AntennaLoop> loop_;

@@ -45,10 +45,12 @@ std::string ExitText(int status) {
 
 LineProcess::LineProcess(std::string command,
                          double timeout_s,
-                         std::string directory)
+                         std::string directory,
+                         std::string role)
     : command_(std::move(command)),
       timeout_s_(timeout_s),
-      directory_(std::move(directory)) {
+      directory_(std::move(directory)),
+      role_(std::move(role)) {
   // A write to a process that has exited must be an error code, not a signal
   // that kills adaptune.
   struct sigaction ignore {};
@@ -63,7 +65,8 @@ ProcessEvaluator::ProcessEvaluator(std::string command,
                                    adaptive::PerformanceWeights weights,
                                    std::vector<std::string> names,
                                    std::string directory)
-    : process_(std::move(command), timeout_s, std::move(directory)),
+    : process_(
+          std::move(command), timeout_s, std::move(directory), "evaluator"),
       weights_(weights),
       names_(std::move(names)) {}
 
@@ -156,7 +159,7 @@ bool LineProcess::Exchange(const std::string& request_line,
         write(to_child_, request.data() + sent, request.size() - sent);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0)
-      return fault("exited", "the process stopped reading its input (" +
+      return fault("exited", "the " + role_ + " stopped reading its input (" +
                                  std::string(std::strerror(errno)) + ")");
     sent += static_cast<size_t>(n);
   }
@@ -190,7 +193,7 @@ bool LineProcess::Exchange(const std::string& request_line,
       pid_ = -1;  // reaped
       Stop(true);
       *status = "exited";
-      *message = "the process exited (" + ExitText(exit_status) + ")" +
+      *message = "the " + role_ + " exited (" + ExitText(exit_status) + ")" +
                  (partial.empty() ? " before answering"
                                   : " after half a line: " + Shorten(partial));
       return false;
@@ -207,12 +210,6 @@ ExperimentOutcome ProcessEvaluator::Evaluate(
   std::string line, status, message;
   if (!process_.Exchange(nlohmann::ordered_json{{"params", params}}.dump(),
                          &line, &status, &message)) {
-    // The evaluator's words for the process, as before.
-    for (const char* from : {"the process"}) {
-      const auto at = message.find(from);
-      if (at != std::string::npos)
-        message.replace(at, std::strlen(from), "the evaluator");
-    }
     return Failed(status, message);
   }
   bool bad = false;

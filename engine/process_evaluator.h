@@ -36,7 +36,11 @@ ExperimentOutcome ParseEvaluatorReply(
 /// external-process protocols (parameter tuning and learning control).
 class LineProcess {
  public:
-  LineProcess(std::string command, double timeout_s, std::string directory);
+  /// `role` names the process in messages ("the evaluator exited ...").
+  LineProcess(std::string command,
+              double timeout_s,
+              std::string directory,
+              std::string role = "process");
   ~LineProcess();  // closes standard input, waits briefly, then kills
   LineProcess(const LineProcess&) = delete;
   LineProcess& operator=(const LineProcess&) = delete;
@@ -58,6 +62,7 @@ class LineProcess {
   std::string command_;
   double timeout_s_;
   std::string directory_;
+  std::string role_;
   pid_t pid_ = -1;
   int to_child_ = -1;
   int from_child_ = -1;

@@ -356,7 +356,6 @@ SupervisedScenario RunSupervisedScenario(const adaptive::Scenario& scenario,
     return scenario.segments[s].announced ? &regions[s] : nullptr;
   };
 
-  auto t0 = std::chrono::steady_clock::now();
   adaptive::ScenarioRun supervised(scenario, scenario.parameters,
                                    record_samples);
   double simulation = 0.0, supervising = 0.0;
@@ -380,7 +379,6 @@ SupervisedScenario RunSupervisedScenario(const adaptive::Scenario& scenario,
   adaptive::ScenarioRun fixed(scenario, scenario.parameters, record_samples);
   while (!fixed.done()) out.fixed.push_back(fixed.NextWindow());
   simulation += Seconds(f0);
-  (void)t0;
   out.trace = supervisor.trace();
   out.decisions = supervisor.decisions();
   out.notes = supervisor.notes();
