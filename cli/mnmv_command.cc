@@ -144,15 +144,15 @@ int RunMnmvCommand(const MnmvCliOptions& o, const GlobalOptions& g) {
   }
   std::vector<std::pair<std::string, Align>> columns = {
       {"omega (rad/s)", Align::kRight}, {"delta (phi = 0)", Align::kRight}};
-  if (o.optimise_phi) columns.push_back({"delta (phi opt)", Align::kRight});
+  if (o.optimise_phi) columns.emplace_back("delta (phi opt)", Align::kRight);
   for (size_t j = 0; j < data.blocks.size(); ++j) {
-    columns.push_back({"block " + std::to_string(j + 1) + " (" +
-                           std::to_string(data.blocks[j].m) + "x" +
-                           std::to_string(data.blocks[j].n) + ")",
-                       Align::kRight});
+    columns.emplace_back("block " + std::to_string(j + 1) + " (" +
+                             std::to_string(data.blocks[j].m) + "x" +
+                             std::to_string(data.blocks[j].n) + ")",
+                         Align::kRight);
   }
-  columns.push_back({"eq. 31 residual", Align::kRight});
-  if (run.overbound) columns.push_back({"|W|", Align::kRight});
+  columns.emplace_back("eq. 31 residual", Align::kRight);
+  if (run.overbound) columns.emplace_back("|W|", Align::kRight);
   report::Table t(columns);
   for (const auto& r : run.results) {
     std::vector<std::string> row = {FormatNumber(r.omega),

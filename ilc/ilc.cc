@@ -92,7 +92,7 @@ IlcResult RunIlc(const Repetition& repeat,
     Eigen::VectorXd q = s;
     for (const auto& b : basis) q -= b.dot(q) * b;
     const double norm = q.norm();
-    if (norm > 1e-12 * (s.norm() + 1e-300)) basis.push_back(q / norm);
+    if (norm > 1e-12 * (s.norm() + 1e-300)) basis.emplace_back(q / norm);
   };
   auto orthogonal = [&basis](const Eigen::VectorXd& v) {
     Eigen::VectorXd z = v;
