@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -19,8 +20,12 @@ bool IlcOptions::IsValid(std::string* why) const {
     if (why) *why = w;
     return false;
   };
-  if (method != "secant" && method != "p-type" && method != "inverse")
-    return fail("method must be secant, p-type or inverse, got " + method);
+  if (method != "secant" && method != "p-type" && method != "inverse" &&
+      method != "direct-search" && method != "bfgs-fd")
+    return fail(
+        "method must be secant, p-type, inverse, direct-search or bfgs-fd, "
+        "got " +
+        method);
   if (max_repetitions < 1) return fail("the repetition limit must be >= 1");
   if (!(tolerance >= 0.0)) return fail("tol must be >= 0");
   if (!(rho >= 0.0 && rho < 1.0)) return fail("rho must be in [0, 1)");
@@ -54,6 +59,141 @@ Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& P) {
 
 }  // namespace
 
+namespace {
+
+// The rivals that minimise the SSE directly, one repetition per evaluation of
+// f(u) = |e(u)|^2 (Beigi et al. section 3). Every evaluation is a repetition
+// and is counted; the search stops at the tolerance or the limit.
+class Counted {
+ public:
+  Counted(const Repetition& repeat,
+          const Eigen::VectorXd& yd,
+          int m,
+          const IlcOptions& o,
+          IlcResult* r)
+      : repeat_(repeat), yd_(yd), m_(m), o_(o), r_(r) {}
+  // f at the lifted input v; false when the run must stop (limit, converged,
+  // or the repetition failed).
+  bool Eval(const Eigen::VectorXd& v, double* f) {
+    if (Done()) return false;
+    Eigen::VectorXd e;
+    try {
+      e = Lift(repeat_(Unlift(v, m_))) - yd_;
+    } catch (const std::runtime_error& failure) {
+      r_->message = "repetition " + std::to_string(r_->sse.size()) +
+                    " failed: " + failure.what();
+      r_->failed = true;
+      return false;
+    }
+    *f = e.squaredNorm();
+    r_->sse.push_back(*f);
+    r_->rejected.push_back(false);
+    if (*f < best_) {
+      best_ = *f;
+      r_->u = Unlift(v, m_);
+    }
+    if (r_->converged_at < 0 && *f <= o_.tolerance * r_->sse[0])
+      r_->converged_at = static_cast<int>(r_->sse.size()) - 1;
+    return true;
+  }
+  bool Done() const {
+    return r_->failed || r_->converged_at >= 0 ||
+           static_cast<int>(r_->sse.size()) > o_.max_repetitions;
+  }
+
+ private:
+  const Repetition& repeat_;
+  const Eigen::VectorXd& yd_;
+  int m_;
+  const IlcOptions& o_;
+  IlcResult* r_;
+  double best_ = std::numeric_limits<double>::infinity();
+};
+
+// Along direction d from x (f(x) = fx): probe at +s and -s, step to the
+// vertex of the parabola through the three points (exact for the quadratic
+// SSE of a linear plant), keep the best point. Three evaluations at most.
+bool ParabolicLine(Counted* c,
+                   Eigen::VectorXd* x,
+                   double* fx,
+                   const Eigen::VectorXd& d,
+                   double s) {
+  double fp = 0.0, fm = 0.0, fv = 0.0;
+  if (!c->Eval(*x + s * d, &fp) || !c->Eval(*x - s * d, &fm)) return false;
+  const double curvature = fp - 2.0 * *fx + fm;
+  Eigen::VectorXd best = *x;
+  double fbest = *fx;
+  if (fp < fbest) best = *x + s * d, fbest = fp;
+  if (fm < fbest) best = *x - s * d, fbest = fm;
+  if (curvature > 0.0) {
+    const double t = 0.5 * s * (fm - fp) / curvature;
+    if (!c->Eval(*x + t * d, &fv)) {
+      *x = best;
+      *fx = fbest;
+      return false;
+    }
+    if (fv < fbest) best = *x + t * d, fbest = fv;
+  }
+  *x = best;
+  *fx = fbest;
+  return true;
+}
+
+void RunSearch(const Repetition& repeat,
+               const Eigen::VectorXd& yd,
+               int m,
+               const IlcOptions& o,
+               IlcResult* r) {
+  Counted c(repeat, yd, m, o, r);
+  Eigen::VectorXd x = Lift(r->u);
+  double fx = 0.0;
+  if (!c.Eval(x, &fx)) return;
+  const auto n = x.size();
+  double step = 0.1;  // the first probe: 0.1 in the input's units
+  if (o.method == "direct-search") {
+    // Cyclic coordinate search with the parabolic line search (section 3.2).
+    while (!c.Done()) {
+      const double before = fx;
+      for (Eigen::Index i = 0; i < n && !c.Done(); ++i)
+        ParabolicLine(&c, &x, &fx, Eigen::VectorXd::Unit(n, i), step);
+      if (fx >= before) step *= 0.1;
+    }
+    return;
+  }
+  // BFGS with a forward-difference gradient (n repetitions per gradient).
+  Eigen::MatrixXd H = Eigen::MatrixXd::Identity(n, n);
+  auto gradient = [&](const Eigen::VectorXd& at, double f_at,
+                      Eigen::VectorXd* g) {
+    g->resize(n);
+    const double h = 1e-6 * (1.0 + at.norm());
+    for (Eigen::Index i = 0; i < n; ++i) {
+      double fi = 0.0;
+      if (!c.Eval(at + h * Eigen::VectorXd::Unit(n, i), &fi)) return false;
+      (*g)(i) = (fi - f_at) / h;
+    }
+    return true;
+  };
+  Eigen::VectorXd g;
+  if (!gradient(x, fx, &g)) return;
+  while (!c.Done()) {
+    Eigen::VectorXd d = -H * g;
+    if (!(d.norm() > 0.0)) break;
+    const Eigen::VectorXd x_old = x, g_old = g;
+    if (!ParabolicLine(&c, &x, &fx, d / d.norm(), step)) return;
+    step = std::max((x - x_old).norm(), 1e-12);
+    if (!gradient(x, fx, &g)) return;
+    const Eigen::VectorXd sk = x - x_old, yk = g - g_old;
+    const double sy = sk.dot(yk);
+    if (sy > 1e-300) {  // the BFGS update of the inverse Hessian
+      const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(n, n);
+      H = (I - sk * yk.transpose() / sy) * H * (I - yk * sk.transpose() / sy) +
+          sk * sk.transpose() / sy;
+    }
+  }
+}
+
+}  // namespace
+
 IlcResult RunIlc(const Repetition& repeat,
                  const Eigen::MatrixXd& y_desired,
                  const Eigen::MatrixXd& u0,
@@ -72,6 +212,15 @@ IlcResult RunIlc(const Repetition& repeat,
   r.u = u0;
   r.P = P0;
   const Eigen::VectorXd yd = Lift(y_desired);
+  if (options.method == "direct-search" || options.method == "bfgs-fd") {
+    RunSearch(repeat, yd, m, options, &r);
+    if (!r.failed) {
+      r.message = r.converged_at >= 0 ? "converged at repetition " +
+                                            std::to_string(r.converged_at)
+                                      : "the repetition limit was reached";
+    }
+    return r;
+  }
   Eigen::VectorXd e = Lift(repeat(r.u)) - yd;
   r.sse.push_back(e.squaredNorm());
   r.rejected.push_back(false);

@@ -13,7 +13,10 @@
 //   |v|) <= rho and takes instead a small step along z (size small_step x (1 +
 //   |u^k|)), which the paper found stable where Barnes' full-size step is not;
 // - p-type: u^{k+1}(t) = u^k(t) - gain e^k(t + 1) (Arimoto);
-// - inverse: v^k = -pinv(P^0) e^k with the fixed initial model.
+// - inverse: v^k = -pinv(P^0) e^k with the fixed initial model;
+// - direct-search: cyclic coordinate search with a parabolic line search
+//   (section 3.2), and bfgs-fd: BFGS with a forward-difference gradient, both
+//   minimising the SSE directly, every evaluation one repetition.
 // The plant is behind a `Repetition` function: built-in plants, a foreign
 // simulator or a rig (external process) are alike to the learner.
 
@@ -29,12 +32,13 @@ namespace adaptune::ilc {
 using Repetition = std::function<Eigen::MatrixXd(const Eigen::MatrixXd& u)>;
 
 struct IlcOptions {
-  std::string method = "secant";  // secant | p-type | inverse
-  int max_repetitions = 20;       // repetitions after the initial one
-  double tolerance = 1e-20;       // converged: SSE^k <= tolerance x SSE^0
-  double rho = 1e-4;              // Barnes' threshold (0: no rejection test)
-  double small_step = 1e-8;       // replacement step, relative to 1 + |u|
-  double gain = 1.0;              // p-type learning gain
+  std::string method =
+      "secant";  // secant | p-type | inverse | direct-search | bfgs-fd
+  int max_repetitions = 20;  // repetitions after the initial one
+  double tolerance = 1e-20;  // converged: SSE^k <= tolerance x SSE^0
+  double rho = 1e-4;         // Barnes' threshold (0: no rejection test)
+  double small_step = 1e-8;  // replacement step, relative to 1 + |u|
+  double gain = 1.0;         // p-type learning gain
   /// How the secant learner solves v = -pinv(P^k) e^k: "rank-one" keeps P^-1
   /// by Sherman-Morrison updates (square invertible P; O((mp)^2) per
   /// repetition), "direct" factorises P^k every repetition (O((mp)^3)).

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <random>
 
@@ -106,6 +107,37 @@ TEST(Ilc, TheRankOneUpdateMatchesTheDirectComputation) {
       EXPECT_LT((a.P - b.P).norm(), 1e-6 * b.P.norm());
     }
   }
+}
+
+// The rivals that minimise the SSE directly need far more repetitions than
+// the secant method's mp + 1 (Beigi et al.'s comparison): BFGS pays mp
+// repetitions per finite-difference gradient, the coordinate search one line
+// search per input.
+TEST(Ilc, DirectMinimisersNeedManyMoreRepetitions) {
+  const Eigen::MatrixXd P0 = 0.05 * Eigen::MatrixXd::Identity(kSteps, kSteps);
+  auto first_below = [](const IlcResult& r, double level) {
+    for (size_t k = 0; k < r.sse.size(); ++k)
+      if (r.sse[k] <= level * r.sse[0]) return static_cast<int>(k);
+    return -1;
+  };
+  IlcOptions bfgs, search;
+  bfgs.method = "bfgs-fd";
+  search.method = "direct-search";
+  bfgs.max_repetitions = search.max_repetitions = 150;
+  auto run = [&](const IlcOptions& o) {
+    return RunIlc(PlantRepetition("linear-msd", kSteps, kHorizon),
+                  DefaultTrajectory(kSteps, kHorizon),
+                  Eigen::MatrixXd::Zero(kSteps, 1), P0, o);
+  };
+  const auto b = run(bfgs), d = run(search);
+  const int secant = first_below(Learn("linear-msd", P0), 1e-6);
+  ASSERT_GT(secant, 0);
+  EXPECT_GT(first_below(b, 1e-6), 3 * secant);  // 60 here
+  EXPECT_LT(first_below(b, 1e-6), 150);
+  EXPECT_EQ(first_below(d, 1e-6), -1);  // 1302 here
+  // Both make progress from the initial input.
+  EXPECT_LT(*std::min_element(b.sse.begin(), b.sse.end()), b.sse[0]);
+  EXPECT_LT(*std::min_element(d.sse.begin(), d.sse.end()), 0.1 * d.sse[0]);
 }
 
 TEST(Ilc, RivalsAndFailures) {
