@@ -21,10 +21,10 @@ bool IlcOptions::IsValid(std::string* why) const {
     return false;
   };
   if (method != "secant" && method != "p-type" && method != "inverse" &&
-      method != "direct-search" && method != "bfgs-fd")
+      method != "direct-search" && method != "bfgs-fd" && method != "powell")
     return fail(
-        "method must be secant, p-type, inverse, direct-search or bfgs-fd, "
-        "got " +
+        "method must be secant, p-type, inverse, direct-search, bfgs-fd or "
+        "powell, got " +
         method);
   if (max_repetitions < 1) return fail("the repetition limit must be >= 1");
   if (!(tolerance >= 0.0)) return fail("tol must be >= 0");
@@ -160,6 +160,35 @@ void RunSearch(const Repetition& repeat,
     }
     return;
   }
+  if (o.method == "powell") {
+    // Powell's direction set: line searches along n directions, then along
+    // the net move of the cycle, which replaces the direction that gave the
+    // largest decrease (Powell's safeguard against a dependent set).
+    std::vector<Eigen::VectorXd> dirs;
+    for (Eigen::Index i = 0; i < n; ++i)
+      dirs.push_back(Eigen::VectorXd::Unit(n, i));
+    while (!c.Done()) {
+      const Eigen::VectorXd start = x;
+      const double f_start = fx;
+      double largest = 0.0;
+      size_t largest_at = 0;
+      for (size_t i = 0; i < dirs.size() && !c.Done(); ++i) {
+        const double before = fx;
+        ParabolicLine(&c, &x, &fx, dirs[i], step);
+        if (before - fx > largest) largest = before - fx, largest_at = i;
+      }
+      const Eigen::VectorXd move = x - start;
+      if (!(move.norm() > 0.0)) {
+        step *= 0.1;
+        continue;
+      }
+      dirs.erase(dirs.begin() + static_cast<long>(largest_at));
+      dirs.push_back(move / move.norm());
+      ParabolicLine(&c, &x, &fx, dirs.back(), std::max(move.norm(), 1e-12));
+      if (!(fx < f_start)) step *= 0.1;
+    }
+    return;
+  }
   // BFGS with a forward-difference gradient (n repetitions per gradient).
   Eigen::MatrixXd H = Eigen::MatrixXd::Identity(n, n);
   auto gradient = [&](const Eigen::VectorXd& at, double f_at,
@@ -212,7 +241,8 @@ IlcResult RunIlc(const Repetition& repeat,
   r.u = u0;
   r.P = P0;
   const Eigen::VectorXd yd = Lift(y_desired);
-  if (options.method == "direct-search" || options.method == "bfgs-fd") {
+  if (options.method == "direct-search" || options.method == "bfgs-fd" ||
+      options.method == "powell") {
     RunSearch(repeat, yd, m, options, &r);
     if (!r.failed) {
       r.message = r.converged_at >= 0 ? "converged at repetition " +

@@ -15,8 +15,9 @@
 // - p-type: u^{k+1}(t) = u^k(t) - gain e^k(t + 1) (Arimoto);
 // - inverse: v^k = -pinv(P^0) e^k with the fixed initial model;
 // - direct-search: cyclic coordinate search with a parabolic line search
-//   (section 3.2), and bfgs-fd: BFGS with a forward-difference gradient, both
-//   minimising the SSE directly, every evaluation one repetition.
+//   (section 3.2), bfgs-fd: BFGS with a forward-difference gradient, and
+//   powell: Powell's direction set, all minimising the SSE directly, every
+//   evaluation one repetition.
 // The plant is behind a `Repetition` function: built-in plants, a foreign
 // simulator or a rig (external process) are alike to the learner.
 

@@ -135,6 +135,14 @@ TEST(Ilc, DirectMinimisersNeedManyMoreRepetitions) {
   EXPECT_GT(first_below(b, 1e-6), 3 * secant);  // 60 here
   EXPECT_LT(first_below(b, 1e-6), 150);
   EXPECT_EQ(first_below(d, 1e-6), -1);  // 1302 here
+  // Powell's conjugate directions with exact line searches on a quadratic
+  // reach zero error, but in hundreds of repetitions.
+  IlcOptions powell;
+  powell.method = "powell";
+  powell.max_repetitions = 600;
+  const auto pw = run(powell);
+  EXPECT_GT(first_below(pw, 1e-6), 10 * secant);  // 300 here
+  EXPECT_GE(pw.converged_at, 0);                  // 480 here
   // Both make progress from the initial input.
   EXPECT_LT(*std::min_element(b.sse.begin(), b.sse.end()), b.sse[0]);
   EXPECT_LT(*std::min_element(d.sse.begin(), d.sse.end()), 0.1 * d.sse[0]);
