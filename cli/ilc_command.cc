@@ -262,11 +262,11 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
   app->add_option("--horizon", o->horizon,
                   "the task's duration in s; sample time = horizon / p")
       ->check(CLI::PositiveNumber);
-  app->add_option(
-         "--method", o->options.method,
-         "secant (default), p-type, inverse, direct-search, bfgs-fd, powell")
+  app->add_option("--method", o->options.method,
+                  "secant (default), p-type, inverse, direct-search, bfgs-fd, "
+                  "powell, era")
       ->check(CLI::IsMember({"secant", "p-type", "inverse", "direct-search",
-                             "bfgs-fd", "powell"}));
+                             "bfgs-fd", "powell", "era"}));
   app->add_option("--reps", o->options.max_repetitions,
                   "repetition limit after the initial one (default 20)")
       ->check(CLI::Range(1, 100000));

@@ -21,11 +21,13 @@ bool IlcOptions::IsValid(std::string* why) const {
     return false;
   };
   if (method != "secant" && method != "p-type" && method != "inverse" &&
-      method != "direct-search" && method != "bfgs-fd" && method != "powell")
+      method != "direct-search" && method != "bfgs-fd" && method != "powell" &&
+      method != "era")
     return fail(
-        "method must be secant, p-type, inverse, direct-search, bfgs-fd or "
-        "powell, got " +
+        "method must be secant, p-type, inverse, direct-search, bfgs-fd, "
+        "powell or era, got " +
         method);
+  if (!(probe > 0.0)) return fail("the probe must be > 0");
   if (max_repetitions < 1) return fail("the repetition limit must be >= 1");
   if (!(tolerance >= 0.0)) return fail("tol must be >= 0");
   if (!(rho >= 0.0 && rho < 1.0)) return fail("rho must be in [0, 1)");
@@ -221,6 +223,52 @@ void RunSearch(const Repetition& repeat,
   }
 }
 
+// The lifted model of a time-invariant plant identified from one impulse
+// repetition per input (Markov parameters Y_k = C A^(k-1) B by differences),
+// realised by the Eigensystem Realization Algorithm (Ho-Kalman): Hankel
+// matrices H0 = [Y_(i+j+1)], H1 = [Y_(i+j+2)], H0 = U S V^T truncated to the
+// order n of the singular values above 1e-9 x the largest, A = S^-1/2 U^T H1 V
+// S^-1/2, B = the first m columns of S^1/2 V^T, C = the first q rows of U
+// S^1/2; then P = the lower block-triangular Toeplitz matrix of C A^(k-1) B.
+Eigen::MatrixXd EraModel(const std::vector<Eigen::MatrixXd>& markov,
+                         int m,
+                         int q,
+                         int* order) {
+  const int p = static_cast<int>(markov.size());
+  const int blocks = std::max(1, (p - 1) / 2);
+  Eigen::MatrixXd H0(q * blocks, m * blocks), H1(q * blocks, m * blocks);
+  for (int i = 0; i < blocks; ++i) {
+    for (int j = 0; j < blocks; ++j) {
+      H0.block(i * q, j * m, q, m) = markov[i + j];
+      H1.block(i * q, j * m, q, m) =
+          i + j + 1 < p ? markov[i + j + 1] : Eigen::MatrixXd::Zero(q, m);
+    }
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(
+      H0, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const auto& sv = svd.singularValues();
+  int n = 0;
+  while (n < sv.size() && sv(n) > 1e-9 * sv(0)) ++n;
+  if (order) *order = n;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(q * p, m * p);
+  if (n == 0) return P;
+  const Eigen::VectorXd root = sv.head(n).cwiseSqrt();
+  const Eigen::MatrixXd Un = svd.matrixU().leftCols(n),
+                        Vn = svd.matrixV().leftCols(n);
+  const Eigen::MatrixXd A = root.cwiseInverse().asDiagonal() *
+                            (Un.transpose() * H1 * Vn) *
+                            root.cwiseInverse().asDiagonal();
+  const Eigen::MatrixXd B = (root.asDiagonal() * Vn.transpose()).leftCols(m);
+  const Eigen::MatrixXd C = (Un * root.asDiagonal()).topRows(q);
+  Eigen::MatrixXd AkB = B;  // A^(k-1) B
+  for (int k = 0; k < p; ++k) {
+    const Eigen::MatrixXd Y = C * AkB;
+    for (int t = k; t < p; ++t) P.block(t * q, (t - k) * m, q, m) = Y;
+    AkB = A * AkB;
+  }
+  return P;
+}
+
 }  // namespace
 
 IlcResult RunIlc(const Repetition& repeat,
@@ -249,6 +297,66 @@ IlcResult RunIlc(const Repetition& repeat,
                                             std::to_string(r.converged_at)
                                       : "the repetition limit was reached";
     }
+    return r;
+  }
+  if (options.method == "era") {
+    // Identify P (m impulse repetitions), then the model-inverse law with it.
+    Eigen::VectorXd e0;
+    try {
+      e0 = Lift(repeat(r.u)) - yd;
+    } catch (const std::runtime_error& failure) {
+      r.message = std::string("repetition 0 failed: ") + failure.what();
+      r.failed = true;
+      return r;
+    }
+    r.sse.push_back(e0.squaredNorm());
+    r.rejected.push_back(false);
+    std::vector<Eigen::MatrixXd> markov(p, Eigen::MatrixXd::Zero(q, m));
+    const double probe = options.probe * (1.0 + Lift(r.u).norm());
+    for (int i = 0; i < m; ++i) {
+      Eigen::MatrixXd u = r.u;
+      u(0, i) += probe;
+      Eigen::VectorXd ei;
+      try {
+        ei = Lift(repeat(u)) - yd;
+      } catch (const std::runtime_error& failure) {
+        r.message = "repetition " + std::to_string(i + 1) +
+                    " failed: " + failure.what();
+        r.failed = true;
+        return r;
+      }
+      r.sse.push_back(ei.squaredNorm());
+      r.rejected.push_back(false);
+      for (Eigen::Index t = 0; t < p; ++t)
+        markov[t].col(i) = (ei - e0).segment(t * q, q) / probe;
+    }
+    int order = 0;
+    IlcOptions inverse = options;
+    inverse.method = "inverse";
+    inverse.max_repetitions = std::max(1, options.max_repetitions - m);
+    const Eigen::MatrixXd P = EraModel(markov, m, q, &order);
+    IlcResult rest = RunIlc(repeat, y_desired, r.u, P, inverse);
+    // Repetition 0 is shared; the identification repetitions come between.
+    for (size_t k = 1; k < rest.sse.size(); ++k) {
+      r.sse.push_back(rest.sse[k]);
+      r.rejected.push_back(false);
+    }
+    r.u = rest.u;
+    r.P = P;
+    r.failed = rest.failed;
+    r.converged_at = -1;
+    for (size_t k = 0; k < r.sse.size(); ++k) {
+      if (r.sse[k] <= options.tolerance * r.sse[0]) {
+        r.converged_at = static_cast<int>(k);
+        break;
+      }
+    }
+    r.message =
+        "ERA order " + std::to_string(order) + "; " +
+        (rest.failed ? rest.message
+         : r.converged_at >= 0
+             ? "converged at repetition " + std::to_string(r.converged_at)
+             : std::string("the repetition limit was reached"));
     return r;
   }
   Eigen::VectorXd e = Lift(repeat(r.u)) - yd;

@@ -17,7 +17,10 @@
 // - direct-search: cyclic coordinate search with a parabolic line search
 //   (section 3.2), bfgs-fd: BFGS with a forward-difference gradient, and
 //   powell: Powell's direction set, all minimising the SSE directly, every
-//   evaluation one repetition.
+//   evaluation one repetition;
+// - era: for time-invariant plants, the Markov parameters from one impulse
+//   repetition per input, realised by ERA / Ho-Kalman into A, B, C, which
+//   complete P; then the model-inverse law with that P.
 // The plant is behind a `Repetition` function: built-in plants, a foreign
 // simulator or a rig (external process) are alike to the learner.
 
@@ -40,6 +43,7 @@ struct IlcOptions {
   double rho = 1e-4;         // Barnes' threshold (0: no rejection test)
   double small_step = 1e-8;  // replacement step, relative to 1 + |u|
   double gain = 1.0;         // p-type learning gain
+  double probe = 1e-3;  // era: impulse size per input, relative to 1 + |u0|
   /// How the secant learner solves v = -pinv(P^k) e^k: "rank-one" keeps P^-1
   /// by Sherman-Morrison updates (square invertible P; O((mp)^2) per
   /// repetition), "direct" factorises P^k every repetition (O((mp)^3)).

@@ -148,6 +148,20 @@ TEST(Ilc, DirectMinimisersNeedManyMoreRepetitions) {
   EXPECT_LT(*std::min_element(d.sse.begin(), d.sse.end()), 0.1 * d.sse[0]);
 }
 
+// ERA / Ho-Kalman on the time-invariant plant: one impulse repetition gives
+// the Markov parameters, the realisation has the plant's order (2), the
+// completed P is the plant's, and the next input tracks exactly.
+TEST(Ilc, EraIdentifiesTheLinearPlantFromOneImpulse) {
+  IlcOptions era;
+  era.method = "era";
+  const auto r =
+      Learn("linear-msd", Eigen::MatrixXd::Identity(kSteps, kSteps), era);
+  EXPECT_EQ(r.converged_at, 2) << r.message;
+  EXPECT_NE(r.message.find("ERA order 2"), std::string::npos) << r.message;
+  const Eigen::MatrixXd P = LinearMsdModel(kSteps, kHorizon);
+  EXPECT_LT((r.P - P).norm(), 1e-6 * P.norm());
+}
+
 TEST(Ilc, RivalsAndFailures) {
   const Eigen::MatrixXd P = LinearMsdModel(kSteps, kHorizon);
   IlcOptions inverse;
