@@ -276,6 +276,11 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
                   "relative SSE that counts as converged (default 1e-20)");
   app->add_option("--small-step", o->options.small_step,
                   "size of a replacement step, relative to 1 + |u| (1e-8)");
+  app->add_flag(
+      "--single-pass",
+      [o](std::int64_t) { o->options.reorthogonalise = false; },
+      "Gram-Schmidt once instead of twice for z (shows the stall without "
+      "--rho)");
   app->add_option("--gain", o->options.gain,
                   "p-type learning gain (default 1)");
   app->add_option("--p0", o->p0,

@@ -375,15 +375,20 @@ IlcResult RunIlc(const Repetition& repeat,
   // and its oldest step drops out.
   std::vector<Eigen::VectorXd> steps;
   std::vector<Eigen::VectorXd> basis;
-  auto add_to_basis = [&basis](const Eigen::VectorXd& s) {
+  // Gram-Schmidt twice ("twice is enough"): one pass loses orthogonality when
+  // the steps shrink by orders of magnitude, as they do near convergence.
+  const int passes = options.reorthogonalise ? 2 : 1;
+  auto add_to_basis = [&basis, passes](const Eigen::VectorXd& s) {
     Eigen::VectorXd q = s;
-    for (const auto& b : basis) q -= b.dot(q) * b;
+    for (int pass = 0; pass < passes; ++pass)
+      for (const auto& b : basis) q -= b.dot(q) * b;
     const double norm = q.norm();
     if (norm > 1e-12 * (s.norm() + 1e-300)) basis.emplace_back(q / norm);
   };
-  auto orthogonal = [&basis](const Eigen::VectorXd& v) {
+  auto orthogonal = [&basis, passes](const Eigen::VectorXd& v) {
     Eigen::VectorXd z = v;
-    for (const auto& b : basis) z -= b.dot(z) * b;
+    for (int pass = 0; pass < passes; ++pass)
+      for (const auto& b : basis) z -= b.dot(z) * b;
     return z;
   };
   // The inverse of P^k kept by Sherman-Morrison rank-one updates (O((mp)^2))

@@ -43,6 +43,10 @@ struct IlcOptions {
   double rho = 1e-4;         // Barnes' threshold (0: no rejection test)
   double small_step = 1e-8;  // replacement step, relative to 1 + |u|
   double gain = 1.0;         // p-type learning gain
+  /// Gram-Schmidt twice for z^k (default). One pass loses orthogonality as
+  /// the steps shrink near convergence; without Barnes' test the learner can
+  /// then stall (the paper's Fig. 2).
+  bool reorthogonalise = true;
   double probe = 1e-3;  // era: impulse size per input, relative to 1 + |u0|
   /// How the secant learner solves v = -pinv(P^k) e^k: "rank-one" keeps P^-1
   /// by Sherman-Morrison updates (square invertible P; O((mp)^2) per

@@ -55,8 +55,8 @@ TEST(Ilc, SecantReachesZeroErrorWithinMpPlusOneRepetitions) {
 }
 
 // From perturbed models: at mp + 1 the error is what round-off in the secant
-// updates leaves (3e-16 to 1e-11 relative here), and zero (1e-20) one
-// repetition later.
+// updates leaves (1e-20 to 6e-17 relative here), and zero (1e-20) one
+// repetition later at most.
 TEST(Ilc, SecantConvergesFromPerturbedModels) {
   std::mt19937 g(1);
   std::normal_distribution<double> n;
@@ -113,6 +113,32 @@ TEST(Ilc, TheRankOneUpdateMatchesTheDirectComputation) {
 // the secant method's mp + 1 (Beigi et al.'s comparison): BFGS pays mp
 // repetitions per finite-difference gradient, the coordinate search one line
 // search per input.
+// A poorly scaled P0 (5 I, a hundred times the plant's first Markov
+// parameter): with Gram-Schmidt done once, z^k loses orthogonality, and
+// without Barnes' test the SSE stalls (flat at about 1e-4, the paper's Fig. 2);
+// the rejection test rescues it. With Gram-Schmidt twice (the default) it
+// converges without rejections.
+TEST(Ilc, WithoutTheRejectionTestALossOfOrthogonalityStalls) {
+  const Eigen::MatrixXd P0 = 5.0 * Eigen::MatrixXd::Identity(kSteps, kSteps);
+  IlcOptions once;
+  once.reorthogonalise = false;
+  once.rho = 0.0;
+  const auto stalled = Learn("linear-msd", P0, once);
+  EXPECT_LT(stalled.converged_at, 0);
+  for (size_t k = 12; k < stalled.sse.size(); ++k)
+    EXPECT_GT(stalled.sse[k], 1e-6 * stalled.sse[0]) << k;
+  once.rho = 1e-4;
+  const auto rescued = Learn("linear-msd", P0, once);
+  EXPECT_GE(rescued.converged_at, 0);
+  EXPECT_GT(std::count(rescued.rejected.begin(), rescued.rejected.end(), true),
+            0);
+  IlcOptions twice;
+  twice.rho = 0.0;
+  const auto fine = Learn("linear-msd", P0, twice);
+  ASSERT_GE(fine.converged_at, 0);
+  EXPECT_LE(fine.converged_at, kSteps + 3);
+}
+
 TEST(Ilc, DirectMinimisersNeedManyMoreRepetitions) {
   const Eigen::MatrixXd P0 = 0.05 * Eigen::MatrixXd::Identity(kSteps, kSteps);
   auto first_below = [](const IlcResult& r, double level) {
