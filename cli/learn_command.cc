@@ -87,6 +87,17 @@ std::string PiPlot(const engine::HookeJeevesSummary& s,
   return report::RenderSvg(f);
 }
 
+// The search options the command line sets; bad ones are usage errors.
+engine::LearnOptions LearnOptionsOf(const LearnCliOptions& o) {
+  engine::LearnOptions options;
+  options.search.max_evaluations = o.max_evals;
+  options.search.rules_file = o.rules;
+  options.search.strategy = o.strategy;
+  std::string why;
+  if (!options.search.IsValid(&why)) throw UsageError("learn: " + why);
+  return options;
+}
+
 int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   // A region file with an [evaluator] table tunes an external process; any
   // other is an antenna region.
@@ -104,12 +115,7 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   std::vector<std::string> names;
   for (const auto& p : problem.parameters) names.push_back(p.name);
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
-  engine::LearnOptions options;
-  options.search.max_evaluations = o.max_evals;
-  options.search.rules_file = o.rules;
-  options.search.strategy = o.strategy;
-  std::string why;
-  if (!options.search.IsValid(&why)) throw UsageError("learn: " + why);
+  engine::LearnOptions options = LearnOptionsOf(o);
   if (o.resume != 0) options.resume_session = o.resume;
   auto kb = database::KnowledgeBase::Open(g.db);
 
@@ -273,12 +279,7 @@ int RunLearnScenario(const LearnCliOptions& o, const GlobalOptions& g) {
   const adaptive::Scenario scenario =
       o.scenario == "builtin" ? adaptive::BuiltinScenario()
                               : adaptive::LoadScenarioFile(o.scenario);
-  engine::LearnOptions options;
-  options.search.max_evaluations = o.max_evals;
-  options.search.rules_file = o.rules;
-  options.search.strategy = o.strategy;
-  std::string why;
-  if (!options.search.IsValid(&why)) throw UsageError("learn: " + why);
+  engine::LearnOptions options = LearnOptionsOf(o);
   const std::vector<adaptive::Region> regions =
       engine::ScenarioLearningRegions(scenario);
   auto kb = database::KnowledgeBase::Open(g.db);
