@@ -38,6 +38,25 @@ struct IlcCliOptions {
   ilc::IlcOptions options;
 };
 
+Json StepNames(const ilc::IlcResult& r) {
+  Json names = Json::array();
+  for (const auto kind : r.steps) names.push_back(ilc::ToString(kind));
+  return names;
+}
+
+std::string StepNote(ilc::StepKind kind) {
+  switch (kind) {
+    case ilc::StepKind::kBarnes:
+      return "step rejected (Barnes): small step along z";
+    case ilc::StepKind::kConditioning:
+      return "step replaced (conditioning): same size along z";
+    case ilc::StepKind::kNoUpdate:
+      return "model complete: step applied, no update";
+    default:
+      return "";
+  }
+}
+
 Json Rows(const Eigen::MatrixXd& m) {
   Json rows = Json::array();
   for (Eigen::Index i = 0; i < m.rows(); ++i) {
@@ -130,7 +149,9 @@ void Store(const GlobalOptions& g,
     t.params = {{"repetition", static_cast<double>(k)}};
     t.metrics = {{"sse", r.sse[k]}};
     t.objective = r.sse[k];
-    t.detail_json = Json{{"rejected", static_cast<bool>(r.rejected[k])}}.dump();
+    t.detail_json = Json{{"rejected", static_cast<bool>(r.rejected[k])},
+                         {"step", ilc::ToString(r.steps[k])}}
+                        .dump();
     kb.AddTrial(t);
   }
   database::FrameRecord frame;
@@ -220,6 +241,7 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
               {"horizon", horizon},
               {"sse", r.sse},
               {"rejected", r.rejected},
+              {"step", StepNames(r)},
               {"converged_at",
                r.converged_at >= 0 ? Json(r.converged_at) : Json(nullptr)},
               {"u", Rows(r.u)},
@@ -235,10 +257,8 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
                    {"SSE / SSE_0", Align::kRight},
                    {"", Align::kLeft}});
   for (size_t k = 0; k < r.sse.size(); ++k) {
-    t.AddRow(
-        {std::to_string(k), FormatNumber(r.sse[k], 3),
-         FormatNumber(r.sse[k] / r.sse[0], 3),
-         r.rejected[k] ? "step rejected (Barnes): small step along z" : ""});
+    t.AddRow({std::to_string(k), FormatNumber(r.sse[k], 3),
+              FormatNumber(r.sse[k] / r.sse[0], 3), StepNote(r.steps[k])});
   }
   std::printf("%s, %s, p = %d steps over %s s (m p = %d)\n\n%s\n%s\n",
               task.c_str(), o.options.method.c_str(), steps,
@@ -276,6 +296,9 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
                   "relative SSE that counts as converged (default 1e-20)");
   app->add_option("--small-step", o->options.small_step,
                   "size of a replacement step, relative to 1 + |u| (1e-8)");
+  app->add_option("--cond-limit", o->options.condition_limit,
+                  "the window's conditioning test: replace a step that would "
+                  "make |R^-1|_F exceed this (default 1e4; 0: no test)");
   app->add_flag(
       "--single-pass",
       [o](std::int64_t) { o->options.reorthogonalise = false; },

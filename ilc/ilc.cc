@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <fstream>
 #include <limits>
 #include <numbers>
@@ -32,6 +33,8 @@ bool IlcOptions::IsValid(std::string* why) const {
   if (!(tolerance >= 0.0)) return fail("tol must be >= 0");
   if (!(rho >= 0.0 && rho < 1.0)) return fail("rho must be in [0, 1)");
   if (!(small_step > 0.0)) return fail("the small step must be > 0");
+  if (!(condition_limit >= 0.0))
+    return fail("the condition limit must be >= 0 (0: no test)");
   if (!std::isfinite(gain)) return fail("the gain must be finite");
   if (update != "rank-one" && update != "direct")
     return fail("update must be rank-one or direct, got " + update);
@@ -53,7 +56,30 @@ Eigen::MatrixXd Unlift(const Eigen::VectorXd& lifted, int columns) {
   return m;
 }
 
+std::string ToString(StepKind kind) {
+  switch (kind) {
+    case StepKind::kInitial:
+      return "initial";
+    case StepKind::kLearned:
+      return "learned";
+    case StepKind::kBarnes:
+      return "barnes";
+    case StepKind::kConditioning:
+      return "conditioning";
+    case StepKind::kNoUpdate:
+      return "no-update";
+  }
+  return "learned";
+}
+
 namespace {
+
+void Record(IlcResult* r, double sse, StepKind kind) {
+  r->sse.push_back(sse);
+  r->rejected.push_back(kind == StepKind::kBarnes ||
+                        kind == StepKind::kConditioning);
+  r->steps.push_back(kind);
+}
 
 Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& P) {
   return P.completeOrthogonalDecomposition().pseudoInverse();
@@ -88,8 +114,7 @@ class Counted {
       return false;
     }
     *f = e.squaredNorm();
-    r_->sse.push_back(*f);
-    r_->rejected.push_back(false);
+    Record(r_, *f, r_->sse.empty() ? StepKind::kInitial : StepKind::kLearned);
     if (*f < best_) {
       best_ = *f;
       r_->u = Unlift(v, m_);
@@ -269,6 +294,95 @@ Eigen::MatrixXd EraModel(const std::vector<Eigen::MatrixXd>& markov,
   return P;
 }
 
+// The window of previous steps that z^k is kept orthogonal to (the last
+// mp - 1): an orthonormal basis Q grown by Gram-Schmidt (twice by default:
+// one pass loses orthogonality when the steps shrink by orders of magnitude,
+// as they do near convergence), and R^-1 for the normalised steps W = Q R.
+// |R^-1|_F = |pinv(W)|_F says how well the steps determine the model along
+// the directions they span: the model along Q's columns is the measured
+// differences times R^-1, so their round-off grows by that factor. Adding a
+// step costs O(mp * window); the basis is rebuilt when the oldest step drops
+// out.
+class StepWindow {
+ public:
+  struct Projection {
+    Eigen::VectorXd z;     // v less its part in the window's span
+    double cosine = 1.0;   // |z| / |v| (Barnes' eq. 37 for this z)
+    double amplification;  // |R^-1|_F of the window with v added
+    Eigen::VectorXd b;     // Q^T v / |v|: v's column of R above the cosine
+  };
+  StepWindow(size_t capacity, int passes)
+      : capacity_(capacity), passes_(passes) {}
+
+  Projection Project(const Eigen::VectorXd& v) const {
+    Projection out;
+    const double norm = v.norm();
+    Eigen::VectorXd& b = out.b;
+    b = Eigen::VectorXd::Zero(static_cast<long>(basis_.size()));
+    out.z = v;
+    for (int pass = 0; pass < passes_; ++pass) {
+      for (size_t i = 0; i < basis_.size(); ++i) {
+        const double c = basis_[i].dot(out.z);
+        out.z -= c * basis_[i];
+        b(static_cast<long>(i)) += c;
+      }
+    }
+    if (!(norm > 0.0)) {
+      out.cosine = 0.0;
+      out.amplification = std::numeric_limits<double>::infinity();
+      return out;
+    }
+    out.cosine = out.z.norm() / norm;
+    if (!(out.cosine > 0.0)) {
+      out.amplification = std::numeric_limits<double>::infinity();
+      return out;
+    }
+    b /= norm;
+    const Eigen::VectorXd column = rinv_.triangularView<Eigen::Upper>() * b;
+    out.amplification = std::sqrt(rinv_f2_ + (column.squaredNorm() + 1.0) /
+                                                 (out.cosine * out.cosine));
+    return out;
+  }
+
+  void Push(const Eigen::VectorXd& v) {
+    steps_.push_back(v);
+    if (steps_.size() <= capacity_) {
+      Append(v);
+      return;
+    }
+    steps_.pop_front();
+    basis_.clear();
+    rinv_.resize(0, 0);
+    rinv_f2_ = 0.0;
+    for (const auto& step : steps_) Append(step);
+  }
+
+ private:
+  void Append(const Eigen::VectorXd& v) {
+    const Projection along = Project(v);
+    if (!(along.cosine > 1e-12)) return;  // dependent: adds no direction
+    const auto r = static_cast<long>(basis_.size());
+    // The new column of R for v / |v| is (b, cosine), so R^-1 gains the
+    // column (-R^-1 b / cosine, 1 / cosine).
+    const Eigen::VectorXd& b = along.b;
+    Eigen::MatrixXd grown = Eigen::MatrixXd::Zero(r + 1, r + 1);
+    grown.topLeftCorner(r, r) = rinv_;
+    grown.col(r).head(r) =
+        -(rinv_.triangularView<Eigen::Upper>() * b) / along.cosine;
+    grown(r, r) = 1.0 / along.cosine;
+    rinv_ = std::move(grown);
+    rinv_f2_ = along.amplification * along.amplification;
+    basis_.emplace_back(along.z / along.z.norm());
+  }
+
+  size_t capacity_;
+  int passes_;
+  std::deque<Eigen::VectorXd> steps_;
+  std::vector<Eigen::VectorXd> basis_;
+  Eigen::MatrixXd rinv_;  // upper triangular, one row and column per basis
+  double rinv_f2_ = 0.0;  // |R^-1|_F^2
+};
+
 }  // namespace
 
 IlcResult RunIlc(const Repetition& repeat,
@@ -309,8 +423,7 @@ IlcResult RunIlc(const Repetition& repeat,
       r.failed = true;
       return r;
     }
-    r.sse.push_back(e0.squaredNorm());
-    r.rejected.push_back(false);
+    Record(&r, e0.squaredNorm(), StepKind::kInitial);
     std::vector<Eigen::MatrixXd> markov(p, Eigen::MatrixXd::Zero(q, m));
     const double probe = options.probe * (1.0 + Lift(r.u).norm());
     for (int i = 0; i < m; ++i) {
@@ -325,8 +438,7 @@ IlcResult RunIlc(const Repetition& repeat,
         r.failed = true;
         return r;
       }
-      r.sse.push_back(ei.squaredNorm());
-      r.rejected.push_back(false);
+      Record(&r, ei.squaredNorm(), StepKind::kLearned);
       for (Eigen::Index t = 0; t < p; ++t)
         markov[t].col(i) = (ei - e0).segment(t * q, q) / probe;
     }
@@ -338,8 +450,7 @@ IlcResult RunIlc(const Repetition& repeat,
     IlcResult rest = RunIlc(repeat, y_desired, r.u, P, inverse);
     // Repetition 0 is shared; the identification repetitions come between.
     for (size_t k = 1; k < rest.sse.size(); ++k) {
-      r.sse.push_back(rest.sse[k]);
-      r.rejected.push_back(false);
+      Record(&r, rest.sse[k], rest.steps[k]);
     }
     r.u = rest.u;
     r.P = P;
@@ -360,8 +471,7 @@ IlcResult RunIlc(const Repetition& repeat,
     return r;
   }
   Eigen::VectorXd e = Lift(repeat(r.u)) - yd;
-  r.sse.push_back(e.squaredNorm());
-  r.rejected.push_back(false);
+  Record(&r, e.squaredNorm(), StepKind::kInitial);
   const double sse0 = r.sse[0];
   if (sse0 == 0.0) {
     r.converged_at = 0;
@@ -370,27 +480,8 @@ IlcResult RunIlc(const Repetition& repeat,
   }
   const Eigen::MatrixXd P0_pinv = PseudoInverse(P0);
   const auto n = static_cast<size_t>(m * p);  // at most mp independent steps
-  // The window of previous steps, kept as an orthonormal basis grown one step
-  // at a time (O(mp) per vector); it is rebuilt only when the window is full
-  // and its oldest step drops out.
-  std::vector<Eigen::VectorXd> steps;
-  std::vector<Eigen::VectorXd> basis;
-  // Gram-Schmidt twice ("twice is enough"): one pass loses orthogonality when
-  // the steps shrink by orders of magnitude, as they do near convergence.
-  const int passes = options.reorthogonalise ? 2 : 1;
-  auto add_to_basis = [&basis, passes](const Eigen::VectorXd& s) {
-    Eigen::VectorXd q = s;
-    for (int pass = 0; pass < passes; ++pass)
-      for (const auto& b : basis) q -= b.dot(q) * b;
-    const double norm = q.norm();
-    if (norm > 1e-12 * (s.norm() + 1e-300)) basis.emplace_back(q / norm);
-  };
-  auto orthogonal = [&basis, passes](const Eigen::VectorXd& v) {
-    Eigen::VectorXd z = v;
-    for (int pass = 0; pass < passes; ++pass)
-      for (const auto& b : basis) z -= b.dot(z) * b;
-    return z;
-  };
+  StepWindow window(n - 1, options.reorthogonalise ? 2 : 1);
+  size_t updates = 0;  // secant updates made: the pairs the model satisfies
   // The inverse of P^k kept by Sherman-Morrison rank-one updates (O((mp)^2))
   // when P is square and invertible; otherwise, or when an update is near
   // singular, the pseudo-inverse is computed afresh (O((mp)^3)).
@@ -412,7 +503,7 @@ IlcResult RunIlc(const Repetition& repeat,
     }
     Eigen::VectorXd v;
     Eigen::VectorXd z;
-    bool rejected = false;
+    StepKind kind = StepKind::kLearned;
     if (options.method == "p-type") {
       // u(t) += -gain e(t + 1): the output of step t is y at t + 1.
       if (q != m)
@@ -424,19 +515,46 @@ IlcResult RunIlc(const Repetition& repeat,
     } else {
       v = have_inverse ? Eigen::VectorXd(-inverse * e)
                        : Eigen::VectorXd(-PseudoInverse(r.P) * e);
-      z = orthogonal(v);
-      const double cosine = z.norm() > 0.0 && v.norm() > 0.0
-                                ? std::abs(z.dot(v)) / (z.norm() * v.norm())
-                                : 0.0;
-      if (options.rho > 0.0 && !(cosine > options.rho)) {
-        // Barnes' test failed: a small step along the update direction z
-        // (a fresh direction when v lies in the span of the window).
-        rejected = true;
+      const StepWindow::Projection along = window.Project(v);
+      z = along.z;
+      const bool barnes = options.rho > 0.0 && !(along.cosine > options.rho);
+      const bool ill = options.condition_limit > 0.0 &&
+                       !(along.amplification <= options.condition_limit);
+      if ((barnes || ill) && updates >= n &&
+          r.steps.back() != StepKind::kNoUpdate) {
+        // The model satisfies mp secant pairs of independent steps: for a
+        // linear plant it is the plant, and its step is exact wherever it
+        // points (eqs. 24-32: the final step is a combination of the earlier
+        // ones, not of the window's last mp - 1). Apply it; learn nothing from
+        // it, since z^k barely overlaps it. If it does not converge, the next
+        // step is tested again and replaced.
+        kind = StepKind::kNoUpdate;
+      } else if (barnes || ill) {
+        // Barnes' test failed: a small step along the update direction z^k
+        // (the paper's rule). The window would be ill conditioned: a step
+        // along z^k of the rejected step's size, so the model learns the new
+        // direction as accurately as the step would have. A fresh direction
+        // when v lies in the span of the window.
         if (!(z.norm() > 0.0)) {
           for (Eigen::Index i = 0; i < v.size() && !(z.norm() > 0.0); ++i)
-            z = orthogonal(Eigen::VectorXd::Unit(v.size(), i));
+            z = window.Project(Eigen::VectorXd::Unit(v.size(), i)).z;
         }
-        v = options.small_step * (1.0 + Lift(r.u).norm()) * z / z.norm();
+        kind = barnes ? StepKind::kBarnes : StepKind::kConditioning;
+        const double small = options.small_step * (1.0 + Lift(r.u).norm());
+        const double own = z.norm();  // the rejected step's part along z^k
+        z /= own;
+        if (barnes) {
+          v = small * z;
+        } else {
+          // The model's best step along z^k (the minimum of the predicted
+          // SSE), at least the small step and at most the rejected step.
+          const Eigen::VectorXd Pz = r.P * z;
+          const double best =
+              Pz.squaredNorm() > 0.0 ? -Pz.dot(e) / Pz.squaredNorm() : small;
+          const double size =
+              std::clamp(std::max(std::abs(best), own), small, v.norm());
+          v = (best < 0.0 ? -size : size) * z;
+        }
       }
     }
     const Eigen::MatrixXd u_next = r.u + Unlift(v, m);
@@ -451,7 +569,7 @@ IlcResult RunIlc(const Repetition& repeat,
       r.failed = true;
       return r;
     }
-    if (options.method == "secant") {
+    if (options.method == "secant" && kind != StepKind::kNoUpdate) {
       const double zv = z.dot(v);
       if (zv != 0.0) {
         const Eigen::VectorXd a = (e_next - e - r.P * v) / zv;
@@ -466,21 +584,13 @@ IlcResult RunIlc(const Repetition& repeat,
             refresh();
           }
         }
+        ++updates;
       }
-      steps.push_back(v);
-      if (steps.size() > n - 1) {
-        // The oldest step leaves the window: rebuild its basis.
-        basis.clear();
-        for (size_t j = steps.size() - (n - 1); j < steps.size(); ++j)
-          add_to_basis(steps[j]);
-      } else {
-        add_to_basis(v);
-      }
+      window.Push(v);
     }
     r.u = u_next;
     e = e_next;
-    r.sse.push_back(e.squaredNorm());
-    r.rejected.push_back(rejected);
+    Record(&r, e.squaredNorm(), kind);
   }
   if (r.converged_at < 0 && r.sse.back() <= options.tolerance * sse0)
     r.converged_at = static_cast<int>(r.sse.size()) - 1;

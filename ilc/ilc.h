@@ -41,8 +41,15 @@ struct IlcOptions {
   int max_repetitions = 20;  // repetitions after the initial one
   double tolerance = 1e-20;  // converged: SSE^k <= tolerance x SSE^0
   double rho = 1e-4;         // Barnes' threshold (0: no rejection test)
-  double small_step = 1e-8;  // replacement step, relative to 1 + |u|
-  double gain = 1.0;         // p-type learning gain
+  double small_step = 1e-6;  // replacement step, relative to 1 + |u|
+  /// The window's conditioning test (0: off): a step that would make the
+  /// window of normalised steps worse conditioned than this (|R^-1|_F of its
+  /// QR factor) is replaced by a step along z^k of the same size. The model
+  /// along the newest directions is known only to about this many times the
+  /// measurement's round-off, so the limit keeps the mp + 1 bound in double
+  /// precision (docs/ilc.md).
+  double condition_limit = 1e4;
+  double gain = 1.0;  // p-type learning gain
   /// Gram-Schmidt twice for z^k (default). One pass loses orthogonality as
   /// the steps shrink near convergence; without Barnes' test the learner can
   /// then stall (the paper's Fig. 2).
@@ -55,14 +62,27 @@ struct IlcOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// How the secant learner chose the step into a repetition.
+enum class StepKind {
+  kInitial,       // repetition 0: the initial input
+  kLearned,       // the learner's step (every step of the other methods)
+  kBarnes,        // replaced: Barnes' test failed; a small step along z^k
+  kConditioning,  // replaced: the window would be ill conditioned; a step
+                  // along z^k of the rejected step's size
+  kNoUpdate,  // a test failed but the model already satisfies mp independent
+              // secant pairs: the step is applied and P is not updated
+};
+std::string ToString(StepKind kind);
+
 struct IlcResult {
-  std::vector<double> sse;     // repetition 0 (the initial input), 1, ...
-  std::vector<bool> rejected;  // per repetition: its step was replaced
-  int converged_at = -1;       // first repetition with SSE <= tol SSE^0
-  Eigen::MatrixXd u;           // the last input applied (p x m)
-  Eigen::MatrixXd P;           // the learned (or fixed) lifted model
-  std::string message;         // why it stopped
-  bool failed = false;         // a repetition failed (message says why)
+  std::vector<double> sse;      // repetition 0 (the initial input), 1, ...
+  std::vector<bool> rejected;   // per repetition: its step was replaced
+  std::vector<StepKind> steps;  // per repetition: how its step was chosen
+  int converged_at = -1;        // first repetition with SSE <= tol SSE^0
+  Eigen::MatrixXd u;            // the last input applied (p x m)
+  Eigen::MatrixXd P;            // the learned (or fixed) lifted model
+  std::string message;          // why it stopped
+  bool failed = false;          // a repetition failed (message says why)
 };
 
 /// Runs the learner from u^0 with the initial model P0 (qp x mp).

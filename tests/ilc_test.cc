@@ -54,26 +54,96 @@ TEST(Ilc, SecantReachesZeroErrorWithinMpPlusOneRepetitions) {
   EXPECT_EQ(exact.converged_at, 1);
 }
 
-// From perturbed models: at mp + 1 the error is what round-off in the secant
-// updates leaves (1e-20 to 6e-17 relative here), and zero (1e-20) one
-// repetition later at most.
-TEST(Ilc, SecantConvergesFromPerturbedModels) {
-  std::mt19937 g(1);
-  std::normal_distribution<double> n;
+// "Any reasonable P0": scaled identities from 0.4 to 400 times the plant's
+// first Markov parameter (0.025 at p = 9), the model scaled by 1/2 and 2, and
+// random models: the exact one plus noise of 0.05 per entry (about half its
+// norm), or each entry off by up to 50 %. Zero error (1e-20 relative) by
+// repetition mp + 1 = 10 from every one.
+TEST(Ilc, SecantReachesZeroErrorWithinMpPlusOneFromAnyReasonableP0) {
   const Eigen::MatrixXd P = LinearMsdModel(kSteps, kHorizon);
-  IlcOptions no_rejection;
-  no_rejection.rho = 0.0;
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(kSteps, kSteps);
+  std::vector<std::pair<std::string, Eigen::MatrixXd>> starts;
+  for (double s : {0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0})
+    starts.emplace_back("identity x " + std::to_string(s), s * I);
+  starts.emplace_back("model / 2", 0.5 * P);
+  starts.emplace_back("model x 2", 2.0 * P);
+  std::mt19937 g(1);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform(-0.5, 0.5);
   for (int trial = 0; trial < 6; ++trial) {
-    Eigen::MatrixXd P0 = P;
-    for (int i = 0; i < kSteps; ++i)
-      for (int j = 0; j < kSteps; ++j) P0(i, j) += 0.05 * n(g);
-    const auto r = Learn("linear-msd", P0, no_rejection);
-    ASSERT_GE(r.converged_at, 0) << r.message;
-    EXPECT_LE(r.converged_at, kSteps + 2);
-    EXPECT_LE(r.sse[kSteps + 1], 1e-8 * r.sse[0]);
-    std::printf("perturbed P0 %d: SSE at mp + 1 %.1e, converged at %d\n", trial,
-                r.sse[kSteps + 1] / r.sse[0], r.converged_at);
+    Eigen::MatrixXd noisy = P, relative = P;
+    for (int i = 0; i < kSteps; ++i) {
+      for (int j = 0; j < kSteps; ++j) {
+        noisy(i, j) += 0.05 * normal(g);
+        relative(i, j) *= 1.0 + uniform(g);
+      }
+    }
+    starts.emplace_back("model + noise " + std::to_string(trial), noisy);
+    starts.emplace_back("model x (1 +- 50 %) " + std::to_string(trial),
+                        relative);
   }
+  for (const auto& [name, P0] : starts) {
+    const auto r = Learn("linear-msd", P0);
+    ASSERT_GE(r.converged_at, 0) << name << ": " << r.message;
+    EXPECT_LE(r.converged_at, kSteps + 1) << name;
+    EXPECT_LE(r.sse[r.converged_at], 1e-20 * r.sse[0]) << name;
+  }
+}
+
+// Without the window's conditioning test the mp + 1 bound holds only in exact
+// arithmetic: from P0 = I the steps collapse towards one direction (their
+// cosines against the window fall to 1e-3, each above Barnes' rho, but their
+// window becomes numerically singular), so P^mp is wrong along the last
+// direction and repetition mp + 1 misses (1e-4 relative here). With it, the
+// steps that would make the window worse conditioned than 1e4 are replaced by
+// steps along z^k, and repetition mp + 1 is at zero error.
+TEST(Ilc, WithoutTheConditioningTestRoundOffCostsTheBound) {
+  const Eigen::MatrixXd P0 = Eigen::MatrixXd::Identity(kSteps, kSteps);
+  IlcOptions off;
+  off.condition_limit = 0.0;
+  const auto collapsed = Learn("linear-msd", P0, off);
+  EXPECT_GT(collapsed.sse[kSteps + 1], 1e-12 * collapsed.sse[0]);
+  EXPECT_EQ(std::count(collapsed.steps.begin(), collapsed.steps.end(),
+                       StepKind::kConditioning),
+            0);
+  const auto kept = Learn("linear-msd", P0);
+  EXPECT_LE(kept.sse[kSteps + 1], 1e-20 * kept.sse[0]);
+  EXPECT_GT(
+      std::count(kept.steps.begin(), kept.steps.end(), StepKind::kConditioning),
+      0);
+  // A replacement moves along z^k by the model's best step there (at least
+  // the rejected step's own part along z^k, at most its size), so the error
+  // grows little if at all (at most 1.6 times over P0 = s I, s = 0.1 .. 10),
+  // where a step of the rejected step's size along z^k (Barnes' rule) took it
+  // from 0.005 to 19 times the first repetition's from P0 = 2 I.
+  for (double s : {0.1, 1.0, 2.0, 10.0}) {
+    const auto r =
+        Learn("linear-msd", s * Eigen::MatrixXd::Identity(kSteps, kSteps));
+    for (size_t k = 1; k < r.sse.size(); ++k) {
+      if (r.steps[k] == StepKind::kConditioning) {
+        EXPECT_LE(r.sse[k], 2.0 * r.sse[k - 1]) << s << " " << k;
+      }
+    }
+  }
+}
+
+// Once the model satisfies mp secant pairs it is the linear plant, and its
+// step is exact even where it lies almost in the window of the last mp - 1
+// steps (Barnes' test would reject it: from P0 = 0.02 I its cosine is 5e-5).
+// It is applied without an update of P, and the error is zero.
+TEST(Ilc, AStepOfACompleteModelIsAppliedWithoutAnUpdate) {
+  const auto r =
+      Learn("linear-msd", 0.02 * Eigen::MatrixXd::Identity(kSteps, kSteps));
+  const auto at =
+      std::find(r.steps.begin(), r.steps.end(), StepKind::kNoUpdate) -
+      r.steps.begin();
+  ASSERT_LT(at, static_cast<long>(r.steps.size())) << "no step without update";
+  EXPECT_GT(at, kSteps);  // only after mp updates
+  EXPECT_EQ(r.converged_at, at);
+  EXPECT_LE(r.sse[at], 1e-20 * r.sse[0]);
+  // The learned model is the plant's.
+  const Eigen::MatrixXd P = LinearMsdModel(kSteps, kHorizon);
+  EXPECT_LT((r.P - P).norm(), 1e-8 * P.norm());
 }
 
 TEST(Ilc, SecantLearnsTheNonlinearPlants) {
@@ -120,8 +190,9 @@ TEST(Ilc, TheRankOneUpdateMatchesTheDirectComputation) {
 // converges without rejections.
 TEST(Ilc, WithoutTheRejectionTestALossOfOrthogonalityStalls) {
   const Eigen::MatrixXd P0 = 5.0 * Eigen::MatrixXd::Identity(kSteps, kSteps);
-  IlcOptions once;
+  IlcOptions once;  // the paper's learner: Barnes' test, no conditioning test
   once.reorthogonalise = false;
+  once.condition_limit = 0.0;
   once.rho = 0.0;
   const auto stalled = Learn("linear-msd", P0, once);
   EXPECT_LT(stalled.converged_at, 0);
@@ -134,9 +205,14 @@ TEST(Ilc, WithoutTheRejectionTestALossOfOrthogonalityStalls) {
             0);
   IlcOptions twice;
   twice.rho = 0.0;
+  twice.condition_limit = 0.0;
   const auto fine = Learn("linear-msd", P0, twice);
   ASSERT_GE(fine.converged_at, 0);
   EXPECT_LE(fine.converged_at, kSteps + 3);
+  // adaptune's default (twice, Barnes' test, the conditioning test).
+  const auto best = Learn("linear-msd", P0);
+  ASSERT_GE(best.converged_at, 0);
+  EXPECT_LE(best.converged_at, kSteps + 1);
 }
 
 TEST(Ilc, DirectMinimisersNeedManyMoreRepetitions) {
