@@ -284,9 +284,9 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
       ->check(CLI::PositiveNumber);
   app->add_option("--method", o->options.method,
                   "secant (default), p-type, inverse, direct-search, bfgs-fd, "
-                  "powell, era")
+                  "powell, rosenbrock, era")
       ->check(CLI::IsMember({"secant", "p-type", "inverse", "direct-search",
-                             "bfgs-fd", "powell", "era"}));
+                             "bfgs-fd", "powell", "rosenbrock", "era"}));
   app->add_option("--reps", o->options.max_repetitions,
                   "repetition limit after the initial one (default 20)")
       ->check(CLI::Range(1, 100000));

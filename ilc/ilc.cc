@@ -23,10 +23,10 @@ bool IlcOptions::IsValid(std::string* why) const {
   };
   if (method != "secant" && method != "p-type" && method != "inverse" &&
       method != "direct-search" && method != "bfgs-fd" && method != "powell" &&
-      method != "era")
+      method != "rosenbrock" && method != "era")
     return fail(
         "method must be secant, p-type, inverse, direct-search, bfgs-fd, "
-        "powell or era, got " +
+        "powell, rosenbrock or era, got " +
         method);
   if (!(probe > 0.0)) return fail("the probe must be > 0");
   if (max_repetitions < 1) return fail("the repetition limit must be >= 1");
@@ -137,33 +137,40 @@ class Counted {
   double best_ = std::numeric_limits<double>::infinity();
 };
 
-// Along direction d from x (f(x) = fx): probe at +s and -s, step to the
-// vertex of the parabola through the three points (exact for the quadratic
-// SSE of a linear plant), keep the best point. Three evaluations at most.
+// Along direction d from x (f(x) = fx), the line search of section 3.2: a
+// step of s; if f fell, a second step of s further on, otherwise one of s the
+// other way; then the vertex of the parabola through the three points (exact
+// for the quadratic SSE of a linear plant). The best point is kept. Three
+// evaluations at most.
 bool ParabolicLine(Counted* c,
                    Eigen::VectorXd* x,
                    double* fx,
                    const Eigen::VectorXd& d,
                    double s) {
-  double fp = 0.0, fm = 0.0, fv = 0.0;
-  if (!c->Eval(*x + s * d, &fp) || !c->Eval(*x - s * d, &fm)) return false;
-  const double curvature = fp - 2.0 * *fx + fm;
-  Eigen::VectorXd best = *x;
-  double fbest = *fx;
-  if (fp < fbest) best = *x + s * d, fbest = fp;
-  if (fm < fbest) best = *x - s * d, fbest = fm;
-  if (curvature > 0.0) {
-    const double t = 0.5 * s * (fm - fp) / curvature;
-    if (!c->Eval(*x + t * d, &fv)) {
-      *x = best;
-      *fx = fbest;
-      return false;
-    }
-    if (fv < fbest) best = *x + t * d, fbest = fv;
+  const Eigen::VectorXd x0 = *x;
+  const double f0 = *fx;
+  double t_best = 0.0, f_best = f0;
+  auto keep = [&](bool more) {
+    *x = x0 + t_best * d;
+    *fx = f_best;
+    return more;
+  };
+  double f1 = 0.0, f2 = 0.0, fv = 0.0;
+  if (!c->Eval(x0 + s * d, &f1)) return keep(false);
+  if (f1 < f_best) t_best = s, f_best = f1;
+  const double t2 = f1 < f0 ? 2.0 * s : -s;
+  if (!c->Eval(x0 + t2 * d, &f2)) return keep(false);
+  if (f2 < f_best) t_best = t2, f_best = f2;
+  // The parabola through (0, f0), (s, f1), (t2, f2) in Newton's form, f(t) =
+  // f0 + d01 t + second t (t - s); its vertex is a minimum if second > 0.
+  const double d01 = (f1 - f0) / s, d12 = (f2 - f1) / (t2 - s);
+  const double second = (d12 - d01) / t2;
+  if (second > 0.0) {
+    const double t = 0.5 * s - 0.5 * d01 / second;
+    if (!c->Eval(x0 + t * d, &fv)) return keep(false);
+    if (fv < f_best) t_best = t, f_best = fv;
   }
-  *x = best;
-  *fx = fbest;
-  return true;
+  return keep(true);
 }
 
 void RunSearch(const Repetition& repeat,
@@ -213,6 +220,56 @@ void RunSearch(const Repetition& repeat,
       dirs.push_back(move / move.norm());
       ParabolicLine(&c, &x, &fx, dirs.back(), std::max(move.norm(), 1e-12));
       if (!(fx < f_start)) step *= 0.1;
+    }
+    return;
+  }
+  if (o.method == "rosenbrock") {
+    // Rosenbrock's rotating coordinates (section 3.3): line searches along n
+    // orthonormal directions; after a cycle that moved x by lambda_i along
+    // d_i, Gram-Schmidt (twice) on A_i = sum_(j >= i) lambda_j d_j gives the
+    // next set, its first along the cycle's net move. The directions that did
+    // not move come last and keep A_i = d_i (Palmer's ordering), so the set
+    // stays a basis.
+    std::vector<Eigen::VectorXd> dirs;
+    for (Eigen::Index i = 0; i < n; ++i)
+      dirs.push_back(Eigen::VectorXd::Unit(n, i));
+    while (!c.Done()) {
+      const double f_start = fx;
+      std::vector<double> lambda(static_cast<size_t>(n), 0.0);
+      for (size_t i = 0; i < dirs.size() && !c.Done(); ++i) {
+        const Eigen::VectorXd before = x;
+        ParabolicLine(&c, &x, &fx, dirs[i], step);
+        lambda[i] = (x - before).dot(dirs[i]);
+      }
+      if (!(fx < f_start)) {
+        step *= 0.1;
+        continue;
+      }
+      std::vector<size_t> order;
+      for (size_t i = 0; i < dirs.size(); ++i)
+        if (lambda[i] != 0.0) order.push_back(i);
+      for (size_t i = 0; i < dirs.size(); ++i)
+        if (lambda[i] == 0.0) order.push_back(i);
+      std::vector<Eigen::VectorXd> A(dirs.size());
+      Eigen::VectorXd tail = Eigen::VectorXd::Zero(n);
+      for (size_t i = order.size(); i-- > 0;) {
+        const size_t j = order[i];
+        tail += lambda[j] * dirs[j];
+        A[i] = lambda[j] != 0.0 ? tail : dirs[j];
+      }
+      std::vector<Eigen::VectorXd> turned;
+      for (size_t i = 0; i < A.size(); ++i) {
+        Eigen::VectorXd q = A[i];
+        for (int pass = 0; pass < 2; ++pass)
+          for (const auto& b : turned) q -= b.dot(q) * b;
+        if (!(q.norm() > 1e-12 * A[i].norm())) {  // round-off: keep d_i
+          q = dirs[order[i]];
+          for (int pass = 0; pass < 2; ++pass)
+            for (const auto& b : turned) q -= b.dot(q) * b;
+        }
+        turned.push_back(q / q.norm());
+      }
+      dirs = std::move(turned);
     }
     return;
   }
@@ -404,7 +461,7 @@ IlcResult RunIlc(const Repetition& repeat,
   r.P = P0;
   const Eigen::VectorXd yd = Lift(y_desired);
   if (options.method == "direct-search" || options.method == "bfgs-fd" ||
-      options.method == "powell") {
+      options.method == "powell" || options.method == "rosenbrock") {
     RunSearch(repeat, yd, m, options, &r);
     if (!r.failed) {
       r.message = r.converged_at >= 0 ? "converged at repetition " +

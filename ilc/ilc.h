@@ -11,12 +11,18 @@
 //   (z^T v^k), z^k the part of v^k orthogonal to the previous n - 1 steps
 //   (Gram-Schmidt). Barnes' test (eq. 37) rejects a step with |z^T v| / (|z|
 //   |v|) <= rho and takes instead a small step along z (size small_step x (1 +
-//   |u^k|)), which the paper found stable where Barnes' full-size step is not;
+//   |u^k|)), which the paper found stable where Barnes' full-size step is not.
+//   adaptune adds two rules (docs/ilc.md): the window's conditioning test,
+//   which replaces a step that would leave the model known only to more than
+//   condition_limit times round-off by a step along z, and the complete
+//   model's step: once P^k satisfies mp secant pairs, a step failing a test is
+//   applied (it is exact for a linear plant) without an update;
 // - p-type: u^{k+1}(t) = u^k(t) - gain e^k(t + 1) (Arimoto);
 // - inverse: v^k = -pinv(P^0) e^k with the fixed initial model;
 // - direct-search: cyclic coordinate search with a parabolic line search
-//   (section 3.2), bfgs-fd: BFGS with a forward-difference gradient, and
-//   powell: Powell's direction set, all minimising the SSE directly, every
+//   (section 3.2), bfgs-fd: BFGS with a forward-difference gradient,
+//   powell: Powell's direction set, and rosenbrock: Rosenbrock's rotating
+//   coordinates (section 3.3), all minimising the SSE directly, every
 //   evaluation one repetition;
 // - era: for time-invariant plants, the Markov parameters from one impulse
 //   repetition per input, realised by ERA / Ho-Kalman into A, B, C, which
@@ -36,8 +42,8 @@ namespace adaptune::ilc {
 using Repetition = std::function<Eigen::MatrixXd(const Eigen::MatrixXd& u)>;
 
 struct IlcOptions {
-  std::string method =
-      "secant";  // secant | p-type | inverse | direct-search | bfgs-fd
+  std::string method = "secant";  // secant | p-type | inverse | direct-search |
+                                  // bfgs-fd | powell | rosenbrock | era
   int max_repetitions = 20;  // repetitions after the initial one
   double tolerance = 1e-20;  // converged: SSE^k <= tolerance x SSE^0
   double rho = 1e-4;         // Barnes' threshold (0: no rejection test)

@@ -245,9 +245,21 @@ TEST(Ilc, DirectMinimisersNeedManyMoreRepetitions) {
   const auto pw = run(powell);
   EXPECT_GT(first_below(pw, 1e-6), 10 * secant);  // 300 here
   EXPECT_GE(pw.converged_at, 0);                  // 480 here
-  // Both make progress from the initial input.
-  EXPECT_LT(*std::min_element(b.sse.begin(), b.sse.end()), b.sse[0]);
-  EXPECT_LT(*std::min_element(d.sse.begin(), d.sse.end()), 0.1 * d.sse[0]);
+  // Rosenbrock's rotating coordinates turn the set towards the valley and
+  // beat the fixed coordinates (1e-3 against 2.3e-3 after 150 repetitions
+  // here), but need 1945 repetitions to reach 1e-6.
+  IlcOptions rosenbrock;
+  rosenbrock.method = "rosenbrock";
+  rosenbrock.max_repetitions = 150;
+  const auto ro = run(rosenbrock);
+  EXPECT_EQ(first_below(ro, 1e-6), -1);
+  const auto least = [](const IlcResult& r) {
+    return *std::min_element(r.sse.begin(), r.sse.end());
+  };
+  EXPECT_LT(least(ro), 0.7 * least(d));
+  // All make progress from the initial input.
+  EXPECT_LT(least(b), b.sse[0]);
+  EXPECT_LT(least(d), 0.1 * d.sse[0]);
 }
 
 // ERA / Ho-Kalman on the time-invariant plant: one impulse repetition gives
