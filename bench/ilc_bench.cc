@@ -18,7 +18,9 @@ namespace {
 
 using namespace adaptune::ilc;
 
-void Repetitions(benchmark::State& state, const std::string& update) {
+void Repetitions(benchmark::State& state,
+                 const std::string& update,
+                 double condition_limit = 1e4) {
   const int p = static_cast<int>(state.range(0));
   // A lower-triangular Toeplitz model with decaying Markov parameters stands
   // in for the plant (its cost, one matrix-vector product, is in both runs).
@@ -34,6 +36,7 @@ void Repetitions(benchmark::State& state, const std::string& update) {
     o.max_repetitions = repetitions;
     o.tolerance = 0.0;
     o.update = update;
+    o.condition_limit = condition_limit;
     const auto t0 = std::chrono::steady_clock::now();
     auto r = RunIlc(linear, yd, Eigen::MatrixXd::Zero(p, 1),
                     0.05 * Eigen::MatrixXd::Identity(p, p), o);
@@ -56,7 +59,17 @@ void BM_SecantRankOne(benchmark::State& state) {
   Repetitions(state, "rank-one");
 }
 void BM_SecantDirect(benchmark::State& state) { Repetitions(state, "direct"); }
+// The window's conditioning test off: what the test's R^-1 costs.
+void BM_SecantRankOneNoConditioningTest(benchmark::State& state) {
+  Repetitions(state, "rank-one", 0.0);
+}
 BENCHMARK(BM_SecantRankOne)
+    ->Arg(10)
+    ->Arg(100)
+    ->Arg(1000)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SecantRankOneNoConditioningTest)
     ->Arg(10)
     ->Arg(100)
     ->Arg(1000)

@@ -33,7 +33,7 @@ row() {  # plant label options...
         note = " (" message ")"
       }
       if (sweep) {
-        printf "| %s | %s | %s | %s |\n", label, b == "" ? "-" : b,
+        printf "| %s | %s | %s%s |\n", label, b == "" ? "-" : b,
                at10 == "" ? "(converged before)" : sprintf("%.1e", at10), note
       } else {
         printf "| %s | %s | %s | %s | %.1e%s |\n", plant, label,
