@@ -44,6 +44,7 @@ row() {  # plant label options...
 for plant in linear-msd nonlinear-msd pendulum; do
   row "$plant" "secant, P0 = 0.05 I" --method secant
   row "$plant" "secant, P0 = model" --method secant --p0 model
+  row "$plant" "secant, P0 = identified" --method secant --p0 identified
   row "$plant" "inverse, P0 = model" --method inverse --p0 model
   row "$plant" "p-type" --method p-type
   row "$plant" "direct-search" --method direct-search
@@ -53,8 +54,8 @@ for plant in linear-msd nonlinear-msd pendulum; do
   row "$plant" "era" --method era
 done
 # The second table: the secant learner on linear-msd from initial models
-# P0 = s I, with adaptune's tests and with the paper's alone (Barnes' test,
-# the conditioning test off): the repetition of zero error (1e-20) and the
+# P0 = s I, with adaptune's tests and with the conditioning test off: the
+# repetition of zero error (1e-20) and the
 # relative SSE at mp + 1 = 10.
 echo
 sweep=1

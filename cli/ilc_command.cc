@@ -202,6 +202,14 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
     throw UsageError(
         "ilc: --p0 model is the linear-msd model, for the built-in plants");
   }
+  if (o.p0 == "identified") {
+    if (m != 1)
+      throw UsageError("ilc: --p0 identified needs one input (--inputs 1)");
+    if (o.options.method != "secant")
+      throw UsageError("ilc: --p0 identified is for the secant method");
+  }
+  ilc::IlcOptions options = o.options;
+  options.identify_p0 = o.p0 == "identified";
   std::unique_ptr<engine::LineProcess> process;
   ilc::Repetition repeat;
   if (external) {
@@ -215,7 +223,7 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
                       : Eigen::MatrixXd(o.p0_scale * Eigen::MatrixXd::Identity(
                                                          q * steps, m * steps));
   const auto r =
-      ilc::RunIlc(repeat, yd, Eigen::MatrixXd::Zero(steps, m), P0, o.options);
+      ilc::RunIlc(repeat, yd, Eigen::MatrixXd::Zero(steps, m), P0, options);
   const std::string task = external ? "process" : o.plant;
   if (!o.plot_file.empty()) {
     Eigen::MatrixXd y_final = yd;
@@ -307,9 +315,11 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
   app->add_option("--gain", o->options.gain,
                   "p-type learning gain (default 1)");
   app->add_option("--p0", o->p0,
-                  "initial model: identity (scaled by --p0-scale) or model "
-                  "(the exact linear-msd lifted model)")
-      ->check(CLI::IsMember({"identity", "model"}));
+                  "initial model: identity (scaled by --p0-scale), model "
+                  "(the exact linear-msd lifted model) or identified (from "
+                  "the first repetition, a step from the scaled identity: "
+                  "one input, time invariant)")
+      ->check(CLI::IsMember({"identity", "model", "identified"}));
   app->add_option("--p0-scale", o->p0_scale, "scale of the identity P0 (0.05)");
   app->add_option("--plot", o->plot_file,
                   "SSE against repetition (log) and the final tracking (SVG)");

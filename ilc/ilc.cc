@@ -41,6 +41,30 @@ bool IlcOptions::IsValid(std::string* why) const {
   return true;
 }
 
+Eigen::MatrixXd IdentifyToeplitz(const Eigen::VectorXd& v,
+                                 const Eigen::VectorXd& de,
+                                 int outputs) {
+  const auto p = v.size();
+  const int q = outputs;
+  if (q < 1 || de.size() != q * p)
+    throw std::invalid_argument("ilc: the step and the change differ in steps");
+  if (!(std::abs(v(0)) > 1e-8 * v.norm()))
+    throw std::invalid_argument(
+        "ilc: the first step does not move the first input, so it cannot "
+        "identify P^0");
+  Eigen::MatrixXd H(q, p);  // Markov parameters, one column per lag
+  for (Eigen::Index t = 0; t < p; ++t) {
+    Eigen::VectorXd acc = de.segment(t * q, q);
+    for (Eigen::Index i = 0; i < t; ++i) acc -= H.col(i) * v(t - i);
+    H.col(t) = acc / v(0);
+  }
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(q * p, p);
+  for (Eigen::Index t = 0; t < p; ++t)
+    for (Eigen::Index j = 0; j <= t; ++j)
+      P.block(t * q, j, q, 1) = H.col(t - j);
+  return P;
+}
+
 Eigen::VectorXd Lift(const Eigen::MatrixXd& history) {
   Eigen::VectorXd v(history.size());
   for (Eigen::Index t = 0; t < history.rows(); ++t)
@@ -535,10 +559,14 @@ IlcResult RunIlc(const Repetition& repeat,
     r.message = "the initial input already tracks exactly";
     return r;
   }
+  if (options.identify_p0 && options.method == "secant" && m != 1)
+    throw std::invalid_argument(
+        "ilc: P^0 identified from the first repetition needs one input");
   const Eigen::MatrixXd P0_pinv = PseudoInverse(P0);
   const auto n = static_cast<size_t>(m * p);  // at most mp independent steps
   StepWindow window(n - 1, options.reorthogonalise ? 2 : 1);
   size_t updates = 0;  // secant updates made: the pairs the model satisfies
+  std::string note;    // said before why the learning stopped
   // The inverse of P^k kept by Sherman-Morrison rank-one updates (O((mp)^2))
   // when P is square and invertible; otherwise, or when an update is near
   // singular, the pseudo-inverse is computed afresh (O((mp)^3)).
@@ -626,9 +654,23 @@ IlcResult RunIlc(const Repetition& repeat,
       r.failed = true;
       return r;
     }
+    bool identified = false;
+    if (options.method == "secant" && options.identify_p0 && k == 0) {
+      // P^1: the time-invariant model that fits the first step exactly.
+      try {
+        r.P = IdentifyToeplitz(v, e_next - e, q);
+        identified = true;
+        ++updates;
+        if (options.update == "rank-one") refresh();
+      } catch (const std::invalid_argument& why) {
+        note = std::string(why.what()) + "; the secant update instead; ";
+      }
+    }
     if (options.method == "secant" && kind != StepKind::kNoUpdate) {
       const double zv = z.dot(v);
-      if (zv != 0.0) {
+      if (identified) {
+        // The window records the step; P already satisfies its pair.
+      } else if (zv != 0.0) {
         const Eigen::VectorXd a = (e_next - e - r.P * v) / zv;
         r.P += a * z.transpose();
         if (have_inverse) {
@@ -651,9 +693,9 @@ IlcResult RunIlc(const Repetition& repeat,
   }
   if (r.converged_at < 0 && r.sse.back() <= options.tolerance * sse0)
     r.converged_at = static_cast<int>(r.sse.size()) - 1;
-  r.message = r.converged_at >= 0
-                  ? "converged at repetition " + std::to_string(r.converged_at)
-                  : "the repetition limit was reached";
+  r.message = note + (r.converged_at >= 0 ? "converged at repetition " +
+                                                std::to_string(r.converged_at)
+                                          : "the repetition limit was reached");
   return r;
 }
 

@@ -44,10 +44,10 @@ using Repetition = std::function<Eigen::MatrixXd(const Eigen::MatrixXd& u)>;
 struct IlcOptions {
   std::string method = "secant";  // secant | p-type | inverse | direct-search |
                                   // bfgs-fd | powell | rosenbrock | era
-  int max_repetitions = 20;  // repetitions after the initial one
-  double tolerance = 1e-20;  // converged: SSE^k <= tolerance x SSE^0
-  double rho = 1e-4;         // Barnes' threshold (0: no rejection test)
-  double small_step = 1e-6;  // replacement step, relative to 1 + |u|
+  int max_repetitions = 20;       // repetitions after the initial one
+  double tolerance = 1e-20;       // converged: SSE^k <= tolerance x SSE^0
+  double rho = 1e-4;              // Barnes' threshold (0: no rejection test)
+  double small_step = 1e-6;       // replacement step, relative to 1 + |u|
   /// The window's conditioning test (0: off): a step that would make the
   /// window of normalised steps worse conditioned than this (|R^-1|_F of its
   /// QR factor) is replaced by a step along z^k of the same size. The model
@@ -55,6 +55,11 @@ struct IlcOptions {
   /// measurement's round-off, so the limit keeps the mp + 1 bound in double
   /// precision (docs/ilc.md).
   double condition_limit = 1e4;
+  /// The secant learner's P^0 identified from the first repetition: the
+  /// first step is taken with the P0 given, then P^1 is the lower
+  /// block-triangular Toeplitz model that the step and its error change fit
+  /// exactly (a time-invariant plant's lifted model, by deconvolution; m = 1).
+  bool identify_p0 = false;
   double gain = 1.0;  // p-type learning gain
   /// Gram-Schmidt twice for z^k (default). One pass loses orthogonality as
   /// the steps shrink near convergence; without Barnes' test the learner can
@@ -97,6 +102,16 @@ IlcResult RunIlc(const Repetition& repeat,
                  const Eigen::MatrixXd& u0,
                  const Eigen::MatrixXd& P0,
                  const IlcOptions& options);
+
+/// The lower block-triangular Toeplitz model (qp x p) of a time-invariant
+/// single-input plant that maps the lifted step v (p) to the lifted change of
+/// output de (qp) exactly: Markov parameters by forward substitution,
+/// H(t) = (de(t) - sum_(i < t) H(i) v(t - i)) / v(0). Throws
+/// std::invalid_argument when v(0) is zero (the step does not excite the first
+/// Markov parameter).
+Eigen::MatrixXd IdentifyToeplitz(const Eigen::VectorXd& v,
+                                 const Eigen::VectorXd& de,
+                                 int outputs);
 
 /// Stacks a p x c history step by step into a pc vector, and back.
 Eigen::VectorXd Lift(const Eigen::MatrixXd& history);

@@ -654,6 +654,15 @@ TEST_F(Cli, IlcLearnsTheLinearPlantAndStoresTheTask) {
   EXPECT_EQ(frame[0]["ilc"]["P"].size(), 9u);
   EXPECT_EQ(Run("ilc --plant crane").status, 2);
   EXPECT_EQ(Run("ilc --rho 2").status, 2);
+  EXPECT_EQ(Run("ilc --cond-limit -1").status, 2);
+  // P^0 identified from the first repetition: the linear plant is time
+  // invariant, so its model is exact after one step.
+  const Result identified = Run("ilc --p0 identified --json");
+  ASSERT_EQ(identified.status, 0) << identified.err;
+  EXPECT_EQ(nlohmann::json::parse(identified.out)["converged_at"], 2);
+  const Result p_type = Run("ilc --p0 identified --method p-type");
+  EXPECT_EQ(p_type.status, 2);
+  EXPECT_THAT(p_type.err, HasSubstr("for the secant method"));
 }
 
 // A MIMO rig behind the JSON-lines protocol: the learner needs no equations.
@@ -675,6 +684,12 @@ TEST_F(Cli, IlcLearnsAnExternalMimoProcess) {
   ASSERT_TRUE(doc["converged_at"].is_number()) << doc["message"];
   EXPECT_LE(doc["converged_at"].get<int>(), 2 * 6 + 1);  // mp + 1
   EXPECT_EQ(doc["u"][0].size(), 2u);
+  // One step cannot identify a two-input model.
+  const Result two = Run("ilc --process \"" + rig +
+                         " ok\" --inputs 2 --trajectory track.csv --p0 "
+                         "identified");
+  EXPECT_EQ(two.status, 2);
+  EXPECT_THAT(two.err, HasSubstr("needs one input"));
 }
 
 // Protocol faults end the learning cleanly: exit status 1, the reason on

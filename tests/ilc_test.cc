@@ -146,6 +146,34 @@ TEST(Ilc, AStepOfACompleteModelIsAppliedWithoutAnUpdate) {
   EXPECT_LT((r.P - P).norm(), 1e-8 * P.norm());
 }
 
+// One step identifies a time-invariant single-input model exactly: the
+// linear plant's (against its impulse response, LinearMsdModel), and a random
+// two-output one; a step that leaves the first input alone cannot.
+TEST(Ilc, OneStepIdentifiesATimeInvariantModel) {
+  const auto repeat = PlantRepetition("linear-msd", kSteps, kHorizon);
+  Eigen::VectorXd v = Eigen::VectorXd::LinSpaced(kSteps, 1.0, -0.5);
+  const Eigen::VectorXd de = Lift(repeat(Unlift(v, 1))) -
+                             Lift(repeat(Eigen::MatrixXd::Zero(kSteps, 1)));
+  const Eigen::MatrixXd P = LinearMsdModel(kSteps, kHorizon);
+  EXPECT_LT((IdentifyToeplitz(v, de, 1) - P).norm(), 1e-10 * P.norm());
+  std::mt19937 g(3);
+  std::normal_distribution<double> n;
+  Eigen::MatrixXd H(2, kSteps), T = Eigen::MatrixXd::Zero(2 * kSteps, kSteps);
+  for (int t = 0; t < kSteps; ++t) H.col(t) << n(g), n(g);
+  for (int t = 0; t < kSteps; ++t)
+    for (int j = 0; j <= t; ++j) T.block(2 * t, j, 2, 1) = H.col(t - j);
+  EXPECT_LT((IdentifyToeplitz(v, T * v, 2) - T).norm(), 1e-10 * T.norm());
+  v(0) = 0.0;
+  EXPECT_THROW(IdentifyToeplitz(v, T * v, 2), std::invalid_argument);
+  // The learner with it: the linear plant tracks exactly at repetition 2.
+  IlcOptions o;
+  o.identify_p0 = true;
+  EXPECT_EQ(
+      Learn("linear-msd", 0.05 * Eigen::MatrixXd::Identity(kSteps, kSteps), o)
+          .converged_at,
+      2);
+}
+
 TEST(Ilc, SecantLearnsTheNonlinearPlants) {
   for (const char* plant : {"nonlinear-msd", "pendulum"}) {
     const auto r = Learn(plant, LinearMsdModel(kSteps, kHorizon));
