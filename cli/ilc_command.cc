@@ -310,8 +310,8 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
   app->add_flag(
       "--single-pass",
       [o](std::int64_t) { o->options.reorthogonalise = false; },
-      "Gram-Schmidt once instead of twice for z (shows the stall without "
-      "--rho)");
+      "Gram-Schmidt once instead of twice for z (shows the stall with --rho "
+      "0 --cond-limit 0)");
   app->add_option("--gain", o->options.gain,
                   "p-type learning gain (default 1)");
   app->add_option("--p0", o->p0,

@@ -8,7 +8,10 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <deque>
 #include <random>
+
+#include "ilc/step_window.h"
 
 namespace adaptune::ilc {
 namespace {
@@ -87,6 +90,41 @@ TEST(Ilc, SecantReachesZeroErrorWithinMpPlusOneFromAnyReasonableP0) {
     ASSERT_GE(r.converged_at, 0) << name << ": " << r.message;
     EXPECT_LE(r.converged_at, kSteps + 1) << name;
     EXPECT_LE(r.sse[r.converged_at], 1e-20 * r.sse[0]) << name;
+  }
+}
+
+// The window's |R^-1|_F is |pinv(W)|_F of its normalised steps and the new
+// one, computed here independently by an SVD, also for nearly dependent
+// steps and after the oldest step has dropped out; z is orthogonal to every
+// step in the window.
+TEST(Ilc, TheStepWindowMeasuresItsConditioning) {
+  constexpr int kDim = 7;
+  StepWindow window(4, 2);
+  std::deque<Eigen::VectorXd> kept;
+  std::mt19937 g(5);
+  std::normal_distribution<double> n;
+  auto random = [&]() {
+    Eigen::VectorXd v(kDim);
+    for (int i = 0; i < kDim; ++i) v(i) = n(g);
+    return v;
+  };
+  for (int k = 0; k < 9; ++k) {
+    Eigen::VectorXd v = random();
+    if (k >= 3) v = kept.back() + 1e-3 * v;  // leaning on the last step
+    const auto along = window.Project(v);
+    Eigen::MatrixXd W(kDim, static_cast<long>(kept.size()) + 1);
+    for (size_t j = 0; j < kept.size(); ++j)
+      W.col(static_cast<long>(j)) = kept[j] / kept[j].norm();
+    W.col(W.cols() - 1) = v / v.norm();
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(W);
+    const double pinv_f = svd.singularValues().cwiseInverse().norm();
+    EXPECT_NEAR(along.amplification, pinv_f, 1e-8 * pinv_f) << k;
+    for (const auto& step : kept)
+      EXPECT_LT(std::abs(step.dot(along.z)), 1e-12 * step.norm() * v.norm());
+    EXPECT_NEAR(along.cosine, along.z.norm() / v.norm(), 1e-15);
+    window.Push(v);
+    kept.push_back(v);
+    if (kept.size() > 4) kept.pop_front();
   }
 }
 
