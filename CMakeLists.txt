@@ -16,6 +16,10 @@ option(ADAPTUNE_FUZZ "Build the libFuzzer targets (clang; scripts/fuzz.sh)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(ADAPTUNE_SANITIZE)
+  # -O1, the sanitizers' recommended level: the suite ran as fast as at -O3 (91 s against 89 s), and the
+  # build took 389 s instead of 537 s on the 2-core dev machine (2026-12-12).
+  set(CMAKE_C_FLAGS_RELEASE "-O1 -DNDEBUG")
+  set(CMAKE_CXX_FLAGS_RELEASE "-O1 -DNDEBUG")
   # -fno-sanitize-recover: undefined behaviour aborts the test instead of printing and passing.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
