@@ -528,9 +528,10 @@ IlcResult RunIlc(const Repetition& repeat,
       } else if (barnes || ill) {
         // Barnes' test failed: a small step along the update direction z^k
         // (the paper's rule). The window would be ill conditioned: a step
-        // along z^k of the rejected step's size, so the model learns the new
-        // direction as accurately as the step would have. A fresh direction
-        // when v lies in the span of the window.
+        // along z^k large enough for the model to learn that direction to
+        // about the accuracy the rejected step offered, and sized by the
+        // model so the error does not jump. A fresh direction when v lies in
+        // the span of the window.
         if (!(z.norm() > 0.0)) {
           for (Eigen::Index i = 0; i < v.size() && !(z.norm() > 0.0); ++i)
             z = window.Project(Eigen::VectorXd::Unit(v.size(), i)).z;
