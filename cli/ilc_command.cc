@@ -38,6 +38,12 @@ struct IlcCliOptions {
   ilc::IlcOptions options;
 };
 
+Json Rejected(const ilc::IlcResult& r) {
+  Json rejected = Json::array();
+  for (const auto kind : r.steps) rejected.push_back(ilc::Replaced(kind));
+  return rejected;
+}
+
 Json StepNames(const ilc::IlcResult& r) {
   Json names = Json::array();
   for (const auto kind : r.steps) names.push_back(ilc::ToString(kind));
@@ -149,7 +155,7 @@ void Store(const GlobalOptions& g,
     t.params = {{"repetition", static_cast<double>(k)}};
     t.metrics = {{"sse", r.sse[k]}};
     t.objective = r.sse[k];
-    t.detail_json = Json{{"rejected", static_cast<bool>(r.rejected[k])},
+    t.detail_json = Json{{"rejected", ilc::Replaced(r.steps[k])},
                          {"step", ilc::ToString(r.steps[k])}}
                         .dump();
     kb.AddTrial(t);
@@ -248,7 +254,7 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
               {"outputs", q},
               {"horizon", horizon},
               {"sse", r.sse},
-              {"rejected", r.rejected},
+              {"rejected", Rejected(r)},
               {"step", StepNames(r)},
               {"converged_at",
                r.converged_at >= 0 ? Json(r.converged_at) : Json(nullptr)},

@@ -96,12 +96,14 @@ std::string ToString(StepKind kind) {
   return "learned";
 }
 
+bool Replaced(StepKind kind) {
+  return kind == StepKind::kBarnes || kind == StepKind::kConditioning;
+}
+
 namespace {
 
 void Record(IlcResult* r, double sse, StepKind kind) {
   r->sse.push_back(sse);
-  r->rejected.push_back(kind == StepKind::kBarnes ||
-                        kind == StepKind::kConditioning);
   r->steps.push_back(kind);
 }
 

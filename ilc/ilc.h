@@ -79,15 +79,16 @@ enum class StepKind {
   kLearned,       // the learner's step (every step of the other methods)
   kBarnes,        // replaced: Barnes' test failed; a small step along z^k
   kConditioning,  // replaced: the window would be ill conditioned; a step
-                  // along z^k of the rejected step's size
+                  // along z^k sized by the model
   kNoUpdate,  // a test failed but the model already satisfies mp independent
               // secant pairs: the step is applied and P is not updated
 };
 std::string ToString(StepKind kind);
+/// The step was replaced by one along z^k (Barnes' or the conditioning test).
+bool Replaced(StepKind kind);
 
 struct IlcResult {
   std::vector<double> sse;      // repetition 0 (the initial input), 1, ...
-  std::vector<bool> rejected;   // per repetition: its step was replaced
   std::vector<StepKind> steps;  // per repetition: how its step was chosen
   int converged_at = -1;        // first repetition with SSE <= tol SSE^0
   Eigen::MatrixXd u;            // the last input applied (p x m)

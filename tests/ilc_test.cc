@@ -267,7 +267,7 @@ TEST(Ilc, WithoutTheRejectionTestALossOfOrthogonalityStalls) {
   once.rho = 1e-4;
   const auto rescued = Learn("linear-msd", P0, once);
   EXPECT_GE(rescued.converged_at, 0);
-  EXPECT_GT(std::count(rescued.rejected.begin(), rescued.rejected.end(), true),
+  EXPECT_GT(std::count_if(rescued.steps.begin(), rescued.steps.end(), Replaced),
             0);
   IlcOptions twice;
   twice.rho = 0.0;
