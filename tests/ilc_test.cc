@@ -167,7 +167,7 @@ TEST(Ilc, WithoutTheConditioningTestRoundOffCostsTheBound) {
 
 // Once the model satisfies mp secant pairs it is the linear plant, and its
 // step is exact even where it lies almost in the window of the last mp - 1
-// steps (Barnes' test would reject it: from P0 = 0.02 I its cosine is 5e-5).
+// steps (Barnes' test would reject it: from P0 = 0.02 I its cosine is 1e-8).
 // It is applied without an update of P, and the error is zero.
 TEST(Ilc, AStepOfACompleteModelIsAppliedWithoutAnUpdate) {
   const auto r =
