@@ -46,11 +46,33 @@ void SerializeStructure(config::Archive* a, plants::FlexibleStructureModel* s) {
 }  // namespace
 
 void ControllerParameters::Serialize(config::Archive* a) {
-  a->Visit("sigma1", &sigma1, "leak of K_I, 1/s (Gao et al. eq. 3)");
-  a->Visit("sigma2", &sigma2, "leak of K_P, 1/s (eq. 4)");
-  a->Visit("L", &L, "adaptation rate of K_I (eq. 3)");
-  a->Visit("Ltilde", &Ltilde, "adaptation rate of K_P (eq. 4)");
-  for (const auto& name : Names()) RequireFinite(a, name.c_str(), Get(name));
+  a->VisitParameter("sigma1", &sigma1, &limits[0],
+                    "leak of K_I, 1/s (Gao et al. eq. 3)");
+  a->VisitParameter("sigma2", &sigma2, &limits[1], "leak of K_P, 1/s (eq. 4)");
+  a->VisitParameter("L", &L, &limits[2], "adaptation rate of K_I (eq. 3)");
+  a->VisitParameter("Ltilde", &Ltilde, &limits[3],
+                    "adaptation rate of K_P (eq. 4)");
+  // The reader checks what it reads; this catches values set otherwise
+  // (simulate --set).
+  for (const auto& name : Names()) {
+    const std::string why = config::CheckParameter(Get(name), Limits(name));
+    if (!why.empty()) a->Fail(name, why);
+  }
+}
+
+const config::ParameterLimits& ControllerParameters::Limits(
+    const std::string& name) const {
+  const auto& names = Names();
+  for (size_t i = 0; i < names.size(); ++i) {
+    if (names[i] == name) return limits[i];
+  }
+  Get(name);  // throws with the list of names
+  return limits[0];
+}
+
+config::ParameterLimits& ControllerParameters::Limits(const std::string& name) {
+  return const_cast<config::ParameterLimits&>(
+      static_cast<const ControllerParameters*>(this)->Limits(name));
 }
 
 const std::vector<std::string>& ControllerParameters::Names() {
@@ -125,14 +147,14 @@ void PerformanceSettings::Serialize(config::Archive* a) {
            "ST band = fraction * the reference's transition");
   a->Visit("settling_hold", &settling.hold,
            "s; y_p must stay in the band this long to count as settled");
-  if (!(settling.fraction > 0.0 && settling.fraction < 1.0)) {
-    a->Fail("settling_fraction", "must be in (0, 1)");
-  }
-  RequireNonNegative(a, "settling_hold", settling.hold);
   if (a->is_reader() || measure_from != 0.0) {
     a->Visit("measure_from", &measure_from,
              "s; the metrics cover the run from here to the horizon");
   }
+  if (!(settling.fraction > 0.0 && settling.fraction < 1.0)) {
+    a->Fail("settling_fraction", "must be in (0, 1)");
+  }
+  RequireNonNegative(a, "settling_hold", settling.hold);
   RequireNonNegative(a, "measure_from", measure_from);
   struct Weights {
     PerformanceWeights* w;
@@ -203,6 +225,8 @@ void Region::Serialize(config::Archive* a) {
   a->VisitTable("simulation", &simulation, "how one run is simulated");
   a->VisitTable("disturbance_model", &disturbance_model,
                 "size and timing of the disturbance");
+  a->VisitTable("search", &search,
+                "how `adaptune learn` searches (the command line overrides)");
   if (kind == DisturbanceKind::kSinusoid &&
       !(disturbance_model.frequency > 0.0))
     a->Fail("disturbance_model", "a sinusoid needs frequency > 0");
@@ -249,7 +273,10 @@ Region LoadRegionFile(const std::string& path) {
 std::string RegionToToml(const Region& region, bool with_parameters) {
   Region copy = region;
   std::set<std::string> omit;
-  if (!with_parameters) omit.insert("parameters");
+  if (!with_parameters) {
+    omit.insert("parameters");
+    omit.insert("search");
+  }
   if (region.disturbance == "none") omit.insert("disturbance_model");
   return "# adaptune operating region (adaptune simulate --region FILE)\n" +
          config::WriteToml([&copy](config::Archive* a) { copy.Serialize(a); },

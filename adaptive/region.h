@@ -4,6 +4,7 @@
 // and writes TOML through one visitor (Serialize), so the built-in default,
 // `adaptune simulate --print-region` and `--region FILE` share one definition.
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -21,7 +22,20 @@ struct ControllerParameters {
   double sigma2 = 6.0;   // leak of the proportional gain K_P, 1/s
   double L = 50.0;       // adaptation rate of K_I
   double Ltilde = 50.0;  // adaptation rate of K_P
+  /// Hard bounds and step units of sigma1, sigma2, L, Ltilde (in Names()
+  /// order). Every one is nonnegative by default: a negative leak or
+  /// adaptation rate turns the laws' damping into growth, and Gao et al.'s
+  /// search stops a parameter at zero rather than pushing it through.
+  std::array<config::ParameterLimits, 4> limits = {
+      NonNegative(), NonNegative(), NonNegative(), NonNegative()};
   void Serialize(config::Archive* a);
+  const config::ParameterLimits& Limits(const std::string& name) const;
+  config::ParameterLimits& Limits(const std::string& name);
+  static config::ParameterLimits NonNegative() {
+    config::ParameterLimits l;
+    l.lower = 0.0;
+    return l;
+  }
   /// The names the CLI accepts, in order: sigma1, sigma2, L, Ltilde.
   static const std::vector<std::string>& Names();
   /// Access by name; throws std::invalid_argument listing the names.
@@ -86,6 +100,8 @@ struct Region {
   plants::FlexibleStructureModel structure;
   PerformanceSettings performance;
   SimulationSettings simulation;
+  config::SearchSettings
+      search;  // how `learn` searches (a session's setting, not the region's)
   void Serialize(config::Archive* a);
 };
 
@@ -96,9 +112,9 @@ Region DefaultAntennaRegion();
 /// config::ConfigError naming the file, line and key.
 Region LoadRegionFile(const std::string& path);
 Region ParseRegion(const std::string& toml_text, const std::string& source);
-/// Without parameters the text is the operating condition alone (the database's
-/// region definition: the starting S is a property of a session, not of the
-/// region).
+/// Without parameters (and [search]) the text is the operating condition alone
+/// (the database's region definition: the starting S, its bounds and the
+/// search settings are properties of a session, not of the region).
 std::string RegionToToml(const Region& region, bool with_parameters = true);
 /// Throws config::ConfigError naming the first key out of range.
 void ValidateRegion(const Region& region);

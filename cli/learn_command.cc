@@ -4,18 +4,22 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 
 #include "adaptive/antenna_loop.h"
 #include "adaptive/scenario.h"
+#include "config/tuning.h"
 #include "cli/commands.h"
 #include "database/knowledge_base.h"
 #include "engine/evaluator_region.h"
+#include "engine/interrupt.h"
 #include "engine/learn_session.h"
 #include "engine/process_evaluator.h"
 #include "report/files.h"
@@ -31,13 +35,28 @@ using Align = report::Table::Align;
 
 struct LearnCliOptions {
   std::string region_file;
-  int max_evals = 500;
+  int max_evals = config::kDefaultMaxEvaluations;
   int64_t resume = 0;
   std::string rules;
-  std::string strategy = "gao";
+  std::string strategy = config::kDefaultStrategy;
+  double initial_step = config::kDefaultInitialStep;
+  double pi_tolerance = config::kDefaultPiTolerance;
+  double step_tolerance = config::kDefaultStepTolerance;
   std::string plot_file;
   std::string scenario;
   bool quiet = false;
+  // The search options given on the command line (they override [search]).
+  std::vector<CLI::Option*> search_options;
+  CLI::Option* max_evals_option = nullptr;
+  bool Given(const CLI::Option* option) const {
+    return option != nullptr && option->count() > 0;
+  }
+  bool Given(const std::string& name) const {
+    for (const auto* opt : search_options) {
+      if (opt->get_name() == name) return Given(opt);
+    }
+    return false;
+  }
 };
 
 // Gao et al. Table 1 (PI, RMS, ME, ST) and Table 2 (rows sigma1, sigma2, L,
@@ -87,40 +106,160 @@ std::string PiPlot(const engine::HookeJeevesSummary& s,
   return report::RenderSvg(f);
 }
 
-// The search options the command line sets; bad ones are usage errors.
+// The search options: the defaults, the region file's [search] table, then
+// what the command line gives. Bad ones are usage errors.
+engine::HookeJeevesOptions SearchOptionsOf(
+    const LearnCliOptions& o,
+    const config::SearchSettings& file) {
+  engine::HookeJeevesOptions search;
+  search.Apply(file);
+  search.rules_file = o.rules;
+  if (o.Given(o.max_evals_option)) search.max_evaluations = o.max_evals;
+  if (o.Given("--strategy")) search.strategy = o.strategy;
+  if (o.Given("--initial-step")) search.initial_step = o.initial_step;
+  if (o.Given("--pi-tolerance")) search.pi_tolerance = o.pi_tolerance;
+  if (o.Given("--step-tolerance")) search.step_tolerance = o.step_tolerance;
+  std::string why;
+  if (!search.IsValid(&why)) throw UsageError("learn: " + why);
+  return search;
+}
+
 engine::LearnOptions LearnOptionsOf(const LearnCliOptions& o) {
   engine::LearnOptions options;
-  options.search.max_evaluations = o.max_evals;
-  options.search.rules_file = o.rules;
-  options.search.strategy = o.strategy;
-  std::string why;
-  if (!options.search.IsValid(&why)) throw UsageError("learn: " + why);
+  options.search = SearchOptionsOf(o, config::SearchSettings{});
   return options;
 }
 
+// What a `learn` run tunes and how its experiments run.
+struct Target {
+  engine::LearningProblem problem;
+  std::optional<adaptive::Region> antenna;          // the built-in plant
+  std::optional<engine::EvaluatorRegion> evaluator;  // an external process
+  config::SearchSettings file_search;               // the region's [search]
+};
+
+Target TargetOfRegionFile(const std::string& path) {
+  Target t;
+  if (!path.empty() && engine::IsEvaluatorRegionFile(path)) {
+    t.evaluator = engine::LoadEvaluatorRegion(path);
+    t.problem = engine::EvaluatorProblem(
+        *t.evaluator,
+        std::filesystem::absolute(path).parent_path().lexically_normal().string());
+    t.file_search = t.evaluator->search;
+  } else {
+    t.antenna = path.empty() ? adaptive::DefaultAntennaRegion()
+                             : adaptive::LoadRegionFile(path);
+    adaptive::ValidateRegion(*t.antenna);
+    t.problem = engine::AntennaProblem(*t.antenna);
+    t.file_search = t.antenna->search;
+  }
+  return t;
+}
+
+bool SameParameters(const std::vector<engine::ParameterSpec>& a,
+                    const std::vector<engine::ParameterSpec>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (a[i].name != b[i].name || a[i].initial != b[i].initial ||
+        !(a[i].limits == b[i].limits))
+      return false;
+  }
+  return true;
+}
+
+// True for Gao et al.'s own experiment: the built-in region from the paper's
+// starting S, so that their numbers may stand beside adaptune's.
+bool IsPaperExperiment(const engine::LearningProblem& problem) {
+  const auto paper = engine::AntennaProblem(adaptive::DefaultAntennaRegion());
+  return problem.region.name == paper.region.name &&
+         database::SameDefinition(problem.region.definition,
+                                  paper.region.definition) &&
+         SameParameters(problem.parameters, paper.parameters);
+}
+
+// Failed experiments grouped by reason, most frequent first.
+std::vector<std::pair<std::string, int>> FailureReasons(
+    const engine::HookeJeevesSummary& s) {
+  std::vector<std::pair<std::string, int>> reasons;
+  for (const auto& [e, o] : s.history) {
+    if (o.ok || o.cached) continue;
+    const std::string why = o.message.empty() ? o.status : o.message;
+    auto it = std::find_if(reasons.begin(), reasons.end(),
+                           [&](const auto& r) { return r.first == why; });
+    if (it == reasons.end()) {
+      reasons.emplace_back(why, 1);
+    } else {
+      ++it->second;
+    }
+  }
+  std::stable_sort(reasons.begin(), reasons.end(),
+                   [](const auto& a, const auto& b) { return a.second > b.second; });
+  return reasons;
+}
+
+std::string BoundText(double x) { return FormatNumber(x, 6); }
+
 int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
-  // A region file with an [evaluator] table tunes an external process; any
-  // other is an antenna region.
-  const bool external =
-      !o.region_file.empty() && engine::IsEvaluatorRegionFile(o.region_file);
-  adaptive::Region region = o.region_file.empty() || external
-                                ? adaptive::DefaultAntennaRegion()
-                                : adaptive::LoadRegionFile(o.region_file);
-  std::optional<engine::EvaluatorRegion> rig;
-  if (external) rig = engine::LoadEvaluatorRegion(o.region_file);
-  adaptive::ValidateRegion(region);
-  const engine::LearningProblem problem = external
-                                              ? engine::EvaluatorProblem(*rig)
-                                              : engine::AntennaProblem(region);
+  const bool by_id = o.resume != 0 && o.region_file.empty();
+  if (o.resume != 0) {
+    for (const auto* opt : o.search_options) {
+      if (o.Given(opt))
+        throw UsageError("learn --resume: a session keeps its search options; "
+                         "only --max-evals may change (" +
+                         opt->get_name() + " was given)");
+    }
+  }
+  Target target;
+  engine::LearnOptions options;
+  std::optional<database::KnowledgeBase> kb;
+  if (by_id) {
+    kb.emplace(database::KnowledgeBase::Open(g.db));
+    const auto stored = engine::LoadStoredSession(*kb, o.resume);
+    target.problem = stored.problem;
+    target.antenna = stored.antenna;
+    target.evaluator = stored.evaluator;
+    options.search = stored.search;
+    if (!o.rules.empty()) options.search.rules_file = o.rules;
+    engine::CheckRules(options.search);
+  } else {
+    target = TargetOfRegionFile(o.region_file);
+    options.search = SearchOptionsOf(o, target.file_search);
+    // A bad rule file is found before the knowledge base is created or
+    // written.
+    engine::CheckRules(options.search);
+  }
+  if (o.resume != 0) {
+    options.resume_session = o.resume;
+    if (o.Given(o.max_evals_option)) options.budget = o.max_evals;
+  }
+  if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
+  if (!kb) kb.emplace(database::KnowledgeBase::Open(g.db));
+  if (o.resume != 0 && !by_id) {
+    // --region with --resume must name the session's own region and start.
+    const auto stored = engine::LoadStoredSession(*kb, o.resume);
+    if (stored.problem.region.name != target.problem.region.name ||
+        !database::SameDefinition(stored.problem.region.definition,
+                                  target.problem.region.definition)) {
+      throw UsageError("learn --resume " + std::to_string(o.resume) +
+                       ": --region " + o.region_file +
+                       " is not the session's region '" +
+                       stored.problem.region.name +
+                       "' (leave --region out to resume by id)");
+    }
+    if (!SameParameters(stored.problem.parameters, target.problem.parameters))
+      throw UsageError("learn --resume " + std::to_string(o.resume) +
+                       ": --region " + o.region_file +
+                       " declares other parameters than the session ran with "
+                       "(leave --region out to resume by id)");
+    target.problem.directory = stored.problem.directory;
+  }
+  const auto& problem = target.problem;
   std::vector<std::string> names;
   for (const auto& p : problem.parameters) names.push_back(p.name);
-  if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
-  engine::LearnOptions options = LearnOptionsOf(o);
-  if (o.resume != 0) options.resume_session = o.resume;
-  auto kb = database::KnowledgeBase::Open(g.db);
 
   const bool terminal = !o.quiet && isatty(STDERR_FILENO) != 0;
   double best = 1e300;
+  std::set<std::string> reported;  // failure reasons already shown
   options.progress = [&](const engine::Experiment& e,
                          const engine::ExperimentOutcome& out, bool replayed) {
     if (out.ok) best = std::min(best, out.pi);
@@ -129,28 +268,41 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
                    static_cast<long long>(e.id), e.purpose.c_str(),
                    out.ok ? FormatNumber(out.pi).c_str() : out.status.c_str(),
                    FormatNumber(best).c_str(),
-                   replayed ? " (journal)" : "          ");
+                   replayed     ? " (journal)"
+                   : out.cached ? " (cached) "
+                                : "          ");
       std::fflush(stderr);
+    }
+    // A failure's reason: every one on a terminal, else the first of each
+    // kind (the closing summary counts them all).
+    if (!out.ok && !out.cached && !o.quiet) {
+      const std::string why = out.message.empty() ? out.status : out.message;
+      if (terminal || reported.insert(why).second) {
+        std::fprintf(stderr, "%strial %lld failed: %s\n", terminal ? "\n" : "",
+                     static_cast<long long>(e.id),
+                     report::OneLine(why).c_str());
+      }
     }
   };
   std::unique_ptr<engine::ProcessEvaluator> process;
   engine::Experimenter experimenter;
-  if (external) {
-    const std::string dir =
-        std::filesystem::absolute(o.region_file).parent_path().string();
+  if (target.evaluator) {
+    const auto& rig = *target.evaluator;
     process = std::make_unique<engine::ProcessEvaluator>(
-        rig->command, rig->timeout_s, rig->weights, names, dir);
+        rig.command, rig.timeout_s, rig.weights, names, problem.directory);
     experimenter = [&process](const engine::Experiment& e) {
       return process->Evaluate(e.values);
     };
   } else {
-    experimenter = engine::AntennaExperimenter(region);
+    experimenter = engine::AntennaExperimenter(*target.antenna);
   }
   std::optional<adaptive::RunResult> open;
-  if (!external)
-    open = adaptive::AntennaLoop(region, true).Run(region.parameters);
+  if (target.antenna)
+    open = adaptive::AntennaLoop(*target.antenna, true)
+               .Run(target.antenna->parameters);
+  engine::InstallInterruptHandlers();
   const engine::LearnResult r =
-      engine::RunLearningSession(&kb, problem, experimenter, options);
+      engine::RunLearningSession(&*kb, problem, experimenter, options);
   process.reset();  // the session is over: close the evaluator's input
   if (terminal) std::fprintf(stderr, "\n");
   const auto& s = r.summary;
@@ -159,24 +311,54 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
         o.plot_file,
         PiPlot(s, problem.region.name + ": PI against evaluation"));
   }
+  const auto reasons = FailureReasons(s);
+  int failed = 0;
+  for (const auto& [why, n] : reasons) failed += n;
+  const bool start_failed =
+      s.termination == engine::SearchTermination::kStartFailed;
+  if (start_failed) {
+    const auto& first = s.history.front().second;
+    std::fprintf(stderr, "adaptune: %s: %s\n", s.message.c_str(),
+                 report::OneLine(first.message.empty() ? first.status
+                                                       : first.message)
+                     .c_str());
+  }
 
   const engine::ExperimentOutcome open_outcome =
       open ? engine::OutcomeOf(*open) : engine::ExperimentOutcome{};
   if (g.json) {
     Json sensitivity = Json::object(), signed_mean = Json::object();
+    for (const auto& name : names) {
+      for (const char* metric : {"rms", "me", "st"}) {
+        sensitivity[name][metric] = nullptr;
+        signed_mean[name][metric] = nullptr;
+      }
+    }
     for (const auto& c : s.sensitivity) {
+      if (c.samples == 0) continue;  // no step sampled this cell
       sensitivity[c.parameter][c.metric] = c.magnitude;
       signed_mean[c.parameter][c.metric] = c.signed_mean;
     }
+    Json at_bound = Json::object();
+    for (const auto& [name, side] : r.at_bound) at_bound[name] = side;
+    Json failures = Json::array();
+    for (const auto& [why, n] : reasons)
+      failures.push_back({{"reason", why}, {"count", n}});
     Json doc = {{"session", r.session_id},
                 {"region", problem.region.name},
                 {"frame", r.frame_id != 0 ? Json(r.frame_id) : Json(nullptr)},
                 {"evaluations", s.evaluations},
+                {"cached", s.cached},
                 {"initial",
                  MetricsJson(s.initial, s.history.front().first.values, names)},
-                {"optimal", MetricsJson(s.best, s.best_values, names)},
+                {"optimal", start_failed
+                                ? Json(nullptr)
+                                : MetricsJson(s.best, s.best_values, names)},
                 {"sensitivity", sensitivity},
                 {"signed_mean", signed_mean},
+                {"at_bound", at_bound},
+                {"failed", failed},
+                {"failures", failures},
                 {"open_loop",
                  open ? MetricsJson(open_outcome, {}, names) : Json(nullptr)},
                 {"termination", engine::ToString(s.termination)},
@@ -185,20 +367,33 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
                 {"rules_seconds", s.rules_seconds},
                 {"experiment_seconds", s.experiment_seconds}};
     if (open) doc["open_loop"].erase("params");
-    std::cout << doc.dump(2) << "\n";
-    return s.termination == engine::SearchTermination::kStartFailed ? 1 : 0;
+    std::cout << doc.dump(2) + "\n";
+    return start_failed ? 1 : 0;
   }
 
-  std::printf("session %lld on region %s: %s\n",
-              static_cast<long long>(r.session_id), problem.region.name.c_str(),
-              s.BriefReport().c_str());
+  std::string out;
+  out += "session " + std::to_string(r.session_id) + " on region " +
+         problem.region.name + ": " + s.BriefReport() + "\n";
+  if (s.cached > 0)
+    out += "(" + std::to_string(s.cached) +
+           " requests repeated an earlier point and were answered from its "
+           "trial)\n";
   if (r.replayed > 0)
-    std::printf("(%d trials replayed from the journal, not run again)\n",
-                r.replayed);
-  if (s.termination == engine::SearchTermination::kStartFailed) return 1;
-  const bool builtin = o.region_file.empty();
-  std::printf("\nTable 1  (adaptune%s)\n",
-              builtin ? "; Gao et al. in brackets" : "");
+    out += "(" + std::to_string(r.replayed) +
+           " trials replayed from the journal, not run again)\n";
+  if (failed > 0) {
+    out += std::to_string(failed) + " of " + std::to_string(s.evaluations) +
+           " experiments failed:\n";
+    for (const auto& [why, n] : reasons)
+      out += "  " + std::to_string(n) + " x " + report::OneLine(why) + "\n";
+  }
+  if (start_failed) {
+    std::cout << out;
+    return 1;
+  }
+  const bool builtin = IsPaperExperiment(problem);
+  out += std::string("\nTable 1  (adaptune") +
+         (builtin ? "; Gao et al. in brackets" : "") + ")\n";
   report::Table t1({{"", Align::kLeft},
                     {"PI", Align::kRight},
                     {"RMS", Align::kRight},
@@ -219,23 +414,34 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     t1.AddRow({labels[i], cell(m.pi, 0), cell(m.rms, 1), cell(m.me, 2),
                cell(m.st, 3)});
   }
-  std::printf("%s", t1.Render().c_str());
+  out += t1.Render();
   if (s.initial.ok && s.best.ok && s.initial.pi > 0) {
-    std::printf(builtin ? "PI improved by %.1f %% (Gao et al.: 24 %%)\n"
-                        : "PI improved by %.1f %%\n",
-                100.0 * (s.initial.pi - s.best.pi) / s.initial.pi);
+    char line[96];
+    std::snprintf(line, sizeof(line),
+                  builtin ? "PI improved by %.1f %% (Gao et al.: 24 %%)\n"
+                          : "PI improved by %.1f %%\n",
+                  100.0 * (s.initial.pi - s.best.pi) / s.initial.pi);
+    out += line;
   }
-  std::printf("\nS_opt = {");
+  out += "\nS_opt = {";
   for (size_t i = 0; i < names.size(); ++i) {
-    std::printf("%s%s = %s", i ? ", " : "", names[i].c_str(),
-                FormatNumber(s.best_values[i], 4).c_str());
+    out += (i ? ", " : "") + names[i] + " = " +
+           FormatNumber(s.best_values[i], 4);
   }
-  std::printf("}%s\n",
-              builtin ? "   [Gao et al.: {0.061, 8.49, 115.5, 178.4}]" : "");
+  out += std::string("}") +
+         (builtin ? "   [Gao et al.: {0.061, 8.49, 115.5, 178.4}]" : "") + "\n";
+  for (const auto& [name, side] : r.at_bound) {
+    for (const auto& p : problem.parameters) {
+      if (p.name != name) continue;
+      out += name + " stopped at its " + side + " bound " +
+             BoundText(side == "lower" ? p.limits.lower : p.limits.upper) +
+             "\n";
+    }
+  }
 
-  std::printf(
+  out +=
       "\nTable 2  sensitivity: mean |relative change of the metric / relative "
-      "change of the parameter|\n");
+      "change of the parameter|\n";
   report::Table t2({{"", Align::kLeft},
                     {"RMS", Align::kRight},
                     {"ME", Align::kRight},
@@ -260,12 +466,15 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     row.push_back(std::to_string(samples));
     t2.AddRow(row);
   }
-  std::printf("%s", t2.Render().c_str());
-  std::printf(
-      "\nframe %lld stored in %s (%d evaluations; %.2f s in the rules, %.2f s "
-      "in experiments)\n",
-      static_cast<long long>(r.frame_id), g.db.c_str(), s.evaluations,
-      s.rules_seconds, s.experiment_seconds);
+  out += t2.Render();
+  char tail[256];
+  std::snprintf(tail, sizeof(tail),
+                "\nframe %lld stored in %s (%d experiments; %.2f s in the "
+                "rules, %.2f s in experiments)\n",
+                static_cast<long long>(r.frame_id), g.db.c_str(), s.evaluations,
+                s.rules_seconds, s.experiment_seconds);
+  out += tail;
+  std::cout << out;
   return 0;
 }
 
@@ -280,9 +489,11 @@ int RunLearnScenario(const LearnCliOptions& o, const GlobalOptions& g) {
       o.scenario == "builtin" ? adaptive::BuiltinScenario()
                               : adaptive::LoadScenarioFile(o.scenario);
   engine::LearnOptions options = LearnOptionsOf(o);
+  engine::CheckRules(options.search);
   const std::vector<adaptive::Region> regions =
       engine::ScenarioLearningRegions(scenario);
   auto kb = database::KnowledgeBase::Open(g.db);
+  engine::InstallInterruptHandlers();
   engine::CheckScenarioRegions(kb, scenario);
   const bool terminal = !o.quiet && isatty(STDERR_FILENO) != 0;
   Json out = Json::array();
@@ -355,24 +566,45 @@ Action RegisterLearn(CLI::App* app, GlobalOptions* global) {
          "--region", o->region_file,
          "operating region (TOML); default: the built-in antenna region")
       ->check(CLI::ExistingFile);
-  app->add_option(
-         "--max-evals", o->max_evals,
-         "experiment budget, the starting point included (default 500)")
-      ->check(CLI::Range(1, 1000000));
+  o->max_evals_option =
+      app->add_option("--max-evals", o->max_evals,
+                      "experiment budget, the starting point included "
+                      "(default: the region's [search], else 500; with "
+                      "--resume, a larger one continues a session its budget "
+                      "stopped)")
+          ->check(CLI::Range(1, 1000000));
   app->add_option("--resume", o->resume,
-                  "continue an interrupted session from its journal");
+                  "continue session N from its journal (no --region needed)");
   app->add_option("--rules", o->rules,
                   "the Hooke-Jeeves rule file (default: kb/hooke_jeeves.clp)")
       ->check(CLI::ExistingFile);
-  app->add_option("--strategy", o->strategy,
-                  "line search: gao (the paper's 10 % / x10) or parabolic "
-                  "(bracket + parabola)")
-      ->check(CLI::IsMember({"gao", "parabolic"}));
+  o->search_options.push_back(
+      app->add_option("--strategy", o->strategy,
+                      "line search: gao (the paper's 10 % / x10) or parabolic "
+                      "(bracket + parabola); default: the region's [search], "
+                      "else gao")
+          ->check(CLI::IsMember(config::SearchStrategies())));
+  o->search_options.push_back(
+      app->add_option("--initial-step", o->initial_step,
+                      "first step of every line, x the parameter's scale "
+                      "(default 0.1)")
+          ->check(CLI::PositiveNumber));
+  o->search_options.push_back(
+      app->add_option("--pi-tolerance", o->pi_tolerance,
+                      "a line ends when PI improves by less than this x |PI "
+                      "at the start| (default 1e-4) ...")
+          ->check(CLI::PositiveNumber));
+  o->search_options.push_back(
+      app->add_option("--step-tolerance", o->step_tolerance,
+                      "... over a step below this x the parameter's scale "
+                      "(default 1e-3)")
+          ->check(CLI::PositiveNumber));
   app->add_option("--plot", o->plot_file, "draw PI against evaluation (SVG)");
   app->add_option("--scenario", o->scenario,
                   "learn every region of a scenario (TOML, or builtin) that "
                   "has no current frame");
-  app->add_flag("--quiet", o->quiet, "no progress on standard error");
+  app->add_flag("--quiet", o->quiet,
+                "no progress and no failure reasons on standard error");
   app->add_flag("--json", global->json,
                 "print one JSON document on standard output");
   return [o, global] {

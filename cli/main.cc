@@ -1,15 +1,36 @@
 // adaptune: learns how to tune an adaptive controller, remembers it per
 // operating region, uses it online.
 
+#include <signal.h>
+
+#include <cerrno>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <iostream>
 
 #include "cli/commands.h"
 #include "config/archive.h"
 #include "database/knowledge_base.h"
 #include "engine/clips.h"
+#include "engine/interrupt.h"
 
 namespace {
+
+// Standard output is flushed before the exit status is settled: a write that
+// fails (a full disk, /dev/full) is exit 1 with the reason; a reader that went
+// away (`| head -1`) ends the program quietly, as it would other tools (141,
+// 128 + SIGPIPE).
+int FinishStandardOutput(int status) {
+  errno = 0;
+  const bool failed = std::fflush(stdout) != 0 || std::ferror(stdout) != 0;
+  const int error = errno;
+  if (!failed) return status;
+  if (error == EPIPE) return 128 + SIGPIPE;
+  std::cerr << "adaptune: cannot write standard output: "
+            << (error != 0 ? std::strerror(error) : "write error") << "\n";
+  return 1;
+}
 
 int Run(int argc, char** argv) {
   using namespace adaptune::cli;
@@ -94,7 +115,18 @@ int Run(int argc, char** argv) {
     return 2;
   }
   try {
-    return action ? action() : 2;
+    return FinishStandardOutput(action ? action() : 2);
+  } catch (const adaptune::engine::Interrupted& e) {
+    std::cout.flush();
+    if (e.session_id() != 0) {
+      const bool default_db = global.db == "adaptune.sqlite";
+      std::cerr << "\nadaptune: " << e.what() << "; continue with: adaptune "
+                << (default_db ? std::string() : "--db " + global.db + " ")
+                << "learn --resume " << e.session_id() << "\n";
+    } else {
+      std::cerr << "\nadaptune: " << e.what() << "\n";
+    }
+    return e.exit_status();
   } catch (const adaptune::database::DatabaseError& e) {
     std::cerr << "adaptune: " << e.what() << "\n";
     return e.kind() == adaptune::database::ErrorKind::kBadInput ? 2 : 1;

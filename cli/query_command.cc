@@ -8,6 +8,7 @@
 
 #include "cli/commands.h"
 #include "database/knowledge_base.h"
+#include "engine/learn_session.h"
 #include "report/files.h"
 #include "report/table.h"
 
@@ -324,6 +325,7 @@ int Sessions(const GlobalOptions& g) {
            {"trials", Align::kRight},
            {"started", Align::kLeft},
            {"finished", Align::kLeft},
+           {"settings", Align::kLeft},
            {"message", Align::kLeft}});
   for (const auto& s : kb.ListSessions()) {
     out.push_back(
@@ -338,10 +340,25 @@ int Sessions(const GlobalOptions& g) {
          {"options", ParsedOrNull(s.options_json)}});
     t.AddRow({std::to_string(s.id), s.region, s.learner,
               database::ToString(s.status), std::to_string(s.trials), s.started,
-              s.finished.empty() ? "-" : s.finished, s.message});
+              s.finished.empty() ? "-" : s.finished,
+              engine::SearchOptionsBrief(s.options_json), s.message});
   }
   Print(g, out, t.Render());
   return 0;
+}
+
+// Why a trial failed, or that it repeated an earlier one.
+std::string TrialReason(const database::TrialRecord& t) {
+  const Json detail = Json::parse(t.detail_json, nullptr, false);
+  std::string reason = t.message;
+  if (detail.is_object() && detail.contains("cached_from") &&
+      detail["cached_from"].is_number_integer()) {
+    const std::string same =
+        "same point as trial " +
+        std::to_string(detail["cached_from"].get<int64_t>()) + ", not run again";
+    reason = reason.empty() ? same : same + ": " + reason;
+  }
+  return reason;
 }
 
 int Trials(const GlobalOptions& g, const QueryOptions& o) {
@@ -356,7 +373,8 @@ int Trials(const GlobalOptions& g, const QueryOptions& o) {
            {"st", Align::kRight},
            {"pi", Align::kRight},
            {"status", Align::kLeft},
-           {"wall (ms)", Align::kRight}});
+           {"wall (ms)", Align::kRight},
+           {"reason", Align::kLeft}});
   for (const auto& tr : kb.ListTrials(o.id)) {
     out.push_back(
         {{"id", tr.id},
@@ -375,7 +393,7 @@ int Trials(const GlobalOptions& g, const QueryOptions& o) {
               FormatNumber(Find(tr.metrics, "me")),
               FormatNumber(Find(tr.metrics, "st")),
               FormatNumber(Find(tr.metrics, "pi")), tr.status,
-              FormatNumber(tr.wall_seconds * 1e3, 4)});
+              FormatNumber(tr.wall_seconds * 1e3, 4), TrialReason(tr)});
   }
   Print(g, out, t.Render());
   return 0;

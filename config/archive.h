@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "config/tuning.h"
+
 namespace adaptune::config {
 
 /// Bad user input in a config file: names the file, line and key. The CLI exits
@@ -39,12 +41,20 @@ class Archive {
   virtual void Visit(const char* key,
                      std::vector<std::string>* value,
                      const char* doc) = 0;
-  /// A table [key] of user-named numbers (the parameters of an external
-  /// evaluator), in file order. Absent in a file, the value is kept.
-  virtual void VisitNamedNumbers(
-      const char* key,
-      std::vector<std::pair<std::string, double>>* value,
-      const char* doc) = 0;
+  /// One tuned parameter: `key = VALUE` (its starting value) or `key =
+  /// {initial = V, lower = L, upper = U, scale = S}` (config/tuning.h). Keys
+  /// absent in a file keep their values; the declaration is checked
+  /// (CheckParameter) and an error names the key.
+  virtual void VisitParameter(const char* key,
+                              double* initial,
+                              ParameterLimits* limits,
+                              const char* doc) = 0;
+  /// A table [key] of user-named tuned parameters (an external evaluator's),
+  /// in file order, each read as VisitParameter reads one, from no limits.
+  /// Absent in a file, the value is kept.
+  virtual void VisitParameters(const char* key,
+                               std::vector<TunedParameter>* value,
+                               const char* doc) = 0;
 
   /// A nested table [key]; absent in a file, the struct keeps its defaults.
   template <class S>
@@ -99,6 +109,11 @@ void ReadToml(const std::string& text,
 /// naming it.
 void ReadTomlFile(const std::string& path,
                   const std::function<void(Archive*)>& serialize);
+/// True when `text` is TOML with `key` at its top level (a table, an inline
+/// table or a value); false for anything else, malformed TOML included.
+bool HasTopLevelKey(const std::string& text,
+                    const std::string& source,
+                    const std::string& key);
 /// Writes the struct as commented TOML (fields in visit order, docs as
 /// comments).
 /// `omit` names tables (dotted paths, e.g. "parameters") to leave out of the

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -91,36 +92,49 @@ class TomlReader final : public Archive {
     *value = std::move(out);
   }
 
-  void VisitNamedNumbers(const char* key,
-                         std::vector<std::pair<std::string, double>>* value,
-                         const char* /*doc*/) override {
+  void VisitParameter(const char* key,
+                      double* initial,
+                      ParameterLimits* limits,
+                      const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    ReadParameter(*node, Join(frames_.back().path, key), initial, limits);
+  }
+
+  void VisitParameters(const char* key,
+                       std::vector<TunedParameter>* value,
+                       const char* /*doc*/) override {
     const toml::node* node = Find(key);
     if (node == nullptr) return;
     const toml::table* table = node->as_table();
-    if (table == nullptr) TypeError(key, *node, "a table of numbers");
+    if (table == nullptr) TypeError(key, *node, "a table of parameters");
     // toml++ iterates keys in sorted order; the file's order is the order of
     // their lines.
-    std::vector<std::tuple<uint32_t, uint32_t, std::string, double>> entries;
+    std::vector<std::tuple<uint32_t, uint32_t, TunedParameter>> entries;
     for (const auto& [k, v] : *table) {
-      const std::string name(k.str());
-      if (!(v.is_floating_point() || v.is_integer())) {
-        std::ostringstream found;
-        found << v.type();
-        throw ConfigError(Where(v.source()) + "key '" +
-                          Join(Join(frames_.back().path, key), name) +
-                          "' must be a number, found " + found.str());
-      }
-      entries.emplace_back(v.source().begin.line, v.source().begin.column, name,
-                           *v.value<double>());
+      TunedParameter p;
+      p.name = std::string(k.str());
+      ReadParameter(v, Join(Join(frames_.back().path, key), p.name), &p.initial,
+                    &p.limits);
+      entries.emplace_back(v.source().begin.line, v.source().begin.column,
+                           std::move(p));
     }
-    std::sort(entries.begin(), entries.end());
+    std::sort(entries.begin(), entries.end(),
+              [](const auto& a, const auto& b) {
+                return std::tie(std::get<0>(a), std::get<1>(a)) <
+                       std::tie(std::get<0>(b), std::get<1>(b));
+              });
     value->clear();
-    for (const auto& [line, column, name, number] : entries)
-      value->emplace_back(name, number);
+    for (auto& entry : entries) value->push_back(std::move(std::get<2>(entry)));
   }
 
+  // A value out of range is reported after an unknown key of the same table:
+  // `comand = ".."` is a misspelt key, not a missing command. Serialize
+  // functions visit a table's plain keys before they check any value; its
+  // sub-tables may come after the checks, so they are left to EndTable.
   [[noreturn]] void Fail(const std::string& key,
                          const std::string& message) const override {
+    CheckUnknownKeys(/*plain_keys_only=*/true);
     const Frame& f = frames_.back();
     const toml::node* node = f.table != nullptr ? f.table->get(key) : nullptr;
     throw ConfigError(Where(node != nullptr      ? node->source()
@@ -129,12 +143,15 @@ class TomlReader final : public Archive {
                       "key '" + Join(f.path, key) + "' " + message);
   }
 
-  void CheckUnknownKeys() const {
+  void CheckUnknownKeys(bool plain_keys_only = false) const {
     const Frame& f = frames_.back();
     if (f.table == nullptr) return;
     for (const auto& [k, v] : *f.table) {
       const std::string key(k.str());
       if (f.known.count(key) != 0) continue;
+      if (plain_keys_only &&
+          (v.is_table() || (v.is_array() && v.as_array()->is_array_of_tables())))
+        continue;
       std::string known;
       for (const auto& name : f.known)
         known += (known.empty() ? "" : ", ") + name;
@@ -191,6 +208,61 @@ class TomlReader final : public Archive {
     std::set<std::string> known;
   };
 
+  // A parameter as a number (its start) or an inline table with initial and
+  // optional lower, upper and scale; `path` is its dotted key for messages.
+  void ReadParameter(const toml::node& node,
+                     const std::string& path,
+                     double* initial,
+                     ParameterLimits* limits) const {
+    auto number = [&](const toml::node& n, const std::string& where) {
+      if (!(n.is_floating_point() || n.is_integer())) {
+        std::ostringstream found;
+        found << n.type();
+        throw ConfigError(Where(n.source()) + "key '" + where +
+                          "' must be a number, found " + found.str());
+      }
+      return *n.value<double>();
+    };
+    double start = *initial;
+    ParameterLimits declared = *limits;
+    if (const toml::table* t = node.as_table()) {
+      const toml::node* init = nullptr;
+      for (const auto& [k, v] : *t) {
+        const std::string sub(k.str());
+        if (sub == "initial") {
+          init = &v;
+          start = number(v, path + ".initial");
+        } else if (sub == "lower") {
+          declared.lower = number(v, path + ".lower");
+        } else if (sub == "upper") {
+          declared.upper = number(v, path + ".upper");
+        } else if (sub == "scale") {
+          declared.scale = number(v, path + ".scale");
+          if (!(declared.scale > 0.0) || !std::isfinite(declared.scale))
+            throw ConfigError(Where(v.source()) + "key '" + path +
+                              ".scale' must be a positive number");
+        } else {
+          throw ConfigError(Where(v.source()) + "unknown key '" + path + "." +
+                            sub +
+                            "' (expected one of: initial, lower, upper, "
+                            "scale)");
+        }
+      }
+      if (init == nullptr) {
+        throw ConfigError(Where(node.source()) + "key '" + path +
+                          ".initial' is missing (a parameter table needs "
+                          "its starting value)");
+      }
+    } else {
+      start = number(node, path);
+    }
+    const std::string why = CheckParameter(start, declared);
+    if (!why.empty())
+      throw ConfigError(Where(node.source()) + "key '" + path + "': " + why);
+    *initial = start;
+    *limits = declared;
+  }
+
   const toml::node* Find(const char* key) {
     Frame& f = frames_.back();
     f.known.insert(key);
@@ -245,6 +317,19 @@ std::string Quote(const std::string& s) {
   return out + "\"";
 }
 
+// `V`, or `{initial = V, lower = L, upper = U, scale = S}` with the finite
+// bounds and a declared scale only.
+std::string ParameterText(double initial, const ParameterLimits& limits) {
+  if (!std::isfinite(limits.lower) && !std::isfinite(limits.upper) &&
+      limits.scale == 0.0)
+    return FormatDouble(initial);
+  std::string text = "{initial = " + FormatDouble(initial);
+  if (std::isfinite(limits.lower)) text += ", lower = " + FormatDouble(limits.lower);
+  if (std::isfinite(limits.upper)) text += ", upper = " + FormatDouble(limits.upper);
+  if (limits.scale != 0.0) text += ", scale = " + FormatDouble(limits.scale);
+  return text + "}";
+}
+
 // Commented writer: keeps the visit order; a table's scalars are printed before
 // its sub-tables, as TOML requires.
 class TomlWriter final : public Archive {
@@ -292,13 +377,19 @@ class TomlWriter final : public Archive {
     }
     Line(key, text + "]", doc);
   }
-  void VisitNamedNumbers(const char* key,
-                         std::vector<std::pair<std::string, double>>* value,
-                         const char* doc) override {
+  void VisitParameter(const char* key,
+                      double* initial,
+                      ParameterLimits* limits,
+                      const char* doc) override {
+    Line(key, ParameterText(*initial, *limits), doc);
+  }
+  void VisitParameters(const char* key,
+                       std::vector<TunedParameter>* value,
+                       const char* doc) override {
     if (Omitted(key)) return;
     Push(key, doc, false);
-    for (const auto& [name, number] : *value)
-      Line(name.c_str(), FormatDouble(number), "");
+    for (const auto& p : *value)
+      Line(p.name.c_str(), ParameterText(p.initial, p.limits), "");
     stack_.pop_back();
   }
   [[noreturn]] void Fail(const std::string& key,
@@ -411,6 +502,17 @@ void ReadTomlFile(const std::string& path,
   text << in.rdbuf();
   if (in.bad()) throw ConfigError(path + ": read error");
   ReadToml(text.str(), path, serialize);
+}
+
+bool HasTopLevelKey(const std::string& text,
+                    const std::string& source,
+                    const std::string& key) {
+  try {
+    const toml::table root = toml::parse(text, source);
+    return root.contains(key);
+  } catch (const toml::parse_error&) {
+    return false;
+  }
 }
 
 std::string WriteToml(const std::function<void(Archive*)>& serialize,

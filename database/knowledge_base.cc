@@ -542,11 +542,14 @@ void KnowledgeBase::EndSession(int64_t session_id,
     BadInput("no session " + std::to_string(session_id));
 }
 
-void KnowledgeBase::ResumeSession(int64_t session_id) {
+void KnowledgeBase::ResumeSession(int64_t session_id,
+                                  const std::string& options_json,
+                                  bool reopen_finished) {
+  if (!options_json.empty()) ParseObject(options_json, "session options");
   const auto session = GetSession(session_id);
   if (!session)
     BadInput("no session " + std::to_string(session_id) + " in " + path());
-  if (session->status == SessionStatus::kFinished) {
+  if (session->status == SessionStatus::kFinished && !reopen_finished) {
     BadInput("session " + std::to_string(session_id) +
              " has finished; there is nothing to resume");
   }
@@ -556,11 +559,35 @@ void KnowledgeBase::ResumeSession(int64_t session_id) {
   }
   sql::Statement s(impl_->db,
                    "UPDATE sessions SET status = 'running', owner = ?1, "
-                   "finished = NULL, message = ?2 WHERE id = ?3");
+                   "finished = NULL, message = ?2, options = ?3 WHERE id = ?4 "
+                   "AND status <> 'running'");
   s.Bind(1, impl_->owner)
       .Bind(2, std::string("resumed"))
-      .Bind(3, session_id)
+      .Bind(3, options_json.empty() ? session->options_json : options_json)
+      .Bind(4, session_id)
       .Run();
+  if (sqlite3_changes(impl_->db.get()) != 1) {
+    BadInput("session " + std::to_string(session_id) +
+             " was taken over by another process");
+  }
+}
+
+int64_t KnowledgeBase::FinishSession(int64_t session_id,
+                                     const FrameRecord& frame,
+                                     const std::string& message) {
+  Batch batch = BeginBatch();
+  {
+    sql::Statement d(impl_->db,
+                     "DELETE FROM sensitivity WHERE frame_id IN (SELECT id "
+                     "FROM frames WHERE session_id = ?1)");
+    d.Bind(1, session_id).Run();
+    sql::Statement f(impl_->db, "DELETE FROM frames WHERE session_id = ?1");
+    f.Bind(1, session_id).Run();
+  }
+  const int64_t id = AddFrame(frame);
+  EndSession(session_id, SessionStatus::kFinished, message);
+  batch.Commit();
+  return id;
 }
 
 namespace {

@@ -174,10 +174,20 @@ class KnowledgeBase {
   void EndSession(int64_t session_id,
                   SessionStatus status,
                   const std::string& message);
-  /// Takes over an interrupted or failed session: it is running again, owned by
-  /// this process. Throws kBadInput for a session that is unknown, finished, or
-  /// still running in a live process.
-  void ResumeSession(int64_t session_id);
+  /// Takes over an interrupted or failed session (with `reopen_finished`, a
+  /// finished one too, to continue it): it is running again, owned by this
+  /// process, and `options_json` (when not empty) replaces its stored options.
+  /// Throws kBadInput for a session that is unknown, finished (unless
+  /// reopened), or still running in a live process.
+  void ResumeSession(int64_t session_id,
+                     const std::string& options_json = "",
+                     bool reopen_finished = false);
+  /// Stores the session's frame and ends the session finished with `message`,
+  /// in one transaction; a frame the session stored before (a continued
+  /// session's partial one) is replaced. Returns the new frame's id.
+  int64_t FinishSession(int64_t session_id,
+                        const FrameRecord& frame,
+                        const std::string& message);
   std::optional<SessionRecord> GetSession(int64_t session_id) const;
   std::vector<SessionRecord> ListSessions() const;
 

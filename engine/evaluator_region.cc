@@ -13,20 +13,22 @@ void EvaluatorRegion::Serialize(config::Archive* a) {
   a->Visit("description", &description, "free text");
   a->Visit("disturbance", &disturbance, "disturbance type of the region");
   if (name.empty()) a->Fail("name", "must not be empty");
-  a->VisitNamedNumbers("parameters", &parameters,
-                       "the tuned parameters and their starting values");
-  if (parameters.empty()) a->Fail("parameters", "needs at least one parameter");
-  for (const auto& [p, v] : parameters) {
+  a->VisitParameters("parameters", &parameters,
+                     "the tuned parameters: a starting value, or {initial, "
+                     "lower, upper, scale}");
+  if (parameters.empty() && !definition_only)
+    a->Fail("parameters", "needs at least one parameter");
+  for (const auto& p : parameters) {
     // A parameter name is a CLIPS symbol and a bare TOML key.
-    bool ok = !p.empty() && std::isalpha(static_cast<unsigned char>(p[0]));
-    for (char c : p)
+    bool ok = !p.name.empty() &&
+              std::isalpha(static_cast<unsigned char>(p.name[0]));
+    for (char c : p.name)
       ok = ok && (std::isalnum(static_cast<unsigned char>(c)) || c == '_' ||
                   c == '-');
     if (!ok)
-      a->Fail("parameters", "name '" + p +
+      a->Fail("parameters", "name '" + p.name +
                                 "' must start with a letter and hold only "
                                 "letters, digits, _ or -");
-    if (!std::isfinite(v)) a->Fail("parameters", "'" + p + "' must be finite");
   }
   struct Evaluator {
     EvaluatorRegion* r;
@@ -40,6 +42,8 @@ void EvaluatorRegion::Serialize(config::Archive* a) {
     }
   } evaluator{this};
   a->VisitTable("evaluator", &evaluator, "the external process (INTERFACE.md)");
+  if (a->is_reader() && command.empty())
+    a->Fail("evaluator", "is missing: an evaluator region needs its command");
   struct Performance {
     adaptive::PerformanceWeights* w;
     void Serialize(config::Archive* b) {
@@ -49,8 +53,11 @@ void EvaluatorRegion::Serialize(config::Archive* a) {
           c->Visit("rms", &w->rms, "w1");
           c->Visit("me", &w->me, "w2");
           c->Visit("st", &w->st, "w3");
-          for (double x : {w->rms, w->me, w->st}) {
-            if (!(x >= 0.0)) c->Fail("rms", "weights must be >= 0");
+          for (const auto& [key, x] : {std::pair<const char*, double>{"rms", w->rms},
+                                       {"me", w->me},
+                                       {"st", w->st}}) {
+            if (!(x >= 0.0) || !std::isfinite(x))
+              c->Fail(key, "must be a number >= 0");
           }
         }
       } weights{w};
@@ -59,19 +66,21 @@ void EvaluatorRegion::Serialize(config::Archive* a) {
   } performance{&weights};
   a->VisitTable("performance", &performance,
                 "how PI weighs the evaluator's metrics");
+  a->VisitTable("search", &search,
+                "how `adaptune learn` searches (the command line overrides)");
+}
+
+std::vector<double> EvaluatorRegion::Initial() const {
+  std::vector<double> values;
+  for (const auto& p : parameters) values.push_back(p.initial);
+  return values;
 }
 
 bool IsEvaluatorRegionFile(const std::string& path) {
-  // Read leniently just to look for the table: the strict reader runs next and
-  // reports errors.
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);) {
-    const auto first = line.find_first_not_of(" \t");
-    if (first != std::string::npos &&
-        line.compare(first, 11, "[evaluator]") == 0)
-      return true;
-  }
-  return false;
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return config::HasTopLevelKey(text.str(), path, "evaluator");
 }
 
 EvaluatorRegion LoadEvaluatorRegion(const std::string& path) {
@@ -92,9 +101,25 @@ std::string EvaluatorRegionToToml(const EvaluatorRegion& region,
                                   bool with_parameters) {
   EvaluatorRegion copy = region;
   std::set<std::string> omit;
-  if (!with_parameters) omit.insert("parameters");
+  if (!with_parameters) {
+    omit.insert("parameters");
+    omit.insert("search");
+  }
   return config::WriteToml([&copy](config::Archive* a) { copy.Serialize(a); },
                            omit);
+}
+
+EvaluatorRegion ParseEvaluatorDefinition(
+    const std::string& toml_text,
+    const std::string& source,
+    std::vector<config::TunedParameter> parameters) {
+  EvaluatorRegion r;
+  r.definition_only = true;
+  config::ReadToml(toml_text, source,
+                   [&r](config::Archive* a) { r.Serialize(a); });
+  r.definition_only = false;
+  r.parameters = std::move(parameters);
+  return r;
 }
 
 }  // namespace adaptune::engine

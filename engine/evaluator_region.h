@@ -5,7 +5,7 @@
 //
 //   name = "my-rig"
 //   [parameters]
-//   kp = 1.0
+//   kp = {initial = 1.0, lower = 0.1, upper = 20.0}
 //   ki = 0.5
 //   [evaluator]
 //   command = "python3 rig.py"
@@ -14,6 +14,8 @@
 //   rms = 100.0
 //   me = 10.0
 //   st = 0.1
+//   [search]
+//   strategy = "parabolic"
 
 #include <string>
 #include <utility>
@@ -28,24 +30,37 @@ struct EvaluatorRegion {
   std::string name;
   std::string description;
   std::string disturbance = "none";
-  std::vector<std::pair<std::string, double>>
-      parameters;  // in file order; the search's coordinates
+  // In file order: the search's coordinates, with their bounds and scales.
+  std::vector<config::TunedParameter> parameters;
   std::string
       command;  // run once through /bin/sh -c, in the region file's folder
   double timeout_s = 30.0;  // per experiment
   adaptive::PerformanceWeights weights;
+  config::SearchSettings search;  // [search]: how `learn` searches
+  // Reading a definition stored without parameters (ParseEvaluatorDefinition).
+  bool definition_only = false;
   void Serialize(config::Archive* a);
+  /// The parameters' starting values, in order.
+  std::vector<double> Initial() const;
 };
 
-/// True when the region file has an [evaluator] table.
+/// True when the region file has an `evaluator` table ([evaluator] or an
+/// inline `evaluator = {...}`). A file that is not TOML is not one (the
+/// antenna region's strict reader then reports the error).
 bool IsEvaluatorRegionFile(const std::string& path);
 /// Strict read; errors name file, line and key.
 EvaluatorRegion LoadEvaluatorRegion(const std::string& path);
 EvaluatorRegion ParseEvaluatorRegion(const std::string& toml_text,
                                      const std::string& source);
-/// Without parameters: the database's region definition (starting values belong
-/// to sessions).
+/// Without parameters (and [search]): the database's region definition
+/// (starting values, bounds and search settings belong to sessions).
 std::string EvaluatorRegionToToml(const EvaluatorRegion& region,
                                   bool with_parameters = true);
+/// Reads a definition stored without parameters (a session's region, for
+/// `learn --resume N`); the parameters are the session's.
+EvaluatorRegion ParseEvaluatorDefinition(
+    const std::string& toml_text,
+    const std::string& source,
+    std::vector<config::TunedParameter> parameters);
 
 }  // namespace adaptune::engine

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -27,15 +28,26 @@ bool HookeJeevesOptions::IsValid(std::string* why) const {
     return false;
   };
   if (max_evaluations < 1) return fail("max_evaluations must be at least 1");
-  if (strategy != "gao" && strategy != "parabolic")
-    return fail("strategy must be gao or parabolic");
+  const auto& names = config::SearchStrategies();
+  if (std::find(names.begin(), names.end(), strategy) == names.end())
+    return fail("strategy must be gao or parabolic, got '" + strategy + "'");
   if (!(initial_step > 0.0)) return fail("initial_step must be positive");
   if (!(growth > 1.0)) return fail("growth must exceed 1");
   if (streak < 1) return fail("streak must be at least 1");
   if (!(shrink > 1.0)) return fail("shrink must exceed 1");
-  if (!(pi_tolerance > 0.0) || !(step_tolerance > 0.0))
-    return fail("tolerances must be positive");
+  if (!(pi_tolerance > 0.0) || !std::isfinite(pi_tolerance))
+    return fail("pi_tolerance must be a positive number");
+  if (!(step_tolerance > 0.0) || !std::isfinite(step_tolerance))
+    return fail("step_tolerance must be a positive number");
   return true;
+}
+
+void HookeJeevesOptions::Apply(const config::SearchSettings& settings) {
+  strategy = settings.strategy;
+  max_evaluations = settings.max_evals;
+  initial_step = settings.initial_step;
+  pi_tolerance = settings.pi_tolerance;
+  step_tolerance = settings.step_tolerance;
 }
 
 std::string HookeJeevesOptions::SettingsFact() const {
@@ -80,14 +92,44 @@ bool Finite(const ExperimentOutcome& o) {
   return std::isfinite(o.pi) && std::isfinite(o.rms) && std::isfinite(o.me) &&
          std::isfinite(o.st);
 }
+// Two requests are the same point when no coordinate differs by more than
+// 1e-12 of its step unit (the rules' (bounds (scale ...))): far below any step
+// the search takes, and above the round-off of origin + lambda x direction,
+// which makes a point the rules return to differ in its last bits.
+constexpr double kSamePoint = 1e-12;
+
+std::vector<double> SamePointResolution(const ClipsEnvironment& env) {
+  std::vector<double> out;
+  const auto bounds = env.FactsOf("bounds");
+  if (!bounds.empty()) {
+    for (double scale : bounds.front()["scale"].numbers())
+      out.push_back(kSamePoint * scale);
+  }
+  if (out.empty()) out.push_back(0.0);  // unknown scales: bitwise
+  return out;
+}
+
+bool SamePoint(const std::vector<double>& a,
+               const std::vector<double>& b,
+               const std::vector<double>& resolution) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const double r = i < resolution.size() ? resolution[i] : resolution.back();
+    if (!(std::abs(a[i] - b[i]) <= r)) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 std::string ResultFact(int64_t id, const ExperimentOutcome& outcome) {
   std::ostringstream f;
+  const char* cached = outcome.cached ? " (cached TRUE)" : "";
   if (outcome.ok && Finite(outcome)) {
     f << "(result (id " << id << ") (status ok) (pi " << ClipsNumber(outcome.pi)
       << ") (rms " << ClipsNumber(outcome.rms) << ") (me "
-      << ClipsNumber(outcome.me) << ") (st " << ClipsNumber(outcome.st) << "))";
+      << ClipsNumber(outcome.me) << ") (st " << ClipsNumber(outcome.st) << ")"
+      << cached << ")";
   } else {
     std::string status = outcome.ok ? "non_finite" : outcome.status;
     for (char& c : status) {
@@ -95,7 +137,8 @@ std::string ResultFact(int64_t id, const ExperimentOutcome& outcome) {
         c = '_';
     }
     if (status.empty() || status == "ok") status = "failed";
-    f << "(result (id " << id << ") (status " << status << "))";
+    f << "(result (id " << id << ") (status " << status << ")" << cached
+      << ")";
   }
   return f.str();
 }
@@ -103,11 +146,16 @@ std::string ResultFact(int64_t id, const ExperimentOutcome& outcome) {
 void RunRequestLoop(
     ClipsEnvironment* env,
     const Experimenter& answer,
-    int max_requests,
+    const RequestLimits& limits,
     double* rules_seconds,
     double* answer_seconds,
-    std::vector<std::pair<Experiment, ExperimentOutcome>>* history) {
+    std::vector<std::pair<Experiment, ExperimentOutcome>>* history,
+    const CachedAnswer& cached) {
   std::set<int64_t> answered;
+  // Every point answered so far: a repeat is answered from the first.
+  std::vector<std::pair<Experiment, ExperimentOutcome>> points;
+  std::vector<double> resolution;  // per coordinate; read once the rules run
+  int experiments = 0;
   long long last_request_fact =
       0;  // requests up to this fact index have been read
   for (;;) {
@@ -133,13 +181,34 @@ void RunRequestLoop(
     std::sort(pending.begin(), pending.end(),
               [](const auto& a, const auto& b) { return a.id < b.id; });
     for (const auto& e : pending) {
-      if (static_cast<int>(answered.size()) >= max_requests) {
+      if (static_cast<int>(answered.size()) >= limits.requests) {
         throw RuleError("the rules asked for more than " +
-                        std::to_string(max_requests) + " experiments");
+                        std::to_string(limits.requests) + " points");
       }
-      const auto t1 = std::chrono::steady_clock::now();
-      const ExperimentOutcome outcome = answer(e);
-      *answer_seconds += Seconds(t1);
+      if (resolution.empty()) resolution = SamePointResolution(*env);
+      ExperimentOutcome outcome;
+      const auto it =
+          std::find_if(points.begin(), points.end(), [&](const auto& p) {
+            return SamePoint(p.first.values, e.values, resolution);
+          });
+      if (it != points.end()) {
+        outcome = it->second;
+        outcome.cached = true;
+        outcome.cached_from = it->first.id;
+        if (cached) cached(e, outcome);
+      } else {
+        if (experiments >= limits.experiments) {
+          throw RuleError("the rules asked for more than " +
+                          std::to_string(limits.experiments) + " experiments");
+        }
+        const auto t1 = std::chrono::steady_clock::now();
+        outcome = answer(e);
+        *answer_seconds += Seconds(t1);
+        outcome.cached = false;
+        outcome.cached_from = 0;
+        ++experiments;
+        points.emplace_back(e, outcome);
+      }
       answered.insert(e.id);
       if (history != nullptr) history->emplace_back(e, outcome);
       const auto t2 = std::chrono::steady_clock::now();
@@ -149,9 +218,30 @@ void RunRequestLoop(
   }
 }
 
+void CheckRules(const HookeJeevesOptions& options) {
+  ClipsEnvironment env;
+  env.LoadFile(options.rules_file.empty() ? DefaultRulesFile()
+                                          : options.rules_file);
+  if (options.strategy == "parabolic") env.LoadFile(ParabolicRulesFile());
+}
+
+std::vector<std::pair<std::string, std::string>> AtBounds(
+    const std::vector<ParameterSpec>& parameters,
+    const std::vector<double>& values) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (size_t i = 0; i < parameters.size() && i < values.size(); ++i) {
+    if (values[i] <= parameters[i].limits.lower)
+      out.emplace_back(parameters[i].name, "lower");
+    else if (values[i] >= parameters[i].limits.upper)
+      out.emplace_back(parameters[i].name, "upper");
+  }
+  return out;
+}
+
 HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
                                   const HookeJeevesOptions& options,
-                                  const Experimenter& experimenter) {
+                                  const Experimenter& experimenter,
+                                  const CachedAnswer& cached) {
   std::string why;
   if (!options.IsValid(&why))
     throw std::invalid_argument("Hooke-Jeeves options: " + why);
@@ -172,10 +262,15 @@ HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
     std::ostringstream fact;
     fact << "(parameter (name " << p.name << ") (index " << i + 1
          << ") (initial " << ClipsNumber(p.initial) << ")";
-    if (std::isfinite(p.lower))
-      fact << " (lower " << ClipsNumber(p.lower) << ")";
-    if (std::isfinite(p.upper))
-      fact << " (upper " << ClipsNumber(p.upper) << ")";
+    const std::string why = config::CheckParameter(p.initial, p.limits);
+    if (!why.empty())
+      throw std::invalid_argument("parameter " + p.name + ": " + why);
+    if (std::isfinite(p.limits.lower))
+      fact << " (lower " << ClipsNumber(p.limits.lower) << ")";
+    if (std::isfinite(p.limits.upper))
+      fact << " (upper " << ClipsNumber(p.limits.upper) << ")";
+    if (p.limits.scale > 0.0)
+      fact << " (scale " << ClipsNumber(p.limits.scale) << ")";
     fact << ")";
     env.AssertString(fact.str());
     start += ' ';
@@ -186,14 +281,24 @@ HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
 
   // The budget is enforced by the rules; the loop's guard only catches rules
   // that run away.
-  RunRequestLoop(&env, experimenter, options.max_evaluations + 1,
-                 &summary.rules_seconds, &summary.experiment_seconds,
-                 &summary.history);
+  // A repeated point costs no experiment, and every accepted move lowers PI
+  // below all earlier points, so a run of cached answers ends; 100 requests
+  // per experiment is far beyond any the rules make.
+  const RequestLimits limits{options.max_evaluations + 1,
+                             100 * (options.max_evaluations + 1)};
+  RunRequestLoop(&env, experimenter, limits, &summary.rules_seconds,
+                 &summary.experiment_seconds, &summary.history, cached);
 
   const auto done = env.FactsOf("search-done").front();
   summary.best_id = static_cast<int64_t>(done["best"].number());
   summary.message = done["reason"].text();
-  summary.evaluations = static_cast<int>(summary.history.size());
+  for (const auto& [e, o] : summary.history) {
+    if (o.cached) {
+      ++summary.cached;
+    } else {
+      ++summary.evaluations;
+    }
+  }
   const std::string outcome = done["outcome"].text();
   if (outcome == "converged") {
     summary.termination = SearchTermination::kConverged;

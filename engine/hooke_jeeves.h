@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "config/tuning.h"
 #include "engine/clips.h"
 
 namespace adaptune::engine {
@@ -30,19 +31,21 @@ struct ExperimentOutcome {
   std::string status =
       "failed";  // "ok", "diverged", "solver_failed", "timeout", ...
   std::string message;
+  /// Answered from an earlier request of the same session for the same point
+  /// (request `cached_from`), without an experiment.
+  bool cached = false;
+  int64_t cached_from = 0;
 };
 
 using Experimenter = std::function<ExperimentOutcome(const Experiment&)>;
+/// Told of every request answered from an earlier one (the outcome is marked
+/// cached): the session journals it, a rule test counts it.
+using CachedAnswer =
+    std::function<void(const Experiment&, const ExperimentOutcome&)>;
 
-struct ParameterSpec {
-  std::string name;
-  double initial = 0.0;
-  double lower = -std::numeric_limits<double>::infinity();  // declared bounds;
-                                                            // zero bounds too
-  double upper =
-      std::numeric_limits<double>::infinity();  // (kb/hooke_jeeves.clp,
-                                                // make-bounds)
-};
+/// A tuned parameter: name, starting value, hard bounds, step unit
+/// (config/tuning.h).
+using ParameterSpec = config::TunedParameter;
 
 /// The rule file shipped with adaptune ($ADAPTUNE_KB/hooke_jeeves.clp when
 /// ADAPTUNE_KB is set).
@@ -50,21 +53,26 @@ std::string DefaultRulesFile();
 
 struct HookeJeevesOptions {
   std::string rules_file;  // empty: DefaultRulesFile()
-  std::string strategy =
-      "gao";  // gao: the 10 % / x10 line search; parabolic: bracket + parabola
-  int max_evaluations = 500;  // experiments, the starting point included
-  double initial_step =
-      0.1;               // 10 % of the initial value (Gao et al. section 4.2)
+  // gao: the 10 % / x10 line search; parabolic: bracket + parabola
+  std::string strategy = config::kDefaultStrategy;
+  // Experiments run, the starting point included; requests answered from
+  // earlier trials do not count.
+  int max_evaluations = config::kDefaultMaxEvaluations;
+  // First step of a line, x the parameter's scale (Gao et al. section 4.2:
+  // 10 % of the initial value).
+  double initial_step = config::kDefaultInitialStep;
   double growth = 10.0;  // x10 ...
   int streak = 3;        // ... after three consecutive decreases
   double shrink = 10.0;  // /10 on reversal and when both directions fail
-  double pi_tolerance =
-      1e-4;  // a line stops when PI changes less than this ...
-  double step_tolerance =
-      1e-3;  // ... and the parameter less than this times |initial|
+  // A line stops when PI improves by less than this x |PI at the start| ...
+  double pi_tolerance = config::kDefaultPiTolerance;
+  // ... over a step smaller than this x the parameter's scale.
+  double step_tolerance = config::kDefaultStepTolerance;
   bool IsValid(std::string* why) const;
   /// The (settings ...) fact these options assert.
   std::string SettingsFact() const;
+  /// The [search] table's settings applied over these options.
+  void Apply(const config::SearchSettings& settings);
 };
 
 enum class SearchTermination { kNotRun, kConverged, kBudget, kStartFailed };
@@ -79,27 +87,39 @@ struct SensitivityCell {
 struct HookeJeevesSummary {
   SearchTermination termination = SearchTermination::kNotRun;
   std::string message = "not run";
-  int evaluations = 0;
+  int evaluations = 0;  // experiments run
+  int cached = 0;       // requests answered from earlier ones
   int64_t best_id = 0;
   std::vector<double> best_values;
   ExperimentOutcome initial, best;
   std::vector<SensitivityCell> sensitivity;  // parameters x {rms, me, st}
+  // Every request in order, cached ones included (marked in the outcome).
   std::vector<std::pair<Experiment, ExperimentOutcome>> history;
   double rules_seconds = 0.0;       // in CLIPS
   double experiment_seconds = 0.0;  // answering requests
   std::string BriefReport() const;
 };
 
+/// How many answers a request loop may give before it decides the rules ran
+/// away: experiments, and requests in all (cached ones included).
+struct RequestLimits {
+  int experiments = 0;
+  int requests = 0;
+};
+
 /// Runs the rules in `env` until they assert (search-done), answering every
-/// (request) with `answer` and asserting its (result). Throws RuleError when
-/// the rules stop without either, or ask for more than `max_requests`.
+/// (request) and asserting its (result): a point asked for before is answered
+/// from that request's outcome (marked cached, `cached` told), any other by
+/// `answer`. Throws RuleError when the rules stop without either, or exceed
+/// `limits`.
 void RunRequestLoop(
     ClipsEnvironment* env,
     const Experimenter& answer,
-    int max_requests,
+    const RequestLimits& limits,
     double* rules_seconds,
     double* answer_seconds,
-    std::vector<std::pair<Experiment, ExperimentOutcome>>* history);
+    std::vector<std::pair<Experiment, ExperimentOutcome>>* history,
+    const CachedAnswer& cached = {});
 
 /// The result fact for an outcome.
 std::string ResultFact(int64_t id, const ExperimentOutcome& outcome);
@@ -108,6 +128,18 @@ std::string ResultFact(int64_t id, const ExperimentOutcome& outcome);
 /// search.
 HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
                                   const HookeJeevesOptions& options,
-                                  const Experimenter& experimenter);
+                                  const Experimenter& experimenter,
+                                  const CachedAnswer& cached = {});
+
+/// Loads the rule files of `options` (the strategy's included) into a scratch
+/// environment: throws RuleError naming the file and line of the first error,
+/// before anything is opened or written.
+void CheckRules(const HookeJeevesOptions& options);
+
+/// Which parameters of `values` sit on a declared bound: name -> "lower" or
+/// "upper".
+std::vector<std::pair<std::string, std::string>> AtBounds(
+    const std::vector<ParameterSpec>& parameters,
+    const std::vector<double>& values);
 
 }  // namespace adaptune::engine

@@ -1,12 +1,16 @@
 #include "engine/learn_session.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
+#include <sstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include "adaptive/antenna_loop.h"
+#include "engine/interrupt.h"
 #include "engine/journal.h"
 #include "engine/rule_generation.h"
 
@@ -42,7 +46,8 @@ LearningProblem AntennaProblem(const adaptive::Region& region) {
   p.region = RegionRecordOf(region);
   p.weights = region.performance.weights;
   for (const auto& name : adaptive::ControllerParameters::Names()) {
-    p.parameters.push_back({name, region.parameters.Get(name)});
+    p.parameters.push_back({name, region.parameters.Get(name),
+                            region.parameters.Limits(name)});
   }
   return p;
 }
@@ -63,9 +68,12 @@ std::vector<adaptive::Region> ScenarioLearningRegions(
 LearningProblem ScenarioProblem(const adaptive::Scenario& scenario,
                                 const adaptive::Region& region) {
   LearningProblem problem = AntennaProblem(region);
+  // The envelope narrows the declared bounds, never widens them.
   for (auto& p : problem.parameters) {
-    p.lower = p.initial / scenario.envelope;
-    p.upper = p.initial * scenario.envelope;
+    const double a = p.initial / scenario.envelope,
+                 b = p.initial * scenario.envelope;
+    p.limits.lower = std::max(p.limits.lower, std::min(a, b));
+    p.limits.upper = std::min(p.limits.upper, std::max(a, b));
   }
   return problem;
 }
@@ -86,7 +94,8 @@ void CheckScenarioRegions(const database::KnowledgeBase& kb,
   }
 }
 
-LearningProblem EvaluatorProblem(const EvaluatorRegion& region) {
+LearningProblem EvaluatorProblem(const EvaluatorRegion& region,
+                                 const std::string& directory) {
   LearningProblem p;
   p.region.name = region.name;
   p.region.plant = "external";
@@ -96,14 +105,35 @@ LearningProblem EvaluatorProblem(const EvaluatorRegion& region) {
   p.region.description = region.description;
   p.region.definition =
       EvaluatorRegionToToml(region, /*with_parameters=*/false);
-  for (const auto& [name, value] : region.parameters)
-    p.parameters.push_back({name, value});
+  p.parameters = region.parameters;
   p.weights = region.weights;
+  p.directory = directory;
   return p;
 }
 
-std::string SearchOptionsJson(const HookeJeevesOptions& s) {
-  return nlohmann::ordered_json{
+namespace {
+
+// A bound as JSON: null for none (JSON has no infinity).
+nlohmann::ordered_json Bound(double x) {
+  return std::isfinite(x) ? nlohmann::ordered_json(x)
+                          : nlohmann::ordered_json(nullptr);
+}
+
+}  // namespace
+
+std::string SessionOptionsJson(const HookeJeevesOptions& s,
+                               const LearningProblem& problem) {
+  nlohmann::ordered_json parameters = nlohmann::ordered_json::array();
+  for (const auto& p : problem.parameters) {
+    parameters.push_back(
+        {{"name", p.name},
+         {"initial", p.initial},
+         {"lower", Bound(p.limits.lower)},
+         {"upper", Bound(p.limits.upper)},
+         {"scale", p.limits.scale > 0.0 ? nlohmann::ordered_json(p.limits.scale)
+                                        : nlohmann::ordered_json(nullptr)}});
+  }
+  nlohmann::ordered_json j = {
       {"rules", s.rules_file.empty() ? DefaultRulesFile() : s.rules_file},
       {"strategy", s.strategy},
       {"max_evaluations", s.max_evaluations},
@@ -112,17 +142,20 @@ std::string SearchOptionsJson(const HookeJeevesOptions& s) {
       {"streak", s.streak},
       {"shrink", s.shrink},
       {"pi_tolerance", s.pi_tolerance},
-      {"step_tolerance", s.step_tolerance}}
-      .dump();
+      {"pi_tolerance_is", "relative"},
+      {"step_tolerance", s.step_tolerance},
+      {"parameters", parameters}};
+  if (!problem.directory.empty()) j["directory"] = problem.directory;
+  return j.dump();
 }
 
-HookeJeevesOptions SearchOptionsFromJson(const std::string& text,
-                                         int max_evaluations) {
+HookeJeevesOptions SearchOptionsFromJson(const std::string& text) {
   HookeJeevesOptions s;
   try {
     const auto j = nlohmann::json::parse(text);
     s.rules_file = j.at("rules").get<std::string>();
     s.strategy = j.value("strategy", std::string("gao"));
+    s.max_evaluations = j.value("max_evaluations", s.max_evaluations);
     s.initial_step = j.at("initial_step").get<double>();
     s.growth = j.at("growth").get<double>();
     s.streak = j.at("streak").get<int>();
@@ -135,8 +168,111 @@ HookeJeevesOptions SearchOptionsFromJson(const std::string& text,
         std::string("--resume: the session's stored options are unreadable: ") +
             e.what());
   }
-  s.max_evaluations = max_evaluations;
   return s;
+}
+
+bool ParametersFromJson(const std::string& text,
+                        std::vector<ParameterSpec>* parameters,
+                        std::string* directory) {
+  const auto j = nlohmann::json::parse(text, nullptr, false);
+  if (!j.is_object() || !j.contains("parameters")) return false;
+  auto bound = [](const nlohmann::json& v, double none) {
+    return v.is_number() ? v.get<double>() : none;
+  };
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  parameters->clear();
+  try {
+    for (const auto& p : j.at("parameters")) {
+      ParameterSpec spec;
+      spec.name = p.at("name").get<std::string>();
+      spec.initial = p.at("initial").get<double>();
+      spec.limits.lower = bound(p.at("lower"), -kInf);
+      spec.limits.upper = bound(p.at("upper"), kInf);
+      spec.limits.scale = bound(p.at("scale"), 0.0);
+      parameters->push_back(spec);
+    }
+  } catch (const std::exception& e) {
+    throw database::DatabaseError(
+        database::ErrorKind::kBadInput,
+        std::string("--resume: the session's stored parameters are "
+                    "unreadable: ") +
+            e.what());
+  }
+  *directory = j.value("directory", std::string());
+  return true;
+}
+
+std::string SearchOptionsBrief(const std::string& options_json) {
+  const auto j = nlohmann::json::parse(options_json, nullptr, false);
+  if (!j.is_object() || !j.contains("initial_step")) return "";
+  auto number = [&j](const char* key) {
+    std::ostringstream out;
+    out << j.value(key, 0.0);
+    return out.str();
+  };
+  std::string text = j.value("strategy", std::string("gao"));
+  if (j.contains("max_evaluations"))
+    text += ", budget " + std::to_string(j.value("max_evaluations", 0));
+  text += ", step " + number("initial_step") + ", tol " +
+          number("pi_tolerance") +
+          (j.contains("pi_tolerance_is") ? " x PI0" : "") + " / " +
+          number("step_tolerance");
+  return text;
+}
+
+StoredSession LoadStoredSession(const database::KnowledgeBase& kb,
+                                int64_t session_id) {
+  auto bad = [](const std::string& m) {
+    return database::DatabaseError(database::ErrorKind::kBadInput,
+                                   "--resume: " + m);
+  };
+  StoredSession out;
+  const auto session = kb.GetSession(session_id);
+  if (!session)
+    throw bad("no session " + std::to_string(session_id) + " in " + kb.path());
+  out.session = *session;
+  if (session->learner != "hooke-jeeves") {
+    throw bad("session " + std::to_string(session_id) + " is a " +
+              session->learner +
+              " session; `learn --resume` continues hooke-jeeves sessions");
+  }
+  const auto region = kb.FindRegion(session->region);
+  if (!region) throw bad("the region of session " + std::to_string(session_id) +
+                         " is missing");
+  std::string directory;
+  std::vector<ParameterSpec> parameters;
+  if (!ParametersFromJson(session->options_json, &parameters, &directory)) {
+    throw bad("session " + std::to_string(session_id) +
+              " was stored before sessions kept their parameters; give its "
+              "region file again with --region");
+  }
+  out.search = SearchOptionsFromJson(session->options_json);
+  const std::string source =
+      "the region of session " + std::to_string(session_id);
+  if (region->plant == "external") {
+    out.evaluator =
+        ParseEvaluatorDefinition(region->definition, source, parameters);
+    out.problem = EvaluatorProblem(*out.evaluator, directory);
+  } else {
+    out.antenna = adaptive::ParseRegion(region->definition, source);
+    for (const auto& p : parameters) {
+      out.antenna->parameters.Set(p.name, p.initial);
+      out.antenna->parameters.Limits(p.name) = p.limits;
+    }
+    out.problem = AntennaProblem(*out.antenna);
+  }
+  // The stored record, not one rebuilt from it, is what the session belongs
+  // to; and the parameters are exactly the stored ones (a scenario's envelope
+  // included).
+  out.problem.region = *region;
+  out.problem.parameters = parameters;
+  if (session->status == database::SessionStatus::kFinished) {
+    for (const auto& f : kb.ListFrames(session->region)) {
+      if (f.session_id == session_id)
+        out.budget_stopped = f.status == database::FrameStatus::kPartial;
+    }
+  }
+  return out;
 }
 
 namespace {
@@ -181,6 +317,18 @@ bool SameValues(const database::NamedValues& a, const std::vector<double>& b) {
   return true;
 }
 
+// Ends a session on the way out of a failure; a database that fails again
+// leaves it for the next writer to find (its process is gone: interrupted).
+void EndQuietly(database::KnowledgeBase* kb,
+                int64_t session_id,
+                database::SessionStatus status,
+                const std::string& message) {
+  try {
+    kb->EndSession(session_id, status, message);
+  } catch (const std::exception&) {
+  }
+}
+
 }  // namespace
 
 LearnResult RunLearningSession(database::KnowledgeBase* kb,
@@ -198,7 +346,6 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
   std::vector<std::string> names;
   for (const auto& p : problem.parameters) names.push_back(p.name);
   const auto& region = problem.region;
-  result.region_id = kb->EnsureRegion(region);
   HookeJeevesOptions search = options.search;
   std::map<int64_t, database::TrialRecord> journal;
   if (options.resume_session) {
@@ -215,44 +362,58 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
               session->learner + " session of region '" + session->region +
               "', not hooke-jeeves on '" + region.name + "'");
     }
-    if (session->status == database::SessionStatus::kFinished) {
-      throw database::DatabaseError(
-          database::ErrorKind::kBadInput,
-          "--resume: session " + std::to_string(session->id) +
-              " has finished; there is nothing to resume");
-    }
     // The search continues with the options it ran with (the replay depends on
     // them); only the budget may change, as it decides where the search stops,
     // not which experiments it asks for.
-    search =
-        SearchOptionsFromJson(session->options_json, search.max_evaluations);
-    kb->ResumeSession(session->id);
+    search = SearchOptionsFromJson(session->options_json);
+    const int stored_budget = search.max_evaluations;
+    if (options.budget) search.max_evaluations = *options.budget;
+    if (session->status == database::SessionStatus::kFinished) {
+      bool partial = false;
+      for (const auto& f : kb->ListFrames(session->region)) {
+        if (f.session_id == session->id)
+          partial = f.status == database::FrameStatus::kPartial;
+      }
+      if (!partial) {
+        throw database::DatabaseError(
+            database::ErrorKind::kBadInput,
+            "--resume: session " + std::to_string(session->id) +
+                " has converged; there is nothing to resume");
+      }
+      if (search.max_evaluations <= stored_budget) {
+        throw database::DatabaseError(
+            database::ErrorKind::kBadInput,
+            "--resume: session " + std::to_string(session->id) +
+                " stopped at its budget of " + std::to_string(stored_budget) +
+                " experiments; continue it with a larger --max-evals");
+      }
+    }
+    kb->ResumeSession(session->id, SessionOptionsJson(search, problem),
+                      /*reopen_finished=*/true);
     result.session_id = session->id;
+    result.region_id = session->region_id;
     for (auto& t : kb->ListTrials(session->id))
       journal.emplace(t.seq, std::move(t));
   } else {
+    result.region_id = kb->EnsureRegion(region);
     result.session_id = kb->BeginSession(result.region_id, "hooke-jeeves",
-                                         SearchOptionsJson(search));
+                                         SessionOptionsJson(search, problem));
   }
 
-  // Answers the rules: from the journal when the trial already ran, else by a
-  // new experiment, journaled.
-  Experimenter journaled = [&](const Experiment& e) {
-    if (auto it = journal.find(e.id); it != journal.end()) {
-      if (!SameValues(it->second.params, e.values)) {
-        throw database::DatabaseError(
-            database::ErrorKind::kBadInput,
-            "--resume: the rules asked for other parameters at trial " +
-                std::to_string(e.id) +
-                " than the journal holds (were the rules edited?)");
-      }
-      const ExperimentOutcome o = FromTrial(it->second);
-      ++result.replayed;
-      if (options.progress) options.progress(e, o, true);
-      return o;
+  auto replay = [&](const Experiment& e) -> const database::TrialRecord* {
+    auto it = journal.find(e.id);
+    if (it == journal.end()) return nullptr;
+    if (!SameValues(it->second.params, e.values)) {
+      throw database::DatabaseError(
+          database::ErrorKind::kBadInput,
+          "--resume: the rules asked for other parameters at trial " +
+              std::to_string(e.id) +
+              " than the journal holds (were the rules edited?)");
     }
-    const auto start = std::chrono::steady_clock::now();
-    const ExperimentOutcome o = experimenter(e);
+    return &it->second;
+  };
+  auto journal_trial = [&](const Experiment& e, const ExperimentOutcome& o,
+                           double wall_seconds) {
     database::TrialRecord t;
     t.session_id = result.session_id;
     t.seq = e.id;
@@ -261,51 +422,94 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
     if (o.ok) t.objective = o.pi;
     t.status = o.ok ? "ok" : o.status;
     t.message = o.message;
-    t.wall_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-            .count();
-    t.detail_json = nlohmann::ordered_json{{"purpose", e.purpose}}.dump();
+    t.wall_seconds = wall_seconds;
+    nlohmann::ordered_json detail = {{"purpose", e.purpose}};
+    if (o.cached) detail["cached_from"] = o.cached_from;
+    t.detail_json = detail.dump();
     kb->AddTrial(t);
+  };
+
+  // Answers the rules: from the journal when the trial already ran, else by a
+  // new experiment, journaled.
+  Experimenter journaled = [&](const Experiment& e) {
+    if (const auto* t = replay(e)) {
+      const ExperimentOutcome o = FromTrial(*t);
+      ++result.replayed;
+      if (options.progress) options.progress(e, o, true);
+      return o;
+    }
+    ThrowIfInterrupted();
+    const auto start = std::chrono::steady_clock::now();
+    const ExperimentOutcome o = experimenter(e);
+    // An experiment cut short by a signal is not a result: it runs again on
+    // resume.
+    if (o.status == "interrupted") ThrowIfInterrupted();
+    journal_trial(
+        e, o,
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count());
     if (options.progress) options.progress(e, o, false);
     return o;
   };
+  // A repeated point: journaled as answered from the earlier trial.
+  CachedAnswer cached = [&](const Experiment& e, const ExperimentOutcome& o) {
+    const bool replayed = replay(e) != nullptr;
+    if (replayed) {
+      ++result.replayed;
+    } else {
+      journal_trial(e, o, 0.0);
+    }
+    if (options.progress) options.progress(e, o, replayed);
+  };
 
   try {
-    result.summary = RunHookeJeeves(problem.parameters, search, journaled);
+    result.summary =
+        RunHookeJeeves(problem.parameters, search, journaled, cached);
+    const auto& sum = result.summary;
+    if (sum.termination == SearchTermination::kStartFailed) {
+      const auto& first = sum.history.front().second;
+      kb->EndSession(result.session_id, database::SessionStatus::kFailed,
+                     sum.message + (first.message.empty()
+                                        ? std::string()
+                                        : " (" + first.message + ")"));
+      return result;
+    }
+    result.at_bound = AtBounds(problem.parameters, sum.best_values);
+    database::FrameRecord frame;
+    frame.region_id = result.region_id;
+    frame.session_id = result.session_id;
+    frame.learner = "hooke-jeeves";
+    // A search the budget stopped has not converged: its frame is partial and
+    // does not become current.
+    frame.status = sum.termination == SearchTermination::kConverged
+                       ? database::FrameStatus::kFinished
+                       : database::FrameStatus::kPartial;
+    frame.evaluations = sum.evaluations;
+    frame.initial_params = Named(names, sum.history.front().first.values);
+    frame.initial_metrics = MetricsOf(sum.initial);
+    frame.optimal_params = Named(names, sum.best_values);
+    frame.optimal_metrics = MetricsOf(sum.best);
+    for (const auto& c : sum.sensitivity) {
+      frame.sensitivity.push_back(
+          {c.parameter, c.metric, c.magnitude, c.signed_mean, c.samples});
+    }
+    frame.region = problem.region.name;
+    frame.rules = GenerateTuningRules(frame, problem.weights);
+    // The frame and the session's end in one transaction: a kill leaves
+    // either both or neither, and a continued session's frame replaces its
+    // earlier one.
+    result.frame_id = kb->FinishSession(result.session_id, frame, sum.message);
+  } catch (Interrupted& e) {
+    EndQuietly(kb, result.session_id, database::SessionStatus::kInterrupted,
+               e.what());
+    throw Interrupted(e.signal(), result.session_id);
   } catch (const std::exception& e) {
-    kb->EndSession(result.session_id, database::SessionStatus::kFailed,
-                   e.what());
+    // Whatever failed after the session began, it ends failed with the
+    // reason, and stays resumable.
+    EndQuietly(kb, result.session_id, database::SessionStatus::kFailed,
+               e.what());
     throw;
   }
-  const auto& sum = result.summary;
-  if (sum.termination == SearchTermination::kStartFailed) {
-    kb->EndSession(result.session_id, database::SessionStatus::kFailed,
-                   sum.message);
-    return result;
-  }
-  database::FrameRecord frame;
-  frame.region_id = result.region_id;
-  frame.session_id = result.session_id;
-  frame.learner = "hooke-jeeves";
-  // A search the budget stopped has not converged: its frame is partial and
-  // does not become current.
-  frame.status = sum.termination == SearchTermination::kConverged
-                     ? database::FrameStatus::kFinished
-                     : database::FrameStatus::kPartial;
-  frame.evaluations = sum.evaluations;
-  frame.initial_params = Named(names, sum.history.front().first.values);
-  frame.initial_metrics = MetricsOf(sum.initial);
-  frame.optimal_params = Named(names, sum.best_values);
-  frame.optimal_metrics = MetricsOf(sum.best);
-  for (const auto& c : sum.sensitivity) {
-    frame.sensitivity.push_back(
-        {c.parameter, c.metric, c.magnitude, c.signed_mean, c.samples});
-  }
-  frame.region = problem.region.name;
-  frame.rules = GenerateTuningRules(frame, problem.weights);
-  result.frame_id = kb->AddFrame(frame);
-  kb->EndSession(result.session_id, database::SessionStatus::kFinished,
-                 sum.message);
   return result;
 }
 

@@ -9,6 +9,9 @@
 
 #include <functional>
 #include <optional>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "adaptive/antenna_loop.h"
 #include "adaptive/region.h"
@@ -21,9 +24,14 @@ namespace adaptune::engine {
 
 struct LearnOptions {
   HookeJeevesOptions search;
+  /// Continue this session from its journal: an interrupted or failed one, or
+  /// a finished one its budget stopped (with a larger `budget`). The search
+  /// runs with the session's own options; only the budget may change.
   std::optional<int64_t> resume_session;
-  /// Called after every experiment (replayed ones too): its number, the
-  /// experiment, the outcome.
+  /// On resume: the experiment budget to continue with; absent, the session's
+  /// own.
+  std::optional<int> budget;
+  /// Called after every request (replayed and cached ones too).
   std::function<void(
       const Experiment&, const ExperimentOutcome&, bool replayed)>
       progress;
@@ -33,18 +41,43 @@ struct LearnResult {
   int64_t region_id = 0, session_id = 0, frame_id = 0;
   HookeJeevesSummary summary;
   int replayed = 0;  // trials answered from the journal (resume)
+  /// Parameters whose S_opt value sits on a declared bound: name -> "lower"
+  /// or "upper".
+  std::vector<std::pair<std::string, std::string>> at_bound;
 };
 
 /// What a session tunes: the region as the database files it, and the
-/// parameters (S) with their starting values, in the order of the rules'
-/// coordinates.
+/// parameters (S) with their starting values, bounds and scales, in the order
+/// of the rules' coordinates.
 struct LearningProblem {
   database::RegionRecord region;
   std::vector<ParameterSpec> parameters;
   adaptive::PerformanceWeights weights;  // for the generated tuning rules
+  /// Where an external evaluator's command runs (absolute); empty for the
+  /// built-in plant. Kept with the session, so `--resume N` needs no region
+  /// file.
+  std::string directory;
 };
 LearningProblem AntennaProblem(const adaptive::Region& region);
-LearningProblem EvaluatorProblem(const EvaluatorRegion& region);
+LearningProblem EvaluatorProblem(const EvaluatorRegion& region,
+                                 const std::string& directory = "");
+
+/// A session as `learn --resume N` finds it in the knowledge base: its
+/// problem, the options it ran with, and the region to run experiments on
+/// (the antenna region, or the external evaluator's).
+struct StoredSession {
+  database::SessionRecord session;
+  LearningProblem problem;
+  HookeJeevesOptions search;  // as stored (its budget included)
+  std::optional<adaptive::Region> antenna;
+  std::optional<EvaluatorRegion> evaluator;
+  bool budget_stopped = false;  // finished with a partial frame
+};
+/// Throws DatabaseError (bad input) when the session is unknown, is not a
+/// Hooke-Jeeves session, or predates the stored parameters (then --region is
+/// needed).
+StoredSession LoadStoredSession(const database::KnowledgeBase& kb,
+                                int64_t session_id);
 
 /// The regions `learn --scenario` learns: those of the segments marked
 /// learned, once each, in order of appearance.
@@ -60,11 +93,18 @@ LearningProblem ScenarioProblem(const adaptive::Scenario& scenario,
 void CheckScenarioRegions(const database::KnowledgeBase& kb,
                           const adaptive::Scenario& scenario);
 
-/// The search options as a session stores them (JSON), and back (the budget
-/// given apart).
-std::string SearchOptionsJson(const HookeJeevesOptions& options);
-HookeJeevesOptions SearchOptionsFromJson(const std::string& text,
-                                         int max_evaluations);
+/// The session's options as it stores them (JSON): the search options, the
+/// parameters with their bounds and scales, and the evaluator's folder; and
+/// back.
+std::string SessionOptionsJson(const HookeJeevesOptions& options,
+                               const LearningProblem& problem);
+HookeJeevesOptions SearchOptionsFromJson(const std::string& text);
+/// The stored parameters; false when the session predates them.
+bool ParametersFromJson(const std::string& text,
+                        std::vector<ParameterSpec>* parameters,
+                        std::string* directory);
+/// One line for people: "gao, budget 500, step 0.1, tolerances 1e-4 / 1e-3".
+std::string SearchOptionsBrief(const std::string& options_json);
 
 /// A simulated run as the rules see it (metrics, or why it failed).
 ExperimentOutcome OutcomeOf(const adaptive::RunResult& run);

@@ -13,6 +13,8 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "engine/interrupt.h"
+
 namespace adaptune::engine {
 namespace {
 
@@ -181,6 +183,10 @@ bool LineProcess::Exchange(const std::string& request_line,
     pollfd p{from_child_, POLLIN, 0};
     const int ready =
         poll(&p, 1, static_cast<int>(std::min<long long>(left.count(), 1000)));
+    if (InterruptSignal() != 0) {
+      return fault("interrupted", "the " + role_ +
+                                      "'s answer was cut short by a signal");
+    }
     if (ready < 0 && errno == EINTR) continue;
     if (ready <= 0) continue;
     char chunk[4096];

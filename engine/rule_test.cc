@@ -134,9 +134,15 @@ RuleTestReport RunRuleTest(const std::string& path) {
     }
   } else {
     try {
-      RunRequestLoop(&env, scripted,
-                     static_cast<int>(test.replies.size()) + 1000,
-                     &rules_seconds, &answer_seconds, nullptr);
+      // A repeated point is answered from the earlier reply (as in a
+      // session): it is a request, but takes no reply of the script.
+      const int limit = static_cast<int>(test.replies.size()) + 1000;
+      RunRequestLoop(
+          &env, scripted, RequestLimits{limit, 100 * limit}, &rules_seconds,
+          &answer_seconds, nullptr,
+          [&](const Experiment& e, const ExperimentOutcome&) {
+            asked.push_back(e);
+          });
     } catch (const RepliesExhausted&) {
     }
   }

@@ -8,14 +8,17 @@
 ;;;
 ;;; The session asserts, before running:
 ;;;   (settings ...)                           the heuristic's constants (defaults below)
-;;;   (parameter (name sigma1) (index 1) (initial 0.5) [(lower ..)] [(upper ..)])   one per parameter
+;;;   (parameter (name sigma1) (index 1) (initial 0.5) [(lower ..)] [(upper ..)] [(scale ..)])
+;;;                                            one per parameter: hard bounds and step unit
 ;;;   (start (values 0.5 6.0 50.0 50.0))       the starting point S0, in index order
+;;; and answers each request with (result (id N) ... [(cached TRUE)]), cached when the point was
+;;; asked for before and the answer is that earlier one (no experiment was run).
 ;;; The rules end by asserting (search-done (best ID) (outcome converged|budget|start-failed) (reason "...")) and one
 ;;; (sensitivity (parameter P) (metric M) (magnitude ..) (signed-mean ..) (samples ..)) per cell.
 ;;;
 ;;; Line search along a direction d from an origin x: the points tried are x + lambda d. For the
-;;; coordinate search of parameter i, d is the unit vector scaled by |initial value of i|, so a step of
-;;; 0.1 in lambda is "10 % of its initial value" (section 4.2). For the pattern search, d = x(k+1) - x(k)
+;;; coordinate search of parameter i, d is the unit vector times the parameter's scale (by default
+;;; |initial value of i|), so a step of 0.1 in lambda is "10 % of its initial value" (section 4.2). For the pattern search, d = x(k+1) - x(k)
 ;;; and lambda starts at 0.1 too (choice: the text applies one heuristic to every line search, and the
 ;;; x10 growth reaches the classic full pattern move, lambda = 1, within four trials).
 
@@ -26,17 +29,19 @@
   (slot growth (type NUMBER) (default 10.0))          ; x10 ...
   (slot streak (type INTEGER) (default 3))            ; ... after three consecutive decreases of PI
   (slot shrink (type NUMBER) (default 10.0))          ; /10 on reversal and when both directions fail
-  (slot pi-tolerance (type NUMBER) (default 1.0e-4))  ; stop a line when PI changes less than this ...
-  (slot step-tolerance (type NUMBER) (default 1.0e-3)); ... and the parameter by less than this x |initial|
-  (slot max-evaluations (type INTEGER) (default 500)) ; experiment budget of the whole search
+  (slot pi-tolerance (type NUMBER) (default 1.0e-4))  ; stop a line when PI changes less than this x |PI(S0)| ...
+  (slot step-tolerance (type NUMBER) (default 1.0e-3)); ... and the parameter by less than this x its scale
+  (slot max-evaluations (type INTEGER) (default 500)) ; experiment budget of the whole search (cached
+                                                      ; answers are free)
   (slot max-line-trials (type INTEGER) (default 60))) ; guard against a line search that never ends
 
 (deftemplate parameter
   (slot name (type SYMBOL))
   (slot index (type INTEGER))                         ; position in every values multislot, from 1
-  (slot initial (type NUMBER))                        ; S0 value: the unit of its steps
-  (slot lower (type NUMBER) (default -1.0e300))       ; declared bounds; zero is a bound as well,
-  (slot upper (type NUMBER) (default 1.0e300)))       ; see make-bounds
+  (slot initial (type NUMBER))                        ; S0 value
+  (slot lower (type NUMBER) (default -1.0e300))       ; declared hard bounds: no request outside them
+  (slot upper (type NUMBER) (default 1.0e300))
+  (slot scale (type NUMBER) (default 0.0)))           ; the unit of its steps; 0: see step-scale
 
 (deftemplate start (multislot values))
 
@@ -51,7 +56,8 @@
   (slot pi (type NUMBER) (default 0.0))
   (slot rms (type NUMBER) (default 0.0))
   (slot me (type NUMBER) (default 0.0))
-  (slot st (type NUMBER) (default 0.0)))
+  (slot st (type NUMBER) (default 0.0))
+  (slot cached (type SYMBOL) (default FALSE)))        ; TRUE: an earlier request's answer, no experiment
 
 (deftemplate evaluation                               ; every answered request, as the rules see it
   (slot id (type INTEGER))
@@ -61,6 +67,10 @@
   (slot rms (type NUMBER)) (slot me (type NUMBER)) (slot st (type NUMBER)))
 
 (deftemplate bounds (multislot lower) (multislot upper) (multislot scale))
+
+(deftemplate experiments (slot run (type INTEGER) (default 0)))  ; answers that were not cached
+
+(deftemplate pi-reference (slot value (type NUMBER)))  ; |PI(S0)|: the unit of pi-tolerance
 
 (deftemplate search
   (slot phase (type SYMBOL))                          ; initial, exploring, pattern, done
@@ -127,8 +137,8 @@
   ?m)
 
 ;; Guard: the lambda actually tried when the rules ask for ?to from ?from. A coordinate that would
-;; cross its bound (zero included, see make-bounds) stops on it: lambda is cut back to the largest value
-;; that keeps every coordinate inside.
+;; cross a declared bound stops on it: lambda is cut back to the largest value that keeps every
+;; coordinate inside, so no request ever leaves the bounds.
 (deffunction clamp-lambda (?origin ?direction ?from ?to ?lower ?upper)
   (bind ?lam ?to)
   (loop-for-count (?i 1 (length$ ?origin)) do
@@ -140,9 +150,17 @@
 
 ;;; ---- Start ---------------------------------------------------------------------------------------
 
-;; Bounds and scales in index order. Choice: a parameter whose initial value is positive may not go
-;; below zero, a negative one not above zero (the text assumes no zero element and a sign that does not
-;; change: "pushed through zero" means stopped at zero). The scale is |initial|, or 1 for a zero start.
+;; The unit of a parameter's steps: the declared scale; else |initial|; else, for a zero start between
+;; two declared bounds, a tenth of their distance; else 1 (config/tuning.h, StepScale, says the same).
+(deffunction step-scale (?declared ?init ?lo ?hi)
+  (if (> ?declared 0) then (return ?declared))
+  (if (<> ?init 0) then (return (abs ?init)))
+  (if (and (> ?lo -1.0e300) (< ?hi 1.0e300)) then (return (/ (- ?hi ?lo) 10.0)))
+  1.0)
+
+;; Bounds and scales in index order. Choice: a parameter is bounded only by what its declaration says;
+;; it crosses zero freely otherwise (the paper's parameters, which must stay nonnegative, declare
+;; lower = 0; Gao et al.'s "pushed through zero" is then a stop at that bound).
 (defrule make-bounds
   (declare (salience 100))
   (start (values $?v))
@@ -150,15 +168,14 @@
   =>
   (bind ?lower (create$)) (bind ?upper (create$)) (bind ?scale (create$))
   (loop-for-count (?i 1 (length$ ?v)) do
-    (bind ?lo -1.0e300) (bind ?hi 1.0e300) (bind ?init (nth$ ?i ?v))
+    (bind ?lo -1.0e300) (bind ?hi 1.0e300) (bind ?init (nth$ ?i ?v)) (bind ?sc 0.0)
     (do-for-fact ((?p parameter)) (= ?p:index ?i)
-      (bind ?lo ?p:lower) (bind ?hi ?p:upper) (bind ?init ?p:initial))
-    (if (> ?init 0) then (bind ?lo (max ?lo 0.0)))
-    (if (< ?init 0) then (bind ?hi (min ?hi 0.0)))
+      (bind ?lo ?p:lower) (bind ?hi ?p:upper) (bind ?init ?p:initial) (bind ?sc ?p:scale))
     (bind ?lower (create$ ?lower ?lo))
     (bind ?upper (create$ ?upper ?hi))
-    (bind ?scale (create$ ?scale (if (= ?init 0) then 1.0 else (abs ?init)))))
-  (assert (bounds (lower ?lower) (upper ?upper) (scale ?scale))))
+    (bind ?scale (create$ ?scale (step-scale ?sc ?init ?lo ?hi))))
+  (assert (bounds (lower ?lower) (upper ?upper) (scale ?scale)))
+  (assert (experiments)))
 
 (defrule request-the-starting-point
   (start (values $?v))
@@ -174,9 +191,11 @@
 (defrule record-an-answer
   (declare (salience 50))
   (request (id ?id) (values $?v))
-  (result (id ?id) (status ?status) (pi ?pi) (rms ?rms) (me ?me) (st ?st))
+  (result (id ?id) (status ?status) (pi ?pi) (rms ?rms) (me ?me) (st ?st) (cached ?cached))
   (not (evaluation (id ?id)))
+  ?x <- (experiments (run ?n))
   =>
+  (if (eq ?cached FALSE) then (modify ?x (run (+ ?n 1))))
   (if (eq ?status ok)
    then (assert (evaluation (id ?id) (values ?v) (ok TRUE) (pi ?pi) (rms ?rms) (me ?me) (st ?st)))
    else (assert (evaluation (id ?id) (values ?v) (ok FALSE) (pi 1.0e300) (rms 0.0) (me 0.0) (st 0.0)))))
@@ -191,8 +210,9 @@
 
 (defrule begin-exploring
   ?s <- (search (phase initial))
-  (evaluation (id 1) (ok TRUE))
+  (evaluation (id 1) (ok TRUE) (pi ?pi))
   =>
+  (assert (pi-reference (value (abs ?pi))))
   (modify ?s (phase exploring) (base 1) (previous 1) (coordinate 0) (explore-improved FALSE)))
 
 ;;; ---- Hooke-Jeeves: exploratory passes and pattern moves ------------------------------------------
@@ -200,13 +220,14 @@
 (defrule explore-the-next-coordinate
   ?s <- (search (phase exploring) (coordinate ?c) (base ?b))
   (not (line))
-  (parameter (index ?n&:(= ?n (+ ?c 1))) (initial ?init))
+  (parameter (index ?n&:(= ?n (+ ?c 1))))
   (evaluation (id ?b) (values $?x))
+  (bounds (scale $?scale))
   (settings (initial-step ?h))
   =>
   (bind ?d (create$))
   (loop-for-count (?i 1 (length$ ?x)) do
-    (bind ?d (create$ ?d (if (= ?i ?n) then (if (= ?init 0) then 1.0 else (abs ?init)) else 0.0))))
+    (bind ?d (create$ ?d (if (= ?i ?n) then (nth$ ?n ?scale) else 0.0))))
   (modify ?s (coordinate ?n))
   (assert (line (kind coordinate) (parameter ?n) (origin ?x) (direction ?d) (best ?b) (step ?h) (state propose))))
 
@@ -260,9 +281,9 @@
 
 (defrule budget-spent
   (declare (salience 10))
-  ?s <- (search (phase ?ph&~done) (next-id ?next) (base ?b))
+  ?s <- (search (phase ?ph&~done) (base ?b))
   (settings (max-evaluations ?max))
-  (test (> ?next ?max))
+  (experiments (run ?n&:(>= ?n ?max)))
   (line (state propose))
   =>
   (bind ?best ?b)
@@ -275,7 +296,7 @@
 (defrule line-proposes-a-point
   ?s <- (search (phase ?ph&~done) (next-id ?id))
   (settings (max-evaluations ?max))
-  (test (<= ?id ?max))
+  (experiments (run ?n&:(< ?n ?max)))
   ?l <- (line (state propose) (kind ?k) (origin $?o) (direction $?d) (best-lambda ?bl) (step ?h))
   (bounds (lower $?lo) (upper $?hi))
   =>
@@ -310,20 +331,23 @@
     (if (<> ?t0 0) then (assert (sensitivity-sample (parameter ?name) (metric st) (value (/ (/ (- ?t1 ?t0) ?t0) ?dp)))))))
 
 ;; PI decreased: keep the point. Three decreases in a row: the direction is right, step x10.
-;; A decrease smaller than pi-tolerance over a move smaller than step-tolerance ends the line.
+;; A decrease smaller than pi-tolerance x |PI(S0)| over a move smaller than step-tolerance ends the line
+;; (relative, so that PI in other units makes the same decisions).
 (defrule line-accepts-a-better-point
   ?l <- (line (state wait) (pending ?id&:(> ?id 0)) (best ?b) (best-lambda ?bl) (pending-lambda ?lam)
               (step ?h) (decreases ?dec) (trials ?t) (direction $?d))
   (evaluation (id ?id) (pi ?f))
   (evaluation (id ?b) (pi ?fb&:(< ?f ?fb)))
   (bounds (scale $?scale))
+  (pi-reference (value ?pref))
   (settings (streak ?streak) (growth ?growth) (pi-tolerance ?pitol) (step-tolerance ?steptol)
             (max-line-trials ?maxt))
   =>
   (bind ?dec (+ ?dec 1))
   (bind ?step ?h)
   (if (>= ?dec ?streak) then (bind ?step (* ?h ?growth)) (bind ?dec 0))
-  (bind ?small (and (< (- ?fb ?f) ?pitol) (< (relative-change (abs (- ?lam ?bl)) ?d ?scale) ?steptol)))
+  (bind ?small (and (< (- ?fb ?f) (* ?pitol ?pref))
+                    (< (relative-change (abs (- ?lam ?bl)) ?d ?scale) ?steptol)))
   (modify ?l (best ?id) (best-lambda ?lam) (step ?step) (decreases ?dec) (failures 0) (improved TRUE)
              (trials (+ ?t 1)) (pending 0)
              (state (if (or ?small (>= (+ ?t 1) ?maxt)) then done else propose))))
@@ -335,7 +359,7 @@
 ;;   ten times smaller in the reversed direction;
 ;; - a failure right after a failure means PI increased in both directions: the step is divided by ten
 ;;   again (and turned back to the side tried first);
-;; - the line ends when the next step would change the parameter by less than step-tolerance x |initial|
+;; - the line ends when the next step would change the parameter by less than step-tolerance x its scale
 ;;   (the change in PI is then zero: no move was accepted).
 (defrule line-rejects-a-worse-point
   ?l <- (line (state wait) (pending ?id&~0) (best ?b) (step ?h) (failures ?fails) (improved ?imp)

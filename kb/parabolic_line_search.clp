@@ -9,8 +9,8 @@
 ;;;      (a failed first step tries the other side at the same size);
 ;;;   2. once three points a, b, c bracket the best b (f(b) below f(a) and f(c)), ask for the vertex of
 ;;;      the parabola through them; the new point replaces one end of the bracket;
-;;;   3. stop when the next move would change the parameter by less than step-tolerance x |initial|, or
-;;;      a vertex improves PI by less than pi-tolerance.
+;;;   3. stop when the next move would change the parameter by less than step-tolerance x its scale, or
+;;;      a vertex improves PI by less than pi-tolerance x |PI(S0)|.
 ;;; A failed experiment (PI = 1.0e300) at an end of the bracket gives no parabola: the next point is the
 ;;; midpoint between b and that end instead.
 ;;; Loading a defrule with the name of an existing one replaces it (CLIPS), which is how the two rules
@@ -40,8 +40,10 @@
   (evaluation (id ?id) (pi ?f))
   (evaluation (id ?b) (pi ?fb&:(< ?f ?fb)))
   (bounds (scale $?scale))
+  (pi-reference (value ?pref))
   (settings (pi-tolerance ?pitol) (step-tolerance ?steptol) (max-line-trials ?maxt))
   =>
+  (bind ?pitol (* ?pitol ?pref))
   (if (eq ?br FALSE)
    then ;; still expanding: the old best falls behind, the step doubles
         (bind ?la2 ?bl) (bind ?fa2 ?fb) (bind ?lc2 ?lc) (bind ?fc2 ?fc)

@@ -15,11 +15,40 @@ size_t Width(const std::string& s) {
 }
 }  // namespace
 
+std::string OneLine(const std::string& text) {
+  std::string out;
+  bool space = false;  // the last character written was a space
+  for (unsigned char c : text) {
+    if (c == '\n' || c == '\r' || c == '\t' || c == ' ') {
+      if (!space && !out.empty()) out += ' ';
+      space = true;
+      continue;
+    }
+    space = false;
+    if (c < 0x20 || c == 0x7f) {
+      char escaped[8];
+      std::snprintf(escaped, sizeof(escaped), "\\x%02x", c);
+      out += escaped;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  return out;
+}
+
 std::string Table::Render() const {
+  std::vector<std::vector<std::string>> rows;
+  rows.reserve(rows_.size());
+  for (const auto& row : rows_) {
+    std::vector<std::string> cells;
+    for (const auto& cell : row) cells.push_back(OneLine(cell));
+    rows.push_back(std::move(cells));
+  }
   std::vector<size_t> width(columns_.size());
   for (size_t c = 0; c < columns_.size(); ++c)
     width[c] = Width(columns_[c].first);
-  for (const auto& row : rows_) {
+  for (const auto& row : rows) {
     for (size_t c = 0; c < row.size() && c < width.size(); ++c)
       width[c] = std::max(width[c], Width(row[c]));
   }
@@ -38,7 +67,7 @@ std::string Table::Render() const {
   std::vector<std::string> header;
   for (const auto& col : columns_) header.push_back(col.first);
   std::string out = line(header);
-  for (const auto& row : rows_) out += line(row);
+  for (const auto& row : rows) out += line(row);
   return out;
 }
 

@@ -23,6 +23,11 @@ class Table {
   std::vector<std::vector<std::string>> rows_;
 };
 
+/// `text` as one line a terminal shows as it is: line breaks and tabs become
+/// single spaces, other control characters (escape sequences included) are
+/// written as \xNN. Every table cell goes through it.
+std::string OneLine(const std::string& text);
+
 /// A number with `digits` significant digits, or "-" when absent.
 std::string FormatNumber(const std::optional<double>& value, int digits = 4);
 

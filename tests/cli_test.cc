@@ -338,7 +338,8 @@ TEST_F(Cli, LearnImprovesTheBuiltInRegionAndStoresTheFrame) {
   EXPECT_EQ(frame[0]["optimal"]["params"], doc["optimal"]["params"]);
   const auto trials =
       nlohmann::json::parse(Run("query trials 1 --db k.sqlite --json").out);
-  EXPECT_EQ(trials.size(), doc["evaluations"].get<size_t>());
+  EXPECT_EQ(trials.size(), doc["evaluations"].get<size_t>() +
+                               doc["cached"].get<size_t>());
   const Result human = Run("learn --db k.sqlite --max-evals 20 --plot pi.svg");
   ASSERT_EQ(human.status, 0) << human.err;
   EXPECT_THAT(human.out, HasSubstr("closed loop with learning"));
@@ -366,9 +367,15 @@ TEST_F(Cli, TheParabolicStrategyLearnsAsWellWithFarFewerEvaluations) {
 TEST_F(Cli, ResumingAnUnknownOrFinishedSessionIsBadUsage) {
   EXPECT_EQ(Run("learn --db k.sqlite --resume 7").status, 2);
   ASSERT_EQ(Run("learn --db k.sqlite --max-evals 5").status, 0);
-  const Result r = Run("learn --db k.sqlite --resume 1");
+  // Stopped by its budget: it continues only with a larger one.
+  Result r = Run("learn --db k.sqlite --resume 1");
   EXPECT_EQ(r.status, 2);
-  EXPECT_THAT(r.err, HasSubstr("finished"));
+  EXPECT_THAT(r.err, HasSubstr("larger --max-evals"));
+  EXPECT_EQ(Run("learn --db k.sqlite --resume 1 --max-evals 5").status, 2);
+  ASSERT_EQ(Run("learn --db k.sqlite").status, 0);  // session 2 converges
+  r = Run("learn --db k.sqlite --resume 2 --max-evals 1000");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("converged"));
 }
 
 std::string RigRegion(const std::string& name,

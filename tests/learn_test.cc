@@ -4,6 +4,8 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -84,9 +86,32 @@ TEST_F(Learn, FindsLAndLtildeTheMostSensitiveParametersAsInTable2) {
 
 TEST_F(Learn, JournalsEveryTrialAndStoresTheFrame) {
   const auto& s = reference_->summary;
-  ASSERT_EQ(static_cast<int>(trials_->size()), s.evaluations);
-  for (size_t i = 0; i < trials_->size(); ++i)
-    EXPECT_EQ((*trials_)[i].seq, static_cast<int64_t>(i + 1));
+  // Every request is journaled; those repeating an earlier point say which.
+  ASSERT_EQ(static_cast<int>(trials_->size()), s.evaluations + s.cached);
+  EXPECT_GT(s.cached, 0);  // the paper's strategy revisits points
+  int cached = 0;
+  for (size_t i = 0; i < trials_->size(); ++i) {
+    const auto& t = (*trials_)[i];
+    EXPECT_EQ(t.seq, static_cast<int64_t>(i + 1));
+    const auto detail = nlohmann::json::parse(t.detail_json);
+    if (!detail.contains("cached_from")) continue;
+    ++cached;
+    const auto from = detail["cached_from"].get<int64_t>();
+    ASSERT_LT(from, t.seq);
+    const auto& original = (*trials_)[from - 1];
+    // The same point: no coordinate apart by more than 1e-12 of its scale
+    // (|initial| here), whatever round-off the rules' arithmetic left.
+    ASSERT_EQ(original.params.size(), t.params.size());
+    for (size_t k = 0; k < t.params.size(); ++k) {
+      EXPECT_EQ(original.params[k].first, t.params[k].first);
+      EXPECT_LE(std::abs(original.params[k].second - t.params[k].second),
+                1e-12 * std::abs((*trials_)[0].params[k].second));
+    }
+    EXPECT_EQ(original.objective, t.objective);
+    EXPECT_FALSE(nlohmann::json::parse(original.detail_json)
+                     .contains("cached_from"));
+  }
+  EXPECT_EQ(cached, s.cached);
   EXPECT_DOUBLE_EQ(*(*trials_)[s.best_id - 1].objective, s.best.pi);
   EXPECT_EQ(frame_->learner, "hooke-jeeves");
   EXPECT_EQ(frame_->evaluations, s.evaluations);
@@ -174,13 +199,25 @@ void KillAndResume(const std::string& db,
       },
       options);
   EXPECT_EQ(resumed.replayed, kill_after);
-  EXPECT_EQ(run_again, reference.summary.evaluations - kill_after);
+  // Only the experiments after the kill run again (a repeated point never
+  // runs).
+  int experiments_before_kill = 0;
+  for (int i = 0; i < kill_after; ++i)
+    experiments_before_kill += reference.summary.history[i].second.cached ? 0 : 1;
+  EXPECT_EQ(run_again, reference.summary.evaluations - experiments_before_kill);
   EXPECT_EQ(resumed.summary.best_values, reference.summary.best_values);
   EXPECT_DOUBLE_EQ(resumed.summary.best.pi, reference.summary.best.pi);
   EXPECT_EQ(kb.GetSession(session.id)->status,
             database::SessionStatus::kFinished);
   EXPECT_EQ(static_cast<int>(kb.ListTrials(session.id).size()),
-            reference.summary.evaluations);
+            reference.summary.evaluations + reference.summary.cached);
+  EXPECT_EQ(resumed.summary.evaluations, reference.summary.evaluations);
+  EXPECT_EQ(resumed.summary.cached, reference.summary.cached);
+  // One frame per session, however it was interrupted.
+  int frames = 0;
+  for (const auto& f : kb.ListFrames(region.name))
+    frames += f.session_id == session.id ? 1 : 0;
+  EXPECT_EQ(frames, 1);
   const auto frame = kb.CurrentFrame(region.name);
   ASSERT_TRUE(frame.has_value());
   EXPECT_EQ(frame->optimal_params, reference_frame.optimal_params);
@@ -200,7 +237,7 @@ TEST_F(Learn,
        ResumedAfterASigkillItEndsWithTheSameFrameWithoutRerunningTrials) {
   // 20 kills: the edges (after the first trial; after the last one, before the
   // frame is written) and points between, drawn from a seeded generator.
-  const int last = reference_->summary.evaluations;
+  const int last = static_cast<int>(reference_->summary.history.size());
   std::vector<int> points = {1, last};
   std::mt19937 random(20261212);
   std::uniform_int_distribution<int> pick(2, last - 1);
