@@ -73,15 +73,16 @@ Json Rows(const Eigen::MatrixXd& m) {
   return rows;
 }
 
-// One figure, two panels on a shared integer axis: the relative SSE against
-// repetition (log), and the final repetition's tracking against step (t = k h).
+// One figure, two panels, each on its own axis: the relative SSE against
+// repetition (log), and the final repetition's tracking against time (t = k h).
 std::string Plot(const ilc::IlcResult& r,
                  const Eigen::MatrixXd& yd,
                  const Eigen::MatrixXd& y,
+                 double h,
                  const std::string& title) {
   report::Figure f;
   f.title = title;
-  f.x_label = "repetition (top); step k, t = k h (bottom)";
+  f.x_label = "repetition";
   report::Series sse{"SSE / SSE of repetition 0", {}, {}, "#1f77b4", false};
   for (size_t k = 0; k < r.sse.size(); ++k) {
     if (!(r.sse[k] > 0.0)) continue;
@@ -90,14 +91,15 @@ std::string Plot(const ilc::IlcResult& r,
   }
   f.panels.push_back({"relative SSE (log)", {sse}, true});
   report::Panel tracking{"output", {}, false};
+  tracking.x_label = "t (s), the task's time (t = k h)";
   for (Eigen::Index i = 0; i < yd.cols(); ++i) {
     const std::string n = yd.cols() > 1 ? " " + std::to_string(i + 1) : "";
     report::Series want{"desired" + n, {}, {}, "", true};
     report::Series got{"final repetition" + n, {}, {}, "", false};
     for (Eigen::Index t = 0; t < yd.rows(); ++t) {
-      want.x.push_back(static_cast<double>(t + 1));
+      want.x.push_back(static_cast<double>(t + 1) * h);
       want.y.push_back(yd(t, i));
-      got.x.push_back(static_cast<double>(t + 1));
+      got.x.push_back(static_cast<double>(t + 1) * h);
       got.y.push_back(y(t, i));
     }
     tracking.series.push_back(std::move(want));
@@ -240,7 +242,7 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
       }
     }
     report::WriteFileAtomically(o.plot_file,
-                                Plot(r, yd, y_final,
+                                Plot(r, yd, y_final, horizon / steps,
                                      task + ", " + o.options.method +
                                          ", p = " + std::to_string(steps)));
   }
@@ -291,42 +293,42 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
   auto o = std::make_shared<IlcCliOptions>();
   app->add_option("--plant", o->plant, "linear-msd, nonlinear-msd or pendulum")
       ->check(CLI::IsMember({"linear-msd", "nonlinear-msd", "pendulum"}));
-  app->add_option("--steps", o->steps, "p, the task's steps (default 9)")
+  app->add_option("--steps", o->steps, "p, the task's steps")
       ->check(CLI::Range(1, 2000));
   app->add_option("--horizon", o->horizon,
                   "the task's duration in s; sample time = horizon / p")
       ->check(CLI::PositiveNumber);
   app->add_option("--method", o->options.method,
-                  "secant (default), p-type, inverse, direct-search, bfgs-fd, "
+                  "secant, p-type, inverse, direct-search, bfgs-fd, "
                   "powell, rosenbrock, era")
       ->check(CLI::IsMember({"secant", "p-type", "inverse", "direct-search",
                              "bfgs-fd", "powell", "rosenbrock", "era"}));
   app->add_option("--reps", o->options.max_repetitions,
-                  "repetition limit after the initial one (default 20)")
+                  "repetition limit after the initial one")
       ->check(CLI::Range(1, 100000));
   app->add_option("--rho", o->options.rho,
-                  "Barnes' rejection threshold (default 1e-4; 0: no test)");
+                  "Barnes' rejection threshold (0: no test)");
   app->add_option("--tol", o->options.tolerance,
-                  "relative SSE that counts as converged (default 1e-20)");
+                  "relative SSE that counts as converged");
   app->add_option("--small-step", o->options.small_step,
-                  "size of a replacement step, relative to 1 + |u| (1e-8)");
+                  "size of a replacement step, relative to 1 + |u|");
   app->add_option("--cond-limit", o->options.condition_limit,
                   "the window's conditioning test: replace a step that would "
-                  "make |R^-1|_F exceed this (default 1e4; 0: no test)");
+                  "make |R^-1|_F exceed this (0: no test)");
   app->add_flag(
       "--single-pass",
       [o](std::int64_t) { o->options.reorthogonalise = false; },
       "Gram-Schmidt once instead of twice for z (shows the stall with --rho "
       "0 --cond-limit 0)");
   app->add_option("--gain", o->options.gain,
-                  "p-type learning gain (default 1)");
+                  "p-type learning gain");
   app->add_option("--p0", o->p0,
                   "initial model: identity (scaled by --p0-scale), model "
                   "(the exact linear-msd lifted model) or identified (from "
                   "the first repetition, a step from the scaled identity: "
                   "one input, time invariant)")
       ->check(CLI::IsMember({"identity", "model", "identified"}));
-  app->add_option("--p0-scale", o->p0_scale, "scale of the identity P0 (0.05)");
+  app->add_option("--p0-scale", o->p0_scale, "scale of the identity P0");
   app->add_option("--plot", o->plot_file,
                   "SSE against repetition (log) and the final tracking (SVG)");
   app->add_option("--process", o->process,
@@ -339,7 +341,7 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
                   "desired outputs (CSV: t = h .. p h, then q columns)")
       ->check(CLI::ExistingFile);
   app->add_option("--timeout", o->timeout_s,
-                  "s per repetition of a process (default 30)")
+                  "s per repetition of a process")
       ->check(CLI::PositiveNumber);
   app->add_flag("--store", o->store,
                 "store the repetitions, the learned input and P as a frame");

@@ -101,7 +101,7 @@ std::string PiPlot(const engine::HookeJeevesSummary& s,
   }
   report::Figure f;
   f.title = title;
-  f.x_label = "evaluation";
+  f.x_label = "request (trial number)";
   f.panels.push_back({"PI", {trial, best}, true});
   return report::RenderSvg(f);
 }
@@ -309,7 +309,7 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   if (!o.plot_file.empty()) {
     report::WriteFileAtomically(
         o.plot_file,
-        PiPlot(s, problem.region.name + ": PI against evaluation"));
+        PiPlot(s, problem.region.name + ": PI against trial"));
   }
   const auto reasons = FailureReasons(s);
   int failed = 0;
@@ -392,8 +392,9 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     return 1;
   }
   const bool builtin = IsPaperExperiment(problem);
-  out += std::string("\nTable 1  (adaptune") +
-         (builtin ? "; Gao et al. in brackets" : "") + ")\n";
+  out += open ? std::string("\nTable 1  (adaptune") +
+                   (builtin ? "; Gao et al. in brackets" : "") + ")\n"
+             : std::string("\nPerformance\n");
   report::Table t1({{"", Align::kLeft},
                     {"PI", Align::kRight},
                     {"RMS", Align::kRight},
@@ -401,8 +402,11 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
                     {"ST", Align::kRight}});
   const engine::ExperimentOutcome* rows[3] = {&open_outcome, &s.initial,
                                               &s.best};
-  const char* labels[3] = {"open loop", "closed loop without learning",
-                           "closed loop with learning"};
+  // An external process has no open loop, and may not be a closed loop at
+  // all: its rows are the start and S_opt.
+  const char* labels[3] = {"open loop",
+                           open ? "closed loop without learning" : "at the start",
+                           open ? "closed loop with learning" : "at S_opt"};
   for (int i = open ? 0 : 1; i < 3;
        ++i) {  // an external process has no open loop
     const auto& m = *rows[i];
@@ -439,9 +443,9 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     }
   }
 
-  out +=
-      "\nTable 2  sensitivity: mean |relative change of the metric / relative "
-      "change of the parameter|\n";
+  out += std::string(open ? "\nTable 2  sensitivity" : "\nSensitivity") +
+         ": mean |relative change of the metric / relative change of the "
+         "parameter|\n";
   report::Table t2({{"", Align::kLeft},
                     {"RMS", Align::kRight},
                     {"ME", Align::kRight},
@@ -568,36 +572,34 @@ Action RegisterLearn(CLI::App* app, GlobalOptions* global) {
       ->check(CLI::ExistingFile);
   o->max_evals_option =
       app->add_option("--max-evals", o->max_evals,
-                      "experiment budget, the starting point included "
-                      "(default: the region's [search], else 500; with "
-                      "--resume, a larger one continues a session its budget "
-                      "stopped)")
+                      "experiment budget, the starting point included (given: "
+                      "overrides the region's [search]; with --resume, a "
+                      "larger one continues a session its budget stopped)")
           ->check(CLI::Range(1, 1000000));
   app->add_option("--resume", o->resume,
-                  "continue session N from its journal (no --region needed)");
+                  "continue session N from its journal (no --region needed)")
+      ->default_str("");
   app->add_option("--rules", o->rules,
                   "the Hooke-Jeeves rule file (default: kb/hooke_jeeves.clp)")
       ->check(CLI::ExistingFile);
   o->search_options.push_back(
       app->add_option("--strategy", o->strategy,
                       "line search: gao (the paper's 10 % / x10) or parabolic "
-                      "(bracket + parabola); default: the region's [search], "
-                      "else gao")
+                      "(bracket + parabola); given: overrides the region's "
+                      "[search]")
           ->check(CLI::IsMember(config::SearchStrategies())));
   o->search_options.push_back(
       app->add_option("--initial-step", o->initial_step,
-                      "first step of every line, x the parameter's scale "
-                      "(default 0.1)")
+                      "first step of every line, x the parameter's scale")
           ->check(CLI::PositiveNumber));
   o->search_options.push_back(
       app->add_option("--pi-tolerance", o->pi_tolerance,
                       "a line ends when PI improves by less than this x |PI "
-                      "at the start| (default 1e-4) ...")
+                      "at the start| ...")
           ->check(CLI::PositiveNumber));
   o->search_options.push_back(
       app->add_option("--step-tolerance", o->step_tolerance,
-                      "... over a step below this x the parameter's scale "
-                      "(default 1e-3)")
+                      "... over a step below this x the parameter's scale")
           ->check(CLI::PositiveNumber));
   app->add_option("--plot", o->plot_file, "draw PI against evaluation (SVG)");
   app->add_option("--scenario", o->scenario,

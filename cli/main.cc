@@ -38,6 +38,9 @@ int Run(int argc, char** argv) {
       "adaptune: an expert system that learns to tune a model-reference "
       "adaptive controller"};
   app.require_subcommand(1);
+  // Every option's default is printed by --help from the variable it sets, so
+  // the help cannot drift from the code.
+  app.option_defaults()->always_capture_default();
   GlobalOptions global;
   const char* env_db = std::getenv("ADAPTUNE_DB");
   global.db = env_db != nullptr && *env_db != '\0' ? env_db : "adaptune.sqlite";

@@ -195,7 +195,7 @@ Action RegisterMnmv(CLI::App* app, GlobalOptions* global) {
                   "the excited bins are used");
   app->add_option("--excitation", o->excitation,
                   "a bin is excited when |R(k)| exceeds this share of the "
-                  "largest (default 1e-6)")
+                  "largest")
       ->check(CLI::PositiveNumber);
   app->add_option("--example", o->example,
                   "print a shipped example and stop: open-loop, closed-loop "
@@ -206,8 +206,7 @@ Action RegisterMnmv(CLI::App* app, GlobalOptions* global) {
                 "also use the null-space freedom phi (n_xi > n_y) to lower "
                 "delta; both bounds are reported");
   app->add_option("--order", o->order,
-                  "order of the overbounding weight W(s) (0-4, default 2; -1: "
-                  "none)")
+                  "order of the overbounding weight W(s) (0-4; -1: none)")
       ->check(CLI::Range(-1, 4));
   app->add_option("--region", o->region,
                   "store the bounds as a frame of this region of the knowledge "

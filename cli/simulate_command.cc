@@ -1,8 +1,10 @@
 // adaptune simulate: one experiment on a region (the built-in antenna region by
 // default).
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -11,9 +13,12 @@
 #include "adaptive/antenna_loop.h"
 #include "cli/commands.h"
 #include "database/knowledge_base.h"
+#include "engine/evaluator_region.h"
 #include "engine/journal.h"
+#include "engine/process_evaluator.h"
 #include "report/files.h"
 #include "report/svg_plot.h"
+#include "report/table.h"
 
 namespace adaptune::cli {
 namespace {
@@ -30,8 +35,10 @@ struct SimulateOptions {
   bool record = false;
 };
 
-// Parses "sigma1=0.3,L=60" into the parameter set.
-void ApplySet(const std::string& text, adaptive::ControllerParameters* S) {
+// Parses "sigma1=0.3,L=60" into name-value pairs; each value must be a finite
+// number.
+std::vector<std::pair<std::string, double>> ParseSet(const std::string& text) {
+  std::vector<std::pair<std::string, double>> out;
   std::stringstream items(text);
   std::string item;
   while (std::getline(items, item, ',')) {
@@ -40,11 +47,6 @@ void ApplySet(const std::string& text, adaptive::ControllerParameters* S) {
     if (eq == std::string::npos)
       throw UsageError("--set: expected NAME=VALUE, got '" + item + "'");
     const std::string name = item.substr(0, eq), value = item.substr(eq + 1);
-    try {
-      S->Get(name);
-    } catch (const std::invalid_argument& e) {
-      throw UsageError(std::string("--set: ") + e.what());
-    }
     char* end = nullptr;
     const double v = std::strtod(value.c_str(), &end);
     if (value.empty() || end != value.c_str() + value.size() ||
@@ -52,8 +54,133 @@ void ApplySet(const std::string& text, adaptive::ControllerParameters* S) {
       throw UsageError("--set: the value of '" + name +
                        "' must be a finite number, got '" + value + "'");
     }
+    out.emplace_back(name, v);
+  }
+  return out;
+}
+
+// A value --set gives must lie within the parameter's declared bounds: no
+// experiment outside them is ever run.
+void CheckWithinBounds(const std::string& name,
+                       double value,
+                       const config::ParameterLimits& limits) {
+  auto text = [](double x) { return report::FormatNumber(x, 6); };
+  if (value < limits.lower)
+    throw UsageError("--set: " + name + " = " + text(value) +
+                     " is below its lower bound " + text(limits.lower) +
+                     " (declared in the region's [parameters])");
+  if (value > limits.upper)
+    throw UsageError("--set: " + name + " = " + text(value) +
+                     " is above its upper bound " + text(limits.upper) +
+                     " (declared in the region's [parameters])");
+}
+
+void ApplySet(const std::string& text, adaptive::ControllerParameters* S) {
+  for (const auto& [name, v] : ParseSet(text)) {
+    try {
+      S->Get(name);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--set: ") + e.what());
+    }
+    CheckWithinBounds(name, v, S->Limits(name));
     S->Set(name, v);
   }
+}
+
+void ApplySet(const std::string& text, engine::EvaluatorRegion* rig) {
+  for (const auto& [name, v] : ParseSet(text)) {
+    auto it = std::find_if(rig->parameters.begin(), rig->parameters.end(),
+                           [&](const auto& p) { return p.name == name; });
+    if (it == rig->parameters.end()) {
+      std::string names;
+      for (const auto& p : rig->parameters)
+        names += (names.empty() ? "" : ", ") + p.name;
+      throw UsageError("--set: unknown parameter '" + name +
+                       "' (the region's parameters: " + names + ")");
+    }
+    CheckWithinBounds(name, v, it->limits);
+    it->initial = v;
+  }
+}
+
+// One experiment of an external evaluator region: its metrics and PI (exit
+// 0), or the failure and its reason (exit 1).
+int RunEvaluatorExperiment(const SimulateOptions& o,
+                           const GlobalOptions& global) {
+  for (const auto& [given, option] :
+       {std::pair{o.open_loop, "--open-loop"},
+        std::pair{!o.trace_file.empty(), "--trace"},
+        std::pair{!o.plot_file.empty(), "--plot"},
+        std::pair{!o.method.empty(), "--method"},
+        std::pair{o.horizon > 0.0, "--horizon"},
+        std::pair{o.record, "--record"}}) {
+    if (given)
+      throw UsageError(std::string("simulate: ") + option +
+                       " is for built-in plants, not an evaluator region");
+  }
+  engine::EvaluatorRegion rig = engine::LoadEvaluatorRegion(o.region_file);
+  if (!o.set.empty()) ApplySet(o.set, &rig);
+  if (o.print_region) {
+    std::cout << engine::EvaluatorRegionToToml(rig);
+    return 0;
+  }
+  std::vector<std::string> names;
+  for (const auto& p : rig.parameters) names.push_back(p.name);
+  const std::string dir = std::filesystem::absolute(o.region_file)
+                              .parent_path()
+                              .lexically_normal()
+                              .string();
+  const auto start = std::chrono::steady_clock::now();
+  engine::ExperimentOutcome out;
+  {
+    engine::ProcessEvaluator evaluator(rig.command, rig.timeout_s, rig.weights,
+                                       names, dir);
+    out = evaluator.Evaluate(rig.Initial());
+  }
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  auto metric = [&out](double x) {
+    return out.ok ? nlohmann::json(x) : nlohmann::json(nullptr);
+  };
+  if (global.json) {
+    nlohmann::ordered_json params = nlohmann::ordered_json::object();
+    for (const auto& p : rig.parameters) params[p.name] = p.initial;
+    const nlohmann::ordered_json doc = {
+        {"region", rig.name},
+        {"params", params},
+        {"rms", metric(out.rms)},
+        {"me", metric(out.me)},
+        {"st", metric(out.st)},
+        {"pi", metric(out.pi)},
+        {"settled", nullptr},  // the evaluator protocol does not say
+        {"status", out.ok ? "ok" : out.status},
+        {"message", out.message},
+        {"wall_seconds", wall}};
+    std::cout << doc.dump(2) << "\n";
+  } else {
+    std::string params;
+    for (const auto& p : rig.parameters)
+      params += (params.empty() ? "" : ", ") + p.name + " = " +
+                report::FormatNumber(p.initial, 6);
+    std::printf("region      %s  (evaluator: %s)\n", rig.name.c_str(),
+                report::OneLine(rig.command).c_str());
+    std::printf("parameters  %s\n", params.c_str());
+    if (out.ok) {
+      std::printf("\n  %-6s %12s\n", "metric", "value");
+      const char* labels[] = {"PI", "RMS", "ME", "ST"};
+      const double values[] = {out.pi, out.rms, out.me, out.st};
+      for (int i = 0; i < 4; ++i)
+        std::printf("  %-6s %12.6g\n", labels[i], values[i]);
+      std::printf("\n(one experiment, %.3g s)\n", wall);
+    }
+  }
+  if (!out.ok) {
+    std::fprintf(stderr, "adaptune: the experiment failed (%s): %s\n",
+                 out.status.c_str(), report::OneLine(out.message).c_str());
+    return 1;
+  }
+  return 0;
 }
 
 nlohmann::json Nullable(const std::optional<adaptive::Metrics>& m,
@@ -105,6 +232,8 @@ std::string ResponsePlot(const adaptive::RunResult& r,
 }
 
 int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
+  if (!o.region_file.empty() && engine::IsEvaluatorRegionFile(o.region_file))
+    return RunEvaluatorExperiment(o, global);
   adaptive::Region region = o.region_file.empty()
                                 ? adaptive::DefaultAntennaRegion()
                                 : adaptive::LoadRegionFile(o.region_file);
@@ -194,7 +323,11 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
                 r.summary.message.c_str());
     return 0;
   }
-  const bool builtin = o.region_file.empty();
+  // Gao et al.'s numbers stand beside adaptune's only for their experiment:
+  // the built-in region from its starting S, nothing overridden.
+  const bool builtin =
+      adaptive::RegionToToml(region) ==
+      adaptive::RegionToToml(adaptive::DefaultAntennaRegion());
   // Gao et al. Table 1, for comparison in form (their antenna model is not
   // published).
   const double paper_open[] = {9.61, 0.058, 0.139, 24.5},
@@ -226,12 +359,15 @@ Action RegisterSimulate(CLI::App* app, GlobalOptions* global) {
   auto o = std::make_shared<SimulateOptions>();
   app->add_option(
          "--region", o->region_file,
-         "operating region (TOML); default: the built-in antenna region")
+         "operating region (TOML); default: the built-in antenna region. A "
+         "region with an [evaluator] runs one experiment of that process")
       ->check(CLI::ExistingFile);
   app->add_flag("--print-region", o->print_region,
                 "write the region (after --set) as TOML and exit");
   app->add_option("--set", o->set,
-                  "override parameters: sigma1=..,sigma2=..,L=..,Ltilde=..");
+                  "override parameters within their bounds: "
+                  "sigma1=..,sigma2=..,L=..,Ltilde=.. (or an evaluator "
+                  "region's names)");
   app->add_flag("--open-loop", o->open_loop,
                 "run without the controller (u_p = 0)");
   app->add_option(
@@ -243,8 +379,9 @@ Action RegisterSimulate(CLI::App* app, GlobalOptions* global) {
          "simulation path: auto, exact or cvode (overrides the region)")
       ->check(CLI::IsMember({"auto", "exact", "cvode"}));
   app->add_option("--horizon", o->horizon,
-                  "simulated time, s (overrides the region)")
-      ->check(CLI::PositiveNumber);
+                  "simulated time, s (overrides the region's)")
+      ->check(CLI::PositiveNumber)
+      ->default_str("");
   app->add_flag("--record", o->record,
                 "store the run in the knowledge database (--db) as a one-trial "
                 "session");

@@ -4,7 +4,9 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <limits>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -52,6 +54,7 @@ std::string Plot(const adaptive::Scenario& scenario,
                  const engine::SupervisedScenario& r) {
   report::Figure f;
   f.title = scenario.name + ": supervised against fixed S";
+  f.panel_height = 170;
   f.x_label = "t (s)";
   const size_t every = 10;  // one point per 0.1 s at the built-in rate
   report::Series ym{"y_m (reference)", {}, {}, "#7f7f7f", true};
@@ -70,41 +73,47 @@ std::string Plot(const adaptive::Scenario& scenario,
   }
   f.panels.push_back({"output", {ym, yf, ys}, false});
 
-  // Parameters relative to the starting S, as steps at the window ends.
-  report::Panel params{"S / S_start (log)", {}, true};
+  // Each parameter in a panel of its own, as steps at the window ends, so
+  // that parameters at equal values (or equal ratios) stay apart.
   for (const auto& name : adaptive::ControllerParameters::Names()) {
-    report::Series s{name, {}, {}, "", false};
-    const double start = scenario.parameters.Get(name);
+    report::Series s{name + " supervised", {}, {}, "#1f77b4", false};
+    report::Series start{name + " fixed", {}, {}, "#ff7f0e", true};
     for (const auto& w : r.supervised) {
-      const double v = w.params.Get(name) / start;
-      s.x.push_back(w.t0);
-      s.y.push_back(v);
-      s.x.push_back(w.t1);
-      s.y.push_back(v);
+      const double v = w.params.Get(name);
+      s.x.insert(s.x.end(), {w.t0, w.t1});
+      s.y.insert(s.y.end(), {v, v});
+      start.x.insert(start.x.end(), {w.t0, w.t1});
+      start.y.insert(start.y.end(),
+                     {scenario.parameters.Get(name), scenario.parameters.Get(name)});
     }
-    params.series.push_back(std::move(s));
+    f.panels.push_back({name, {start, s}, false});
   }
-  f.panels.push_back(std::move(params));
 
-  // Which region: the scenario's segment and the frame the supervisor used.
-  report::Panel regions{"segment", {}, false};
-  report::Series truth{"scenario segment", {}, {}, "#7f7f7f", true};
-  report::Series used{"segment of the frame in use", {}, {}, "#2ca02c", false};
+  // Which region: the scenario's segment and the frame the supervisor used,
+  // named on the axis.
+  report::Panel regions{"region", {}, false};
+  auto add_name = [&regions](const std::string& name) {
+    if (!name.empty() &&
+        std::find(regions.y_names.begin(), regions.y_names.end(), name) ==
+            regions.y_names.end())
+      regions.y_names.push_back(name);
+  };
+  for (const auto& seg : scenario.segments) add_name(seg.region);
+  for (const auto& decision : r.decisions) add_name(decision.region);
+  report::Series truth{"region of the scenario", {}, {}, "#7f7f7f", true};
+  report::Series used{"region of the frame in use", {}, {}, "#2ca02c", false};
   auto index_of = [&](const std::string& region) {
-    for (size_t s = 0; s < scenario.segments.size(); ++s)
-      if (scenario.segments[s].region == region)
-        return static_cast<double>(s + 1);
-    return 0.0;
+    for (size_t k = 0; k < regions.y_names.size(); ++k)
+      if (regions.y_names[k] == region) return static_cast<double>(k + 1);
+    return std::numeric_limits<double>::quiet_NaN();  // no frame in use yet
   };
   std::string current;
   size_t d = 0;
   for (const auto& w : r.supervised) {
     while (d < r.decisions.size() && r.decisions[d].window < w.index)
       current = r.decisions[d++].region;
-    const double seg = w.segment + 1.0;
-    const double use = scenario.segments[w.segment].region == current
-                           ? seg
-                           : index_of(current);
+    const double seg = index_of(scenario.segments[w.segment].region);
+    const double use = index_of(current);
     truth.x.insert(truth.x.end(), {w.t0, w.t1});
     truth.y.insert(truth.y.end(), {seg, seg});
     used.x.insert(used.x.end(), {w.t0, w.t1});
@@ -294,7 +303,7 @@ int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
 Action RegisterSupervise(CLI::App* app, GlobalOptions* global) {
   auto o = std::make_shared<SuperviseCliOptions>();
   app->add_option("--scenario", o->scenario,
-                  "scenario file (TOML), or builtin (default)");
+                  "scenario file (TOML), or builtin");
   app->add_flag("--print-scenario", o->print_scenario,
                 "print the scenario as an editable TOML file and stop");
   app->add_option("--rules", o->rules,

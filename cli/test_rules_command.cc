@@ -13,6 +13,7 @@ Action RegisterTestRules(CLI::App* app, GlobalOptions* global) {
   auto files = std::make_shared<std::vector<std::string>>();
   auto show = std::make_shared<bool>(false);
   app->add_option("FILE", *files, "rule test files (TOML)")
+      ->default_str("")
       ->required()
       ->check(CLI::ExistingFile);
   app->add_flag("--transcript", *show,

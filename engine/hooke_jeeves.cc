@@ -77,7 +77,7 @@ std::string ToString(SearchTermination termination) {
 std::string HookeJeevesSummary::BriefReport() const {
   std::ostringstream out;
   out << "Hooke-Jeeves " << ToString(termination) << " after " << evaluations
-      << " evaluations: " << message;
+      << " experiments: " << message;
   return out.str();
 }
 

@@ -42,6 +42,11 @@ target_compile_definitions(cli_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adapt
   EVALUATORS="${CMAKE_CURRENT_SOURCE_DIR}/evaluators" KB_DIR="${PROJECT_SOURCE_DIR}/kb"
   ILC_RIG="$<TARGET_FILE:ilc_rig>")
 add_dependencies(cli_test adaptune ilc_rig)
+adaptune_test(own_system_test adaptune_engine nlohmann_json::nlohmann_json)
+target_compile_definitions(own_system_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>"
+  EVALUATORS="${CMAKE_CURRENT_SOURCE_DIR}/evaluators" KB_DIR="${PROJECT_SOURCE_DIR}/kb"
+  EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
+add_dependencies(own_system_test adaptune)
 adaptune_test(supervisor_test adaptune_engine)
 target_compile_definitions(supervisor_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SOURCE_DIR}/kb")
 adaptune_test(mnmv_test adaptune_uncertainty)

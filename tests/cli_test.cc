@@ -12,47 +12,15 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "test_utilities/cli_fixture.h"
+
 namespace {
 
+using adaptune::test::Cli;
+using adaptune::test::Result;
+using adaptune::test::Slurp;
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-struct Result {
-  int status = -1;
-  std::string out, err;
-};
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-class Cli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("adaptune_cli_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  Result Run(const std::string& args) {
-    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
-    const std::string cmd = "cd '" + dir_.string() + "' && '" +
-                            ADAPTUNE_BINARY + "' " + args + " >'" +
-                            out.string() + "' 2>'" + err.string() + "'";
-    const int raw = std::system(cmd.c_str());
-    Result r;
-    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-    r.out = Slurp(out);
-    r.err = Slurp(err);
-    return r;
-  }
-  fs::path dir_;
-};
 
 TEST_F(Cli, SimulateJsonIsOneDocumentWithTheDocumentedFields) {
   const Result r = Run("simulate --json");
@@ -157,7 +125,7 @@ TEST_F(Cli, TraceAndPlotFilesAreWritten) {
   const std::string svg = Slurp(dir_ / "response.svg");
   EXPECT_EQ(svg.rfind("<svg", 0), 0u);
   EXPECT_THAT(svg, HasSubstr("</svg>"));
-  EXPECT_THAT(svg, HasSubstr("polyline"));
+  EXPECT_THAT(svg, HasSubstr("class=\"series\""));
 }
 
 TEST_F(Cli, TheDatabaseOptionIsAcceptedBeforeOrAfterTheSubcommand) {
