@@ -1,6 +1,7 @@
 #include "adaptive/region.h"
 
 #include <cmath>
+#include <cstdio>
 #include <set>
 #include <stdexcept>
 
@@ -238,6 +239,35 @@ void Region::Serialize(config::Archive* a) {
   if (controller.sample_period > simulation.horizon) {
     a->Fail("simulation",
             "horizon must be longer than controller.sample_period");
+  }
+  auto text = [](double x) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof(buffer), "%.3g", x);
+    return std::string(buffer);
+  };
+  const double samples = simulation.horizon / controller.sample_period;
+  if (samples > kMaxSamplesPerRun) {
+    a->Fail("controller.sample_period",
+            "= " + text(controller.sample_period) + " s over a horizon of " +
+                text(simulation.horizon) + " s makes " + text(samples) +
+                " samples per run, more than " + text(kMaxSamplesPerRun) +
+                " (raise controller.sample_period or shorten "
+                "simulation.horizon)");
+  }
+  const double states = 2.0 * static_cast<double>(structure.modes.size());
+  if (structure.modes.size() > static_cast<size_t>(kMaxModes)) {
+    a->Fail("structure.modes",
+            "has " + std::to_string(structure.modes.size()) +
+                " modes, more than " + std::to_string(kMaxModes) + " (a " +
+                text(states) + "-state model)");
+  }
+  if (samples * states * states > kMaxRunWork) {
+    a->Fail("structure.modes",
+            ": " + std::to_string(structure.modes.size()) + " modes over " +
+                text(samples) + " samples is " +
+                text(samples * states * states) +
+                " multiply-adds per run, more than " + text(kMaxRunWork) +
+                " (fewer modes, a longer sample_period or a shorter horizon)");
   }
 }
 

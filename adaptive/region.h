@@ -105,6 +105,13 @@ struct Region {
   void Serialize(config::Archive* a);
 };
 
+/// Limits of one run, so that a mistyped number is an error naming its key
+/// rather than hours or gigabytes: samples per run (horizon / sample_period),
+/// structural modes, and the work of the exact path (samples x states^2).
+inline constexpr double kMaxSamplesPerRun = 1e7;
+inline constexpr int kMaxModes = 1000;
+inline constexpr double kMaxRunWork = 2e10;
+
 /// Gao et al.'s experiment ("initial deflection regulation") on the built-in
 /// antenna.
 Region DefaultAntennaRegion();

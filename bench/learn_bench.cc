@@ -32,7 +32,8 @@ void BM_LearnBuiltInRegionRulesOnly(benchmark::State& state) {
   const auto experimenter = engine::AntennaExperimenter(region);
   std::vector<engine::ParameterSpec> specs;
   for (const auto& name : adaptive::ControllerParameters::Names()) {
-    specs.push_back({name, region.parameters.Get(name)});
+    specs.push_back(
+        {name, region.parameters.Get(name), region.parameters.Limits(name)});
   }
   engine::HookeJeevesSummary s;
   for (auto _ : state)

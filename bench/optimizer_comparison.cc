@@ -48,7 +48,7 @@ Trace RunHookeJeeves(const Problem& p,
   for (size_t i = 0; i < p.x0.size(); ++i) {
     std::string name = "x";
     name += std::to_string(i + 1);
-    specs.push_back({name, p.x0[i]});
+    specs.push_back({name, p.x0[i], {}});  // unbounded: crosses zero
   }
   engine::HookeJeevesOptions o;
   o.max_evaluations = budget;

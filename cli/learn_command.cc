@@ -289,7 +289,8 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   if (target.evaluator) {
     const auto& rig = *target.evaluator;
     process = std::make_unique<engine::ProcessEvaluator>(
-        rig.command, rig.timeout_s, rig.weights, names, problem.directory);
+        rig.command, rig.timeout_s, rig.weights, names, problem.directory,
+        static_cast<size_t>(rig.max_reply_mib * (1 << 20)));
     experimenter = [&process](const engine::Experiment& e) {
       return process->Evaluate(e.values);
     };

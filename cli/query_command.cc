@@ -434,8 +434,11 @@ int Import(const GlobalOptions& g, const QueryOptions& o) {
                    {"origin", f->origin}});
   }
   std::ostringstream h;
-  h << "imported " << summary.frames_added
-    << " frame(s); regions: " << summary.regions_added << " added, "
+  h << "imported " << summary.frames_added << " frame(s)";
+  if (summary.frames_present > 0)
+    h << ", " << summary.frames_present
+      << " already present (not imported again)";
+  h << "; regions: " << summary.regions_added << " added, "
     << summary.regions_matched << " already present\n";
   Print(g, out, h.str());
   return 0;

@@ -133,8 +133,9 @@ int RunEvaluatorExperiment(const SimulateOptions& o,
   const auto start = std::chrono::steady_clock::now();
   engine::ExperimentOutcome out;
   {
-    engine::ProcessEvaluator evaluator(rig.command, rig.timeout_s, rig.weights,
-                                       names, dir);
+    engine::ProcessEvaluator evaluator(
+        rig.command, rig.timeout_s, rig.weights, names, dir,
+        static_cast<size_t>(rig.max_reply_mib * (1 << 20)));
     out = evaluator.Evaluate(rig.Initial());
   }
   const double wall =
@@ -247,6 +248,20 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
   }
   if (!o.trace_file.empty()) report::CheckWritable(o.trace_file, "--trace");
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
+  // A trace keeps every sample (about 150 bytes each in memory, 80 in the CSV).
+  constexpr double kMaxTraceSamples = 2e6;
+  const double samples =
+      region.simulation.horizon / region.controller.sample_period;
+  if ((!o.trace_file.empty() || !o.plot_file.empty()) &&
+      samples > kMaxTraceSamples) {
+    char text[200];
+    std::snprintf(text, sizeof(text),
+                  "%s: the run has %.3g samples and a trace keeps every one; "
+                  "at most %.3g (shorten --horizon)",
+                  o.trace_file.empty() ? "--plot" : "--trace", samples,
+                  kMaxTraceSamples);
+    throw UsageError(text);
+  }
 
   // Open the database before the run, so a bad --db is reported before any
   // work.

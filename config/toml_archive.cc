@@ -136,7 +136,12 @@ class TomlReader final : public Archive {
                          const std::string& message) const override {
     CheckUnknownKeys(/*plain_keys_only=*/true);
     const Frame& f = frames_.back();
-    const toml::node* node = f.table != nullptr ? f.table->get(key) : nullptr;
+    // A dotted key ("controller.sample_period") names a value in a sub-table.
+    const toml::node* node =
+        f.table == nullptr ? nullptr
+        : key.find('.') == std::string::npos
+            ? f.table->get(key)
+            : f.table->at_path(key).node();
     throw ConfigError(Where(node != nullptr      ? node->source()
                             : f.table != nullptr ? f.table->source()
                                                  : toml::source_region{}) +

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "database/sqlite.h"
 
@@ -99,6 +101,75 @@ static_assert(kNumMigrations == KnowledgeBase::kSchemaVersion);
 
 [[noreturn]] void BadInput(const std::string& message) {
   throw DatabaseError(ErrorKind::kBadInput, message);
+}
+
+// True when a read-only connection can read the file where it is (a WAL
+// database needs its -shm index beside it, which a read-only folder forbids).
+bool ReadableInPlace(const sql::Connection& db) {
+  sqlite3_stmt* raw = nullptr;
+  int rc = sqlite3_prepare_v2(db.get(), "SELECT count(*) FROM sqlite_master",
+                              -1, &raw, nullptr);
+  if (rc == SQLITE_OK) rc = sqlite3_step(raw);
+  sqlite3_finalize(raw);
+  const int primary = rc & 0xff;
+  return !(primary == SQLITE_CANTOPEN || primary == SQLITE_READONLY ||
+           primary == SQLITE_PERM);
+}
+
+// file:PATH?immutable=1, with the characters a URI path reserves escaped.
+std::string ImmutableUri(const std::string& path) {
+  std::string absolute = std::filesystem::absolute(path).string();
+  std::string uri = "file:";
+  for (unsigned char c : absolute) {
+    if (c == '%' || c == '?' || c == '#' || c < 0x20 || c >= 0x7f) {
+      char escaped[4];
+      std::snprintf(escaped, sizeof(escaped), "%%%02X", c);
+      uri += escaped;
+    } else {
+      uri += static_cast<char>(c);
+    }
+  }
+  return uri + "?immutable=1";
+}
+
+// WAL is a setting of the file, changed outside any transaction; another
+// connection that has the file open makes the change busy for a moment (the
+// busy handler does not cover it), so it is retried up to the busy timeout.
+void SwitchToWal(const sql::Connection& db, int busy_timeout_ms) {
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(busy_timeout_ms);
+  for (;;) {
+    std::string mode;
+    int rc = SQLITE_OK;
+    {
+      sqlite3_stmt* raw = nullptr;
+      rc = sqlite3_prepare_v2(db.get(), "PRAGMA journal_mode = WAL", -1, &raw,
+                              nullptr);
+      if (rc == SQLITE_OK) {
+        rc = sqlite3_step(raw);
+        if (rc == SQLITE_ROW) {
+          const unsigned char* text = sqlite3_column_text(raw, 0);
+          mode = text != nullptr ? reinterpret_cast<const char*>(text) : "";
+          rc = SQLITE_OK;
+        }
+      }
+      sqlite3_finalize(raw);
+    }
+    if (rc == SQLITE_OK && mode == "wal") return;
+    const int primary = rc & 0xff;
+    const bool busy = primary == SQLITE_BUSY || primary == SQLITE_LOCKED ||
+                      (rc == SQLITE_OK && mode != "wal");
+    if (!busy || std::chrono::steady_clock::now() >= deadline) {
+      if (rc == SQLITE_OK) {
+        throw DatabaseError(ErrorKind::kBusy,
+                            db.path() +
+                                ": switching to WAL: the database stayed in "
+                                "use by another process past the busy timeout");
+      }
+      sql::Throw(db.get(), rc, "switching to WAL", db.path());
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
 }
 
 // This process, as host:pid:start-time (clock ticks since boot, /proc/PID/stat
@@ -314,6 +385,11 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
   if (fs::is_directory(path, ec))
     BadInput(path + ": is a directory, not a database file");
   const bool exists = fs::exists(path, ec);
+  if (exists && !fs::is_regular_file(path, ec)) {
+    BadInput(path +
+             ": not a regular file (a device, FIFO or socket cannot hold a "
+             "knowledge base)");
+  }
   if (options.read_only && !exists) {
     BadInput(path +
              ": no knowledge database here (a learning session or `simulate "
@@ -335,6 +411,15 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
                         ? SQLITE_OPEN_READONLY
                         : (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   impl->db = sql::Connection(path, flags, options.busy_timeout_ms);
+  if (options.read_only && !ReadableInPlace(impl->db)) {
+    // On read-only media or in a folder this process cannot write, SQLite
+    // cannot make the WAL index beside the file; nobody can be writing it
+    // there either, so it is opened as immutable (a WAL left behind
+    // unchecked is then not read: the last writer's close folds it in).
+    impl->db = sql::Connection(ImmutableUri(path),
+                               SQLITE_OPEN_READONLY | SQLITE_OPEN_URI,
+                               options.busy_timeout_ms, path);
+  }
   const sql::Connection& db = impl->db;
   if (!options.read_only && sqlite3_db_readonly(db.get(), "main") == 1) {
     BadInput(path +
@@ -342,45 +427,56 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
   }
 
   // What is this file? Reading the header is where a non-database or a
-  // truncated file shows itself.
-  const int64_t app_id = impl->ScalarInt("PRAGMA application_id");
-  int64_t version = impl->ScalarInt("PRAGMA user_version");
-  const int64_t objects = impl->ScalarInt("SELECT count(*) FROM sqlite_master");
-  const bool fresh = app_id == 0 && version == 0 && objects == 0;
-  if (!fresh && app_id != kApplicationId) {
-    BadInput(path +
-             ": a SQLite database, but not an adaptune knowledge base "
-             "(application_id " +
-             std::to_string(app_id) + "); adaptune leaves it untouched");
-  }
-  if (version > kSchemaVersion) {
-    BadInput(path + ": written by a newer adaptune (schema " +
-             std::to_string(version) + "; this one knows up to " +
-             std::to_string(kSchemaVersion) +
-             "); adaptune leaves it untouched");
-  }
-  if (options.read_only && (fresh || version < kSchemaVersion)) {
-    BadInput(path + (fresh ? ": an empty file, not yet a knowledge base"
-                           : ": an older schema; run any writing command once "
-                             "to migrate it"));
-  }
-  if (!options.read_only) {
-    if (fresh) db.Exec("PRAGMA journal_mode = WAL", "switching to WAL");
-    db.Exec("PRAGMA synchronous = NORMAL", "setting synchronous");
-    if (version < kSchemaVersion) {
+  // truncated file shows itself. A writer reads it and creates or migrates the
+  // schema inside one BEGIN IMMEDIATE, so writers meeting on a new file take
+  // turns (under the busy timeout) instead of seeing each other's half-made
+  // schema.
+  auto inspect = [&](int64_t* version) {
+    const int64_t app_id = impl->ScalarInt("PRAGMA application_id");
+    *version = impl->ScalarInt("PRAGMA user_version");
+    const int64_t objects =
+        impl->ScalarInt("SELECT count(*) FROM sqlite_master");
+    const bool fresh = app_id == 0 && *version == 0 && objects == 0;
+    if (!fresh && app_id != kApplicationId) {
+      BadInput(path +
+               ": a SQLite database, but not an adaptune knowledge base "
+               "(application_id " +
+               std::to_string(app_id) + "); adaptune leaves it untouched");
+    }
+    if (*version > kSchemaVersion) {
+      BadInput(path + ": written by a newer adaptune (schema " +
+               std::to_string(*version) + "; this one knows up to " +
+               std::to_string(kSchemaVersion) +
+               "); adaptune leaves it untouched");
+    }
+    return fresh;
+  };
+  int64_t version = 0;
+  if (options.read_only) {
+    const bool fresh = inspect(&version);
+    if (fresh || version < kSchemaVersion) {
+      BadInput(path + (fresh ? ": an empty file, not yet a knowledge base"
+                             : ": an older schema; run any writing command "
+                               "once to migrate it"));
+    }
+  } else {
+    {
       sql::Transaction tx(db);
-      version = impl->ScalarInt(
-          "PRAGMA user_version");  // another writer may have migrated meanwhile
+      inspect(&version);
       for (int v = static_cast<int>(version); v < kSchemaVersion; ++v) {
         db.Exec(kMigrations[v], "migrating the schema");
       }
-      db.Exec("PRAGMA application_id = " + std::to_string(kApplicationId),
-              "marking the file");
-      db.Exec("PRAGMA user_version = " + std::to_string(kSchemaVersion),
-              "recording the schema version");
+      if (version < kSchemaVersion) {
+        db.Exec("PRAGMA application_id = " + std::to_string(kApplicationId),
+                "marking the file");
+        db.Exec("PRAGMA user_version = " + std::to_string(kSchemaVersion),
+                "recording the schema version");
+      }
       tx.Commit();
       version = kSchemaVersion;
     }
+    SwitchToWal(db, options.busy_timeout_ms);
+    db.Exec("PRAGMA synchronous = NORMAL", "setting synchronous");
   }
   db.Exec("PRAGMA foreign_keys = ON", "enabling foreign keys");
   impl->version = static_cast<int>(version);
@@ -449,16 +545,71 @@ bool SameDefinition(const std::string& a, const std::string& b) {
   return DefinitionContent(a) == DefinitionContent(b);
 }
 
+namespace {
+// A definition's keys as dotted paths with their values, in order ("[[t]]"
+// tables numbered), from the text DefinitionContent leaves.
+std::vector<std::pair<std::string, std::string>> DefinitionKeys(
+    const std::string& text) {
+  std::vector<std::pair<std::string, std::string>> out;
+  std::map<std::string, int> arrays;
+  std::string section;
+  std::istringstream lines(DefinitionContent(text));
+  for (std::string line; std::getline(lines, line);) {
+    const auto first = line.find_first_not_of(" \t");
+    if (first == std::string::npos) continue;
+    line = line.substr(first);
+    if (line.rfind("[[", 0) == 0) {
+      const std::string name = line.substr(2, line.find("]]") - 2);
+      section = name + "[" + std::to_string(++arrays[name]) + "]";
+    } else if (line[0] == '[') {
+      section = line.substr(1, line.find(']') - 1);
+    } else if (const auto eq = line.find('='); eq != std::string::npos) {
+      std::string key = line.substr(0, eq), value = line.substr(eq + 1);
+      while (!key.empty() && key.back() == ' ') key.pop_back();
+      while (!value.empty() && value.front() == ' ') value.erase(0, 1);
+      out.emplace_back(section.empty() ? key : section + "." + key, value);
+    }
+  }
+  return out;
+}
+}  // namespace
+
+std::string DefinitionDifference(const std::string& stored,
+                                 const std::string& given) {
+  const auto a = DefinitionKeys(stored), b = DefinitionKeys(given);
+  std::map<std::string, std::string> in_stored(a.begin(), a.end());
+  std::map<std::string, std::string> in_given(b.begin(), b.end());
+  for (const auto& [key, value] : b) {
+    const auto it = in_stored.find(key);
+    if (it == in_stored.end())
+      return "key '" + key + "' is not in the stored region";
+    if (it->second != value)
+      return "key '" + key + "' is " + value + " here, " + it->second +
+             " in the knowledge base";
+  }
+  for (const auto& [key, value] : a) {
+    if (in_given.count(key) == 0)
+      return "key '" + key + "' = " + value + " in the knowledge base is missing here";
+  }
+  return "the same keys and values, in another order";
+}
+
 int64_t KnowledgeBase::EnsureRegion(const RegionRecord& r) {
   if (r.name.empty()) BadInput("a region needs a name");
   ParseObject(r.reference_json, "region '" + r.name + "' reference");
+  // Looking the name up and inserting it are one transaction: two writers
+  // adding the same new region take turns, and the second finds the first's.
+  std::optional<sql::Transaction> tx;
+  if (impl_->batch_depth == 0) tx.emplace(impl_->db);
   if (auto existing = FindRegion(r.name)) {
     if (!SameDefinition(existing->definition, r.definition) ||
         existing->plant != r.plant || existing->disturbance != r.disturbance) {
-      BadInput(
-          "region '" + r.name + "' is already in " + path() +
-          " with a different definition; give the changed region another name");
+      BadInput("region '" + r.name + "' is already in " + path() +
+               " with a different definition (" +
+               DefinitionDifference(existing->definition, r.definition) +
+               "); give the changed region another name");
     }
+    if (tx) tx->Commit();
     return existing->id;
   }
   sql::Statement s(impl_->db,
@@ -473,7 +624,9 @@ int64_t KnowledgeBase::EnsureRegion(const RegionRecord& r) {
       .Bind(6, r.definition)
       .Bind(7, r.created.empty() ? NowUtc() : r.created);
   s.Run();
-  return sqlite3_last_insert_rowid(impl_->db.get());
+  const int64_t id = sqlite3_last_insert_rowid(impl_->db.get());
+  if (tx) tx->Commit();
+  return id;
 }
 
 namespace {
@@ -890,6 +1043,15 @@ Json FrameJson(const FrameRecord& f) {
   return j;
 }
 
+// What identifies a frame across knowledge bases: its region and content,
+// not its id or where it was imported from.
+std::string Fingerprint(const FrameRecord& f) {
+  Json j = FrameJson(f);
+  j.erase("id");
+  j.erase("origin");
+  return j.dump();
+}
+
 const Json& Member(const Json& j, const char* key, const std::string& where) {
   if (!j.is_object() || !j.contains(key))
     BadInput(where + ": missing \"" + key + "\"");
@@ -967,6 +1129,7 @@ ImportSummary KnowledgeBase::ImportJson(const std::string& text,
 
   ImportSummary summary;
   Batch batch = BeginBatch();  // one transaction: all or nothing
+  std::map<std::string, std::set<std::string>> fingerprints;  // by region
   std::map<std::string, int64_t> region_ids;
   for (size_t i = 0; i < regions.size(); ++i) {
     const std::string where = source + ".regions[" + std::to_string(i) + "]";
@@ -1078,6 +1241,18 @@ ImportSummary KnowledgeBase::ImportJson(const std::string& text,
                  (f.contains("id") && f["id"].is_number_integer()
                       ? " frame " + std::to_string(f["id"].get<int64_t>())
                       : "");
+    // A frame already here (the same region and content, whatever its id and
+    // origin) is not added again: importing a file twice is a no-op.
+    auto& known = fingerprints[rec.region];
+    if (known.empty()) {
+      known.insert("");  // marks the region's frames as read
+      for (const auto& existing : ListFrames(rec.region))
+        known.insert(Fingerprint(existing));
+    }
+    if (!known.insert(Fingerprint(rec)).second) {
+      ++summary.frames_present;
+      continue;
+    }
     summary.frame_ids.push_back(AddFrame(rec));
     ++summary.frames_added;
   }

@@ -137,6 +137,7 @@ struct OpenOptions {
 /// Counts of what an import added.
 struct ImportSummary {
   int regions_added = 0, regions_matched = 0, frames_added = 0;
+  int frames_present = 0;  // already in the knowledge base: not added again
   std::vector<int64_t> frame_ids;  // the new ids of the imported frames
 };
 
@@ -232,7 +233,8 @@ class KnowledgeBase {
       const std::optional<int64_t>& frame = std::nullopt) const;
   /// Imports an export document in one transaction; anything malformed or
   /// inconsistent rejects it whole with kBadInput naming `source` and the JSON
-  /// path.
+  /// path. A frame already present (same region and content) is skipped, so
+  /// importing a file twice adds nothing the second time.
   ImportSummary ImportJson(const std::string& text, const std::string& source);
 
  private:
@@ -244,6 +246,11 @@ class KnowledgeBase {
 /// True when two region definitions (TOML) have the same keys and values;
 /// comments and blank lines do not count.
 bool SameDefinition(const std::string& a, const std::string& b);
+/// The first key whose value differs between a stored definition and a given
+/// one, for people: "key 'simulation.method' is "cvode" here, "auto" in the
+/// knowledge base".
+std::string DefinitionDifference(const std::string& stored,
+                                 const std::string& given);
 
 /// The current UTC time as ISO 8601 with milliseconds, e.g.
 /// 2026-12-12T07:49:07.123Z.

@@ -40,8 +40,11 @@ void Throw(sqlite3* db,
   throw DatabaseError(kind, message);
 }
 
-Connection::Connection(const std::string& path, int flags, int busy_timeout_ms)
-    : path_(path) {
+Connection::Connection(const std::string& path,
+                       int flags,
+                       int busy_timeout_ms,
+                       const std::string& name)
+    : path_(name.empty() ? path : name) {
   const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);
   if (rc != SQLITE_OK) {
     std::string detail =
@@ -49,7 +52,7 @@ Connection::Connection(const std::string& path, int flags, int busy_timeout_ms)
     sqlite3_close_v2(db_);
     db_ = nullptr;
     throw DatabaseError(ErrorKind::kBadInput,
-                        path + ": cannot open the database (" + detail + ")");
+                        path_ + ": cannot open the database (" + detail + ")");
   }
   sqlite3_extended_result_codes(db_, 1);
   sqlite3_busy_timeout(db_, busy_timeout_ms);

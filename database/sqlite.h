@@ -24,7 +24,12 @@ namespace adaptune::database::sql {
 class Connection {
  public:
   Connection() = default;
-  Connection(const std::string& path, int flags, int busy_timeout_ms);
+  /// `name`, when given, is what messages call the file (`path` may be a
+  /// file: URI).
+  Connection(const std::string& path,
+             int flags,
+             int busy_timeout_ms,
+             const std::string& name = "");
   ~Connection();
   Connection(Connection&& other) noexcept;
   Connection& operator=(Connection&& other) noexcept;

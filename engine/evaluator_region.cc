@@ -36,9 +36,16 @@ void EvaluatorRegion::Serialize(config::Archive* a) {
       b->Visit("command", &r->command,
                "run once through /bin/sh -c; JSON lines on stdin / stdout");
       b->Visit("timeout_s", &r->timeout_s, "seconds one experiment may take");
+      // Written only when changed, so that existing regions keep their text.
+      if (b->is_reader() || r->max_reply_mib != 64.0) {
+        b->Visit("max_reply_mib", &r->max_reply_mib,
+                 "the longest answer line, MiB; a longer one fails the trial");
+      }
       if (r->command.empty()) b->Fail("command", "must not be empty");
       if (!(r->timeout_s > 0.0) || !std::isfinite(r->timeout_s))
         b->Fail("timeout_s", "must be positive");
+      if (!(r->max_reply_mib > 0.0) || !(r->max_reply_mib <= 4096.0))
+        b->Fail("max_reply_mib", "must be a positive number of MiB, at most 4096");
     }
   } evaluator{this};
   a->VisitTable("evaluator", &evaluator, "the external process (INTERFACE.md)");

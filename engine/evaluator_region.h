@@ -35,6 +35,7 @@ struct EvaluatorRegion {
   std::string
       command;  // run once through /bin/sh -c, in the region file's folder
   double timeout_s = 30.0;  // per experiment
+  double max_reply_mib = 64.0;  // the longest answer line, MiB
   adaptive::PerformanceWeights weights;
   config::SearchSettings search;  // [search]: how `learn` searches
   // Reading a definition stored without parameters (ParseEvaluatorDefinition).

@@ -366,6 +366,10 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
     // them); only the budget may change, as it decides where the search stops,
     // not which experiments it asks for.
     search = SearchOptionsFromJson(session->options_json);
+    // Other rules may be given (a fixed copy of a rule file that failed); the
+    // journal check below refuses them if they ask for other experiments.
+    if (!options.search.rules_file.empty())
+      search.rules_file = options.search.rules_file;
     const int stored_budget = search.max_evaluations;
     if (options.budget) search.max_evaluations = *options.budget;
     if (session->status == database::SessionStatus::kFinished) {
@@ -440,7 +444,14 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
     }
     ThrowIfInterrupted();
     const auto start = std::chrono::steady_clock::now();
-    const ExperimentOutcome o = experimenter(e);
+    ExperimentOutcome o = experimenter(e);
+    if (o.ok && !(std::isfinite(o.pi) && std::isfinite(o.rms) &&
+                  std::isfinite(o.me) && std::isfinite(o.st))) {
+      // Finite metrics whose PI overflows: a failed trial, not a crash.
+      o.ok = false;
+      o.status = "overflow";
+      o.message = "PI or a metric is not a finite number";
+    }
     // An experiment cut short by a signal is not a result: it runs again on
     // resume.
     if (o.status == "interrupted") ThrowIfInterrupted();
@@ -497,8 +508,18 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
     frame.rules = GenerateTuningRules(frame, problem.weights);
     // The frame and the session's end in one transaction: a kill leaves
     // either both or neither, and a continued session's frame replaces its
-    // earlier one.
-    result.frame_id = kb->FinishSession(result.session_id, frame, sum.message);
+    // earlier one. A frame the database refuses is a failure of the session
+    // (exit 1), not bad input of the user's.
+    try {
+      result.frame_id =
+          kb->FinishSession(result.session_id, frame, sum.message);
+    } catch (const database::DatabaseError& e) {
+      throw database::DatabaseError(
+          e.kind() == database::ErrorKind::kBusy ? e.kind()
+                                                 : database::ErrorKind::kFailure,
+          std::string("storing the frame of session ") +
+              std::to_string(result.session_id) + ": " + e.what());
+    }
   } catch (Interrupted& e) {
     EndQuietly(kb, result.session_id, database::SessionStatus::kInterrupted,
                e.what());

@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -35,6 +36,22 @@ std::string Shorten(const std::string& text) {
   return text.size() > 80 ? s + "..." : s;
 }
 
+std::string SecondsText(double s) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%g s", s);
+  return text;
+}
+
+std::string SizeText(size_t bytes) {
+  char text[32];
+  if (bytes % (size_t{1} << 20) == 0) {
+    std::snprintf(text, sizeof(text), "%zu MiB", bytes >> 20);
+  } else {
+    std::snprintf(text, sizeof(text), "%zu bytes", bytes);
+  }
+  return text;
+}
+
 std::string ExitText(int status) {
   if (WIFEXITED(status))
     return "exit status " + std::to_string(WEXITSTATUS(status));
@@ -48,11 +65,13 @@ std::string ExitText(int status) {
 LineProcess::LineProcess(std::string command,
                          double timeout_s,
                          std::string directory,
-                         std::string role)
+                         std::string role,
+                         size_t max_reply_bytes)
     : command_(std::move(command)),
       timeout_s_(timeout_s),
       directory_(std::move(directory)),
-      role_(std::move(role)) {
+      role_(std::move(role)),
+      max_reply_bytes_(max_reply_bytes) {
   // A write to a process that has exited must be an error code, not a signal
   // that kills adaptune.
   struct sigaction ignore {};
@@ -66,9 +85,13 @@ ProcessEvaluator::ProcessEvaluator(std::string command,
                                    double timeout_s,
                                    adaptive::PerformanceWeights weights,
                                    std::vector<std::string> names,
-                                   std::string directory)
-    : process_(
-          std::move(command), timeout_s, std::move(directory), "evaluator"),
+                                   std::string directory,
+                                   size_t max_reply_bytes)
+    : process_(std::move(command),
+               timeout_s,
+               std::move(directory),
+               "evaluator",
+               max_reply_bytes),
       weights_(weights),
       names_(std::move(names)) {}
 
@@ -113,27 +136,55 @@ bool LineProcess::Start(std::string* why) {
   return true;
 }
 
+namespace {
+
+// Waits up to `seconds` for `pid` to exit; true (and `status` set) once reaped.
+bool WaitFor(pid_t pid, double seconds, int* status) {
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration<double>(seconds);
+  for (;;) {
+    const pid_t r = waitpid(pid, status, WNOHANG);
+    if (r == pid || (r < 0 && errno == ECHILD)) return true;
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
+// True while any process of group `pgid` is alive.
+bool GroupAlive(pid_t pgid) { return kill(-pgid, 0) == 0 || errno == EPERM; }
+
+}  // namespace
+
 void LineProcess::Stop(bool kill_now) {
   if (pid_ < 0) return;
   if (to_child_ >= 0)
     close(to_child_);  // end of the session for a well-behaved process
   to_child_ = -1;
   int status = 0;
-  bool reaped = false;
-  if (!kill_now) {
-    for (int i = 0; i < 100 && !reaped; ++i) {
-      reaped = waitpid(pid_, &status, WNOHANG) == pid_;
-      if (!reaped) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  // A well-behaved process exits when its input closes.
+  bool reaped = reaped_ || (!kill_now && WaitFor(pid_, 1.0, &status));
+  // Whatever is left of its group (the command itself, or what it started in
+  // the background) is asked to stop, then made to.
+  if (!reaped || GroupAlive(pid_)) {
+    kill(-pid_, SIGTERM);
+    if (!reaped) kill(pid_, SIGTERM);
+    const auto grace = std::chrono::steady_clock::now() +
+                       std::chrono::milliseconds(kill_now ? 200 : 500);
+    while (std::chrono::steady_clock::now() < grace) {
+      if (!reaped) reaped = WaitFor(pid_, 0.0, &status);
+      if (reaped && !GroupAlive(pid_)) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
-  }
-  if (!reaped) {
     kill(-pid_, SIGKILL);
-    kill(pid_, SIGKILL);
-    waitpid(pid_, &status, 0);
+    if (!reaped) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, &status, 0);
+    }
   }
   if (from_child_ >= 0) close(from_child_);
   from_child_ = -1;
   pid_ = -1;
+  reaped_ = false;
   buffer_.clear();
 }
 
@@ -167,18 +218,24 @@ bool LineProcess::Exchange(const std::string& request_line,
   }
   const auto deadline = std::chrono::steady_clock::now() +
                         std::chrono::duration<double>(timeout_s_);
+  size_t scanned = 0;  // bytes of buffer_ already searched for a newline
   for (;;) {
-    const auto newline = buffer_.find('\n');
+    const auto newline = buffer_.find('\n', scanned);
     if (newline != std::string::npos) {
       *reply = buffer_.substr(0, newline);
       buffer_.erase(0, newline + 1);
       return true;
     }
+    scanned = buffer_.size();
+    if (buffer_.size() > max_reply_bytes_) {
+      return fault("bad_reply", "the answer is longer than " +
+                                    SizeText(max_reply_bytes_) +
+                                    " without a line end");
+    }
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) {
-      return fault("timeout",
-                   "no answer within " + std::to_string(timeout_s_) + " s");
+      return fault("timeout", "no answer within " + SecondsText(timeout_s_));
     }
     pollfd p{from_child_, POLLIN, 0};
     const int ready =
@@ -189,19 +246,25 @@ bool LineProcess::Exchange(const std::string& request_line,
     }
     if (ready < 0 && errno == EINTR) continue;
     if (ready <= 0) continue;
-    char chunk[4096];
+    char chunk[65536];
     const ssize_t n = read(from_child_, chunk, sizeof(chunk));
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
-      int exit_status = 0;
+      // Its output is closed: no answer can come. An exit status, if it comes
+      // at once, says why; a process that keeps running is stopped.
       const std::string partial = buffer_;
-      waitpid(pid_, &exit_status, 0);
-      pid_ = -1;  // reaped
+      int exit_status = 0;
+      const bool exited = WaitFor(pid_, 0.5, &exit_status);
+      reaped_ = exited;  // Stop then ends only what is left of its group
       Stop(true);
       *status = "exited";
-      *message = "the " + role_ + " exited (" + ExitText(exit_status) + ")" +
-                 (partial.empty() ? " before answering"
-                                  : " after half a line: " + Shorten(partial));
+      const std::string what =
+          exited ? "the " + role_ + " exited (" + ExitText(exit_status) + ")"
+                 : "the " + role_ +
+                       " closed its output and kept running (stopped)";
+      *message = what + (partial.empty()
+                             ? " before answering"
+                             : " after half a line: " + Shorten(partial));
       return false;
     }
     buffer_.append(chunk, static_cast<size_t>(n));
@@ -256,8 +319,24 @@ ExperimentOutcome ParseEvaluatorReply(
     if (!std::isfinite(*fields[i]))
       return Failed("bad_reply",
                     std::string("\"") + keys[i] + "\" is not finite");
+    // A complete line with a value out of range: the stream is still in step,
+    // the process is kept.
+    if (*fields[i] < 0.0) {
+      *fault = false;
+      return Failed("bad_reply", std::string("\"") + keys[i] + "\" is " +
+                                     Shorten(reply[keys[i]].dump()) +
+                                     ", below 0 (a metric is >= 0)");
+    }
   }
   o.pi = adaptive::PerformanceIndex(o.rms, o.me, o.st, weights);
+  if (!std::isfinite(o.pi)) {
+    *fault = false;
+    char text[160];
+    std::snprintf(text, sizeof(text),
+                  "PI = %g x %g + %g x %g + %g x %g overflows", weights.rms,
+                  o.rms, weights.me, o.me, weights.st, o.st);
+    return Failed("overflow", text);
+  }
   o.ok = true;
   o.status = "ok";
   *fault = false;

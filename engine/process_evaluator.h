@@ -5,10 +5,11 @@
 // {"rms": R, "me": M, "st": S} (or {"error": "..."}) per line on its standard
 // output; its standard error passes through.
 //
-// Faults are outcomes, never hangs or crashes: a process that exits, answers
-// half a line, answers something that is not a JSON object with three finite
-// numbers, or takes longer than the timeout makes that experiment failed with
-// the reason. After any fault but an {"error"} reply the process is killed and
+// Faults are outcomes, never hangs or crashes: a process that exits, closes
+// its output, answers half a line or a line over the size limit, answers
+// something that is not a JSON object with three finite numbers >= 0 (and a
+// finite PI), or takes longer than the timeout makes that experiment failed
+// with the reason. After any fault but an {"error"} reply the process is killed and
 // a fresh one is started for the next experiment, so a stale or partial reply
 // can never be taken for the next answer.
 
@@ -34,14 +35,22 @@ ExperimentOutcome ParseEvaluatorReply(
 /// A command run once through /bin/sh -c that answers one JSON line per
 /// request line, with the fault handling above: the transport under both
 /// external-process protocols (parameter tuning and learning control).
+///
+/// At every end (the session's, a fault, a timeout, an interrupt) the whole
+/// process group goes: standard input is closed, the command gets a moment to
+/// exit, then its group (whatever it started in the background too) gets
+/// SIGTERM and, after a short grace, SIGKILL. A reply line may be at most
+/// `max_reply_bytes` long; a longer one is a fault.
 class LineProcess {
  public:
+  static constexpr size_t kDefaultMaxReplyBytes = size_t{64} << 20;  // 64 MiB
   /// `role` names the process in messages ("the evaluator exited ...").
   LineProcess(std::string command,
               double timeout_s,
               std::string directory,
-              std::string role = "process");
-  ~LineProcess();  // closes standard input, waits briefly, then kills
+              std::string role = "process",
+              size_t max_reply_bytes = kDefaultMaxReplyBytes);
+  ~LineProcess();  // ends the process group as above
   LineProcess(const LineProcess&) = delete;
   LineProcess& operator=(const LineProcess&) = delete;
   /// Sends `request` (one line, newline added) and reads one reply line. On a
@@ -64,9 +73,11 @@ class LineProcess {
   std::string directory_;
   std::string role_;
   pid_t pid_ = -1;
+  bool reaped_ = false;  // the command has exited and been waited for
   int to_child_ = -1;
   int from_child_ = -1;
   std::string buffer_;  // bytes read past the last line
+  size_t max_reply_bytes_;
   int starts_ = 0;
 };
 
@@ -78,7 +89,8 @@ class ProcessEvaluator {
                    double timeout_s,
                    adaptive::PerformanceWeights weights,
                    std::vector<std::string> names,
-                   std::string directory = "");
+                   std::string directory = "",
+                   size_t max_reply_bytes = LineProcess::kDefaultMaxReplyBytes);
   ProcessEvaluator(const ProcessEvaluator&) = delete;
   ProcessEvaluator& operator=(const ProcessEvaluator&) = delete;
 

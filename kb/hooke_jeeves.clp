@@ -308,6 +308,12 @@
         (modify ?s (next-id (+ ?id 1)))
         (modify ?l (state wait) (pending ?id) (pending-lambda ?lam))))
 
+;; Guard: a metric so close to zero that its relative change overflows (an evaluator's rms = 4.9e-324)
+;; gives no sample, so the table stays finite and the frame can be stored.
+(deffunction sample-if-finite (?parameter ?metric ?value)
+  (if (< (abs ?value) 1.0e300) then
+    (assert (sensitivity-sample (parameter ?parameter) (metric ?metric) (value ?value)))))
+
 ;; Sensitivity at every coordinate step: for each metric m of RMS, ME, ST and the parameter p moved,
 ;;   s = ((m_new - m_old) / m_old) / ((p_new - p_old) / p_old)
 ;; the relative change of the metric per relative change of the parameter, "old" being the point the
@@ -326,9 +332,9 @@
   (bind ?p0 (nth$ ?n ?old))
   (bind ?dp (/ (- (nth$ ?n ?new) ?p0) (if (= ?p0 0) then (nth$ ?n ?scale) else ?p0)))
   (if (<> ?dp 0) then
-    (if (<> ?r0 0) then (assert (sensitivity-sample (parameter ?name) (metric rms) (value (/ (/ (- ?r1 ?r0) ?r0) ?dp)))))
-    (if (<> ?m0 0) then (assert (sensitivity-sample (parameter ?name) (metric me) (value (/ (/ (- ?m1 ?m0) ?m0) ?dp)))))
-    (if (<> ?t0 0) then (assert (sensitivity-sample (parameter ?name) (metric st) (value (/ (/ (- ?t1 ?t0) ?t0) ?dp)))))))
+    (if (<> ?r0 0) then (sample-if-finite ?name rms (/ (/ (- ?r1 ?r0) ?r0) ?dp)))
+    (if (<> ?m0 0) then (sample-if-finite ?name me (/ (/ (- ?m1 ?m0) ?m0) ?dp)))
+    (if (<> ?t0 0) then (sample-if-finite ?name st (/ (/ (- ?t1 ?t0) ?t0) ?dp)))))
 
 ;; PI decreased: keep the point. Three decreases in a row: the direction is right, step x10.
 ;; A decrease smaller than pi-tolerance x |PI(S0)| over a move smaller than step-tolerance ends the line

@@ -345,15 +345,52 @@ std::string RenderSvg(const Figure& f) {
         << "\" stroke-width=\"1.5\""
         << (se.dashed ? " stroke-dasharray=\"6 4\"" : "") << " d=\"";
       bool pen_down = false;
-      for (size_t j = 0; j < se.x.size() && j < se.y.size(); ++j) {
+      // More points than pixel columns: each run of points within one column
+      // is drawn as its first, lowest, highest and last point, which keeps
+      // the envelope and keeps the file small.
+      const size_t n_points = std::min(se.x.size(), se.y.size());
+      const bool thin = n_points > static_cast<size_t>(4 * plot_w);
+      struct Run {
+        int column = -1;
+        double first_x = 0, first_y = 0, last_x = 0, last_y = 0;
+        double lo_x = 0, lo_y = 0, hi_x = 0, hi_y = 0;
+      } run;
+      auto point = [&](double x, double y) {
+        s << (pen_down ? "L" : "M") << Num(x) << "," << Num(y) << " ";
+        pen_down = true;
+      };
+      auto flush = [&] {
+        if (run.column < 0) return;
+        point(run.first_x, run.first_y);
+        const bool lo_first = run.lo_x <= run.hi_x;
+        point(lo_first ? run.lo_x : run.hi_x, lo_first ? run.lo_y : run.hi_y);
+        point(lo_first ? run.hi_x : run.lo_x, lo_first ? run.hi_y : run.lo_y);
+        point(run.last_x, run.last_y);
+        run.column = -1;
+      };
+      for (size_t j = 0; j < n_points; ++j) {
         if (!ya.Plottable(se.y[j]) || !xa.Plottable(se.x[j])) {
+          flush();
           pen_down = false;
           continue;
         }
-        s << (pen_down ? "L" : "M") << Num(px(xa.Transform(se.x[j]))) << ","
-          << Num(py(ya.Transform(se.y[j]))) << " ";
-        pen_down = true;
+        const double x = px(xa.Transform(se.x[j])),
+                     y = py(ya.Transform(se.y[j]));
+        if (!thin) {
+          point(x, y);
+          continue;
+        }
+        const int column = static_cast<int>(std::floor(x));
+        if (column != run.column) {
+          flush();
+          run = {column, x, y, x, y, x, y, x, y};
+        }
+        run.last_x = x;
+        run.last_y = y;
+        if (y > run.lo_y) run.lo_x = x, run.lo_y = y;  // SVG y grows downwards
+        if (y < run.hi_y) run.hi_x = x, run.hi_y = y;
       }
+      flush();
       s << "\"/>\n";
     }
     if (!p.series.empty() && legend_w > 0) {
