@@ -7,6 +7,11 @@
 
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+#include <vector>
+
+#include "uncertainty/dft.h"
+
 #include "uncertainty/frequency_data.h"
 #include "uncertainty/mnmv.h"
 
@@ -34,6 +39,26 @@ void Bounds(benchmark::State& state, bool optimise) {
 
 void BM_BoundsPhiZero(benchmark::State& state) { Bounds(state, false); }
 void BM_BoundsPhiOptimised(benchmark::State& state) { Bounds(state, true); }
+// The transform behind `mnmv --data` (uncertainty/dft.h), against the O(N^2)
+// definition it replaced; N = 1000003 is prime (the chirp-z path).
+void BM_Dft(benchmark::State& state) {
+  std::vector<double> x(static_cast<size_t>(state.range(0)));
+  for (size_t i = 0; i < x.size(); ++i) x[i] = std::sin(0.001 * i * i);
+  for (auto _ : state) benchmark::DoNotOptimize(Dft(x));
+}
+BENCHMARK(BM_Dft)
+    ->Arg(1000)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Arg(1000003)
+    ->Unit(benchmark::kMillisecond);
+void BM_NaiveDft(benchmark::State& state) {
+  std::vector<double> x(static_cast<size_t>(state.range(0)));
+  for (size_t i = 0; i < x.size(); ++i) x[i] = std::sin(0.001 * i * i);
+  for (auto _ : state) benchmark::DoNotOptimize(NaiveDft(x));
+}
+BENCHMARK(BM_NaiveDft)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond);
+
 BENCHMARK(BM_BoundsPhiZero)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK(BM_BoundsPhiOptimised)->Unit(benchmark::kMillisecond)->Iterations(1);
 

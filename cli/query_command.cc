@@ -399,6 +399,25 @@ int Trials(const GlobalOptions& g, const QueryOptions& o) {
   return 0;
 }
 
+// PRAGMA integrity_check, read-only: "ok", or what SQLite found (exit 1).
+int Check(const GlobalOptions& g) {
+  auto kb = OpenForReading(g);
+  const std::string result = kb.IntegrityCheck();
+  const auto sessions = kb.ListSessions();
+  int64_t trials = 0;
+  for (const auto& s : sessions) trials += s.trials;
+  Print(g,
+        Json::array({{{"id", 1},
+                      {"integrity", result},
+                      {"regions", kb.ListRegions().size()},
+                      {"sessions", sessions.size()},
+                      {"trials", trials},
+                      {"frames", kb.ListFrames().size()}}}),
+        g.db + ": " + result + " (" + std::to_string(sessions.size()) +
+            " sessions, " + std::to_string(trials) + " trials)\n");
+  return result == "ok" ? 0 : 1;
+}
+
 int Export(const GlobalOptions& g, const QueryOptions& o) {
   if (!o.output.empty()) report::CheckWritable(o.output, "--output");
   auto kb = OpenForReading(g);
@@ -470,6 +489,7 @@ Action RegisterQuery(CLI::App* app, GlobalOptions* global) {
       ->add_option("ID", o->id, "frame id")
       ->required();
   sub("sessions", "learning sessions, oldest first");
+  sub("check", "check the file's integrity (SQLite's integrity_check)");
   sub("trials", "the trials of one session")
       ->add_option("SESSION", o->id, "session id")
       ->required();
@@ -493,10 +513,11 @@ Action RegisterQuery(CLI::App* app, GlobalOptions* global) {
     if (o->what == "sessions") return Sessions(g);
     if (o->what == "trials") return Trials(g, *o);
     if (o->what == "export") return Export(g, *o);
+    if (o->what == "check") return Check(g);
     if (o->what == "import") return Import(g, *o);
     throw UsageError(
         "query: name what to show (regions, frames, frame, sensitivity, rules, "
-        "sessions, trials, export, import)");
+        "sessions, trials, check, export, import)");
   };
 }
 

@@ -26,7 +26,7 @@ target_compile_definitions(clips_test PRIVATE
   CLIPS_PARSER_SEGV="${PROJECT_SOURCE_DIR}/fuzz/corpus/rule_file/regression-clips-parser-segv.clp")
 adaptune_test(rule_test_runner_test adaptune_engine)
 target_compile_definitions(rule_test_runner_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SOURCE_DIR}/kb")
-adaptune_test(learn_test adaptune_engine)
+adaptune_test(learn_test adaptune_engine SQLite::SQLite3)
 
 # The project's own rule tests (kb/tests/*.toml), run the way a user runs theirs.
 file(GLOB rule_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/kb/tests/*.toml)
@@ -47,6 +47,10 @@ target_compile_definitions(own_system_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FIL
   EVALUATORS="${CMAKE_CURRENT_SOURCE_DIR}/evaluators" KB_DIR="${PROJECT_SOURCE_DIR}/kb"
   EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
 add_dependencies(own_system_test adaptune)
+adaptune_test(reliability_test nlohmann_json::nlohmann_json)
+target_compile_definitions(reliability_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>"
+  EVALUATORS="${CMAKE_CURRENT_SOURCE_DIR}/evaluators" KB_DIR="${PROJECT_SOURCE_DIR}/kb")
+add_dependencies(reliability_test adaptune)
 adaptune_test(supervisor_test adaptune_engine)
 target_compile_definitions(supervisor_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SOURCE_DIR}/kb")
 adaptune_test(mnmv_test adaptune_uncertainty)

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 #include <signal.h>
+#include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -247,6 +248,40 @@ TEST_F(Learn,
     KillAndResume(Path("killed" + std::to_string(i) + ".sqlite"), points[i],
                   *reference_, *frame_);
   }
+}
+
+TEST_F(Learn, AResumedSessionWhoseEndWasLostKeepsOneFrame) {
+  // A frame stored and the session not ended: what a kill between the two
+  // used to leave. Resuming must not add a second frame.
+  const std::string db = Path("lost.sqlite");
+  const auto region = adaptive::DefaultAntennaRegion();
+  LearnOptions options;
+  options.search.max_evaluations = 30;
+  int64_t session = 0;
+  {
+    auto kb = database::KnowledgeBase::Open(db);
+    session = RunLearningSession(&kb, region, AntennaExperimenter(region),
+                                 options)
+                  .session_id;
+  }
+  sqlite3* raw = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &raw), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(raw,
+                         "UPDATE sessions SET status = 'interrupted', "
+                         "finished = NULL",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(raw);
+  auto kb = database::KnowledgeBase::Open(db);
+  options.resume_session = session;
+  const auto resumed = RunLearningSession(&kb, region,
+                                          AntennaExperimenter(region), options);
+  int frames = 0;
+  for (const auto& f : kb.ListFrames(region.name))
+    frames += f.session_id == session ? 1 : 0;
+  EXPECT_EQ(frames, 1);
+  EXPECT_EQ(kb.GetSession(session)->status, database::SessionStatus::kFinished);
+  EXPECT_EQ(resumed.replayed, 30 + resumed.summary.cached);
 }
 
 }  // namespace

@@ -2,12 +2,14 @@
 // direct closed-loop formula, bounds on data generated from a known Delta, the
 // assumptions' failures, the null-space freedom, the frequency-response file.
 
+#include "uncertainty/dft.h"
 #include "uncertainty/mnmv.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -398,6 +400,38 @@ TEST(TimeHistory, BadRecordsNameTheFileLineAndColumn) {
   } catch (const config::ConfigError& e) {
     EXPECT_THAT(e.what(), HasSubstr("p.toml"));
     EXPECT_THAT(e.what(), HasSubstr("needs 20 numbers (4 x 5, row-major)"));
+  }
+}
+
+TEST(Dft, MatchesTheDefinitionForAnyLength) {
+  // Small primes (kissfft), a large prime and twice one (Bluestein), powers
+  // of two, and the edge lengths.
+  std::mt19937 random(20261216);
+  std::normal_distribution<double> normal;
+  for (size_t n : {1u, 2u, 3u, 7u, 64u, 100u, 1009u, 2026u, 4096u}) {
+    std::vector<double> x(n);
+    for (double& v : x) v = normal(random);
+    const auto fast = Dft(x), slow = NaiveDft(x);
+    ASSERT_EQ(fast.size(), n);
+    double scale = 0.0, error = 0.0;
+    for (size_t k = 0; k < n; ++k) {
+      scale = std::max(scale, std::abs(slow[k]));
+      error = std::max(error, std::abs(fast[k] - slow[k]));
+    }
+    EXPECT_LE(error, 1e-10 * scale) << "N = " << n;
+  }
+}
+
+TEST(Dft, APureToneIsOneLine) {
+  const size_t n = 1013;  // prime: the chirp-z path
+  std::vector<double> x(n);
+  for (size_t t = 0; t < n; ++t)
+    x[t] = std::cos(2.0 * std::numbers::pi * 17.0 * static_cast<double>(t) /
+                    static_cast<double>(n));
+  const auto X = Dft(x);
+  for (size_t k = 0; k < n; ++k) {
+    const double want = (k == 17 || k == n - 17) ? n / 2.0 : 0.0;
+    EXPECT_NEAR(std::abs(X[k]), want, 1e-9 * static_cast<double>(n)) << k;
   }
 }
 

@@ -8,6 +8,8 @@
 #include <set>
 #include <sstream>
 
+#include "uncertainty/dft.h"
+
 namespace adaptune::uncertainty {
 namespace {
 
@@ -315,19 +317,28 @@ FrequencyData FrequencyDataFromTimeHistory(const PlantModel& model,
   if (model.has_controller && h.u.rows() == 0)
     throw config::ConfigError(source + ": a closed loop record needs u1..u" +
                               std::to_string(model.n_u));
-  auto dft = [N](const Eigen::MatrixXd& x, Eigen::Index k) {
-    Vector out = Vector::Zero(x.cols());
-    for (Eigen::Index n = 0; n < N; ++n) {
-      const double angle = -2.0 * std::numbers::pi *
-                           static_cast<double>(k * n) / static_cast<double>(N);
-      out += x.row(n).transpose().cast<Complex>() * std::polar(1.0, angle);
+  // The transform of every column once, in O(N log N) (uncertainty/dft.h);
+  // dft(x, k) is bin k of each column.
+  auto transform = [](const Eigen::MatrixXd& x) {
+    std::vector<std::vector<Complex>> columns;
+    for (Eigen::Index c = 0; c < x.cols(); ++c) {
+      std::vector<double> column(x.col(c).data(), x.col(c).data() + x.rows());
+      columns.push_back(Dft(column));
     }
+    return columns;
+  };
+  const auto Fr = transform(h.r), Fy = transform(h.y), Fu = transform(h.u);
+  auto dft = [](const std::vector<std::vector<Complex>>& columns,
+                Eigen::Index k) {
+    Vector out(static_cast<Eigen::Index>(columns.size()));
+    for (size_t c = 0; c < columns.size(); ++c)
+      out(static_cast<Eigen::Index>(c)) = columns[c][static_cast<size_t>(k)];
     return out;
   };
   std::vector<Vector> R;
   double largest = 0.0;
   for (Eigen::Index k = 1; k <= N / 2; ++k) {
-    R.push_back(dft(h.r, k));
+    R.push_back(dft(Fr, k));
     largest = std::max(largest, R.back().norm());
   }
   FrequencyData data;
@@ -351,8 +362,8 @@ FrequencyData FrequencyDataFromTimeHistory(const PlantModel& model,
     if (model.has_controller)
       p.K = model.controller.TransferAt(at, model.n_u, model.n_y);
     p.r = r;
-    p.y = dft(h.y, k);
-    if (h.u.rows() > 0) p.u = dft(h.u, k);
+    p.y = dft(Fy, k);
+    if (h.u.rows() > 0) p.u = dft(Fu, k);
   }
   if (data.points.empty())
     throw config::ConfigError(source + ": no excited frequency in the record");

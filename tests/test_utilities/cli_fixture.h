@@ -50,6 +50,23 @@ class Cli : public ::testing::Test {
     r.err = Slurp(err);
     return r;
   }
+  /// Runs a shell script in the test's folder, with $ADAPTUNE set to the
+  /// binary; its standard output and error are captured as Run's are.
+  Result Shell(const std::string& script) {
+    const fs::path out = dir_ / "stdout", err = dir_ / "stderr",
+                   file = dir_ / "script.sh";
+    std::ofstream(file) << script << "\n";
+    const std::string cmd = "cd '" + dir_.string() + "' && ADAPTUNE='" +
+                            ADAPTUNE_BINARY + "' sh '" + file.string() +
+                            "' >'" + out.string() + "' 2>'" + err.string() +
+                            "'";
+    const int raw = std::system(cmd.c_str());
+    Result r;
+    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    r.out = Slurp(out);
+    r.err = Slurp(err);
+    return r;
+  }
   fs::path dir_;
 };
 
