@@ -460,6 +460,19 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
                                "once to migrate it"));
     }
   } else {
+    // A new file that cannot be made a knowledge base (a full disk) is not
+    // left behind empty.
+    struct RemoveIfLeftEmpty {
+      std::string path;
+      bool armed;
+      ~RemoveIfLeftEmpty() {
+        std::error_code ec;
+        if (armed && std::filesystem::file_size(path, ec) == 0 && !ec) {
+          for (const char* suffix : {"", "-journal", "-wal", "-shm"})
+            std::filesystem::remove(path + suffix, ec);
+        }
+      }
+    } cleanup{path, !exists};
     {
       sql::Transaction tx(db);
       inspect(&version);
@@ -477,6 +490,7 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
     }
     SwitchToWal(db, options.busy_timeout_ms);
     db.Exec("PRAGMA synchronous = NORMAL", "setting synchronous");
+    cleanup.armed = false;
   }
   db.Exec("PRAGMA foreign_keys = ON", "enabling foreign keys");
   impl->version = static_cast<int>(version);

@@ -1,5 +1,6 @@
 #include "database/sqlite.h"
 
+#include <cstring>
 #include <utility>
 
 namespace adaptune::database::sql {
@@ -33,6 +34,13 @@ void Throw(sqlite3* db,
       break;
     case SQLITE_FULL:
       message = path + ": " + what + ": the disk is full (" + detail + ")";
+      break;
+    case SQLITE_IOERR:
+      // The system's reason says more than "disk I/O error" (a file size
+      // limit: "File too large").
+      if (db != nullptr && sqlite3_system_errno(db) != 0)
+        message += " (" + std::string(std::strerror(sqlite3_system_errno(db))) +
+                   ")";
       break;
     default:
       break;

@@ -250,7 +250,8 @@ TEST_F(OwnSystem, SigintAndSigtermLeaveTheSessionResumableWithTheHint) {
             "0.0\nst = 0.0\n");
   for (const auto& [signal, code] : {std::pair{SIGINT, 130}, {SIGTERM, 143}}) {
     SCOPED_TRACE(code);
-    const std::string db = "s" + std::to_string(code) + ".sqlite";
+    std::string db = "s";  // += : GCC 12 warns falsely on "s" + string
+    db += std::to_string(code) + ".sqlite";
     const std::string cmd = "cd '" + dir_.string() + "' && exec '" +
                             ADAPTUNE_BINARY + "' --db " + db +
                             " learn --region slow.toml >out 2>err";
