@@ -48,7 +48,13 @@ Trace RunHookeJeeves(const Problem& p,
   for (size_t i = 0; i < p.x0.size(); ++i) {
     std::string name = "x";
     name += std::to_string(i + 1);
-    specs.push_back({name, p.x0[i], {}});  // unbounded: crosses zero
+    // The box every method gets (Box below): the sign of the start, 100 x
+    // |x0| on the other side.
+    config::ParameterLimits box;
+    const double a = std::abs(p.x0[i]);
+    box.lower = p.x0[i] > 0 ? 0.0 : -100 * a;
+    box.upper = p.x0[i] > 0 ? 100 * a : 0.0;
+    specs.push_back({name, p.x0[i], box});
   }
   engine::HookeJeevesOptions o;
   o.max_evaluations = budget;
@@ -70,8 +76,8 @@ Trace RunNlopt(const Problem& p, nlopt::algorithm algorithm, int budget) {
   nlopt::opt opt(algorithm, n);
   std::vector<double> lower(n), upper(n), step(n);
   for (unsigned i = 0; i < n; ++i) {
-    // The same box the rules use: the sign of the start is kept (zero is a
-    // bound); 100 x |x0| above.
+    // The same box the Hooke-Jeeves rules get: the sign of the start is kept
+    // (zero is a bound); 100 x |x0| on the other side.
     const double a = std::abs(p.x0[i]);
     lower[i] = p.x0[i] > 0 ? 0.0 : -100 * a;
     upper[i] = p.x0[i] > 0 ? 100 * a : 0.0;
