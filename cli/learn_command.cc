@@ -235,23 +235,31 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
   if (!kb) kb.emplace(database::KnowledgeBase::Open(g.db));
   if (o.resume != 0 && !by_id) {
-    // --region with --resume must name the session's own region and start.
-    const auto stored = engine::LoadStoredSession(*kb, o.resume);
-    if (stored.problem.region.name != target.problem.region.name ||
-        !database::SameDefinition(stored.problem.region.definition,
-                                  target.problem.region.definition)) {
+    // --region with --resume must name the session's own region and start
+    // (a session stored before sessions kept their parameters needs it).
+    const auto session = kb->GetSession(o.resume);
+    const auto region =
+        session ? kb->FindRegion(session->region) : std::nullopt;
+    if (session && region &&
+        (region->name != target.problem.region.name ||
+         !database::SameDefinition(region->definition,
+                                   target.problem.region.definition))) {
       throw UsageError("learn --resume " + std::to_string(o.resume) +
                        ": --region " + o.region_file +
-                       " is not the session's region '" +
-                       stored.problem.region.name +
+                       " is not the session's region '" + region->name +
                        "' (leave --region out to resume by id)");
     }
-    if (!SameParameters(stored.problem.parameters, target.problem.parameters))
-      throw UsageError("learn --resume " + std::to_string(o.resume) +
-                       ": --region " + o.region_file +
-                       " declares other parameters than the session ran with "
-                       "(leave --region out to resume by id)");
-    target.problem.directory = stored.problem.directory;
+    std::vector<engine::ParameterSpec> stored;
+    std::string directory;
+    if (session &&
+        engine::ParametersFromJson(session->options_json, &stored, &directory)) {
+      if (!SameParameters(stored, target.problem.parameters))
+        throw UsageError("learn --resume " + std::to_string(o.resume) +
+                         ": --region " + o.region_file +
+                         " declares other parameters than the session ran "
+                         "with (leave --region out to resume by id)");
+      if (!directory.empty()) target.problem.directory = directory;
+    }
   }
   const auto& problem = target.problem;
   std::vector<std::string> names;

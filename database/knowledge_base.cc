@@ -3,9 +3,11 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -170,6 +172,58 @@ void SwitchToWal(const sql::Connection& db, int busy_timeout_ms) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
+}
+
+// Makes a new knowledge base at `path`: the schema in a private file beside
+// it (closed, so its WAL is folded in and removed), then link(2) into place,
+// which fails if another writer's file got there first (then that one is
+// used). A kill leaves at most the private file, named .adaptune-new-*.
+void CreateAtomically(const std::string& path, const OpenOptions& options) {
+  namespace fs = std::filesystem;
+  fs::path dir = fs::path(path).parent_path();
+  if (dir.empty()) dir = ".";
+  const std::string temp =
+      (dir / (".adaptune-new-" + std::to_string(getpid()) + "-" +
+              fs::path(path).filename().string()))
+          .string();
+  auto remove_temp = [&temp] {
+    std::error_code ec;
+    for (const char* suffix : {"", "-journal", "-wal", "-shm"})
+      fs::remove(temp + suffix, ec);
+  };
+  remove_temp();
+  try {
+    sql::Connection db(temp, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
+                       options.busy_timeout_ms, path);
+    {
+      sql::Transaction tx(db);
+      for (int v = 0; v < KnowledgeBase::kSchemaVersion; ++v)
+        db.Exec(kMigrations[v], "creating the schema");
+      db.Exec("PRAGMA application_id = " + std::to_string(kApplicationId),
+              "marking the file");
+      db.Exec("PRAGMA user_version = " +
+                  std::to_string(KnowledgeBase::kSchemaVersion),
+              "recording the schema version");
+      tx.Commit();
+    }
+    SwitchToWal(db, options.busy_timeout_ms);
+  } catch (...) {
+    remove_temp();
+    throw;
+  }
+  if (::link(temp.c_str(), path.c_str()) != 0 && errno != EEXIST) {
+    // A file system without hard links: the file is made in place instead
+    // (the writer's transaction below), as before.
+    const int error = errno;
+    remove_temp();
+    if (error == EPERM || error == ENOTSUP || error == EOPNOTSUPP ||
+        error == EXDEV)
+      return;
+    throw DatabaseError(ErrorKind::kFailure,
+                        path + ": cannot create the file: " +
+                            std::strerror(error));
+  }
+  remove_temp();
 }
 
 // This process, as host:pid:start-time (clock ticks since boot, /proc/PID/stat
@@ -405,6 +459,11 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
       (no_write_bits || access(path.c_str(), W_OK) != 0)) {
     BadInput(path + ": the database file is read-only");
   }
+  // A new knowledge base is made whole beside the path and linked into
+  // place, so that a kill at any moment leaves no file or a complete one,
+  // never an empty or half-made one; a writer that meets one another made
+  // first opens that.
+  if (!options.read_only && !exists) CreateAtomically(path, options);
   auto impl = std::make_unique<Impl>();
   impl->read_only = options.read_only;
   const int flags = options.read_only
@@ -460,19 +519,6 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
                                "once to migrate it"));
     }
   } else {
-    // A new file that cannot be made a knowledge base (a full disk) is not
-    // left behind empty.
-    struct RemoveIfLeftEmpty {
-      std::string path;
-      bool armed;
-      ~RemoveIfLeftEmpty() {
-        std::error_code ec;
-        if (armed && std::filesystem::file_size(path, ec) == 0 && !ec) {
-          for (const char* suffix : {"", "-journal", "-wal", "-shm"})
-            std::filesystem::remove(path + suffix, ec);
-        }
-      }
-    } cleanup{path, !exists};
     {
       sql::Transaction tx(db);
       inspect(&version);
@@ -490,7 +536,6 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
     }
     SwitchToWal(db, options.busy_timeout_ms);
     db.Exec("PRAGMA synchronous = NORMAL", "setting synchronous");
-    cleanup.armed = false;
   }
   db.Exec("PRAGMA foreign_keys = ON", "enabling foreign keys");
   impl->version = static_cast<int>(version);
