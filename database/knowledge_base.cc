@@ -463,7 +463,10 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
   // place, so that a kill at any moment leaves no file or a complete one,
   // never an empty or half-made one; a writer that meets one another made
   // first opens that.
-  if (!options.read_only && !exists) CreateAtomically(path, options);
+  // (":memory:" is SQLite's in-memory database: nothing to make on disk.)
+  const bool in_memory = path == ":memory:";
+  if (!options.read_only && !exists && !in_memory)
+    CreateAtomically(path, options);
   auto impl = std::make_unique<Impl>();
   impl->read_only = options.read_only;
   const int flags = options.read_only
@@ -534,7 +537,7 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
       tx.Commit();
       version = kSchemaVersion;
     }
-    SwitchToWal(db, options.busy_timeout_ms);
+    if (!in_memory) SwitchToWal(db, options.busy_timeout_ms);
     db.Exec("PRAGMA synchronous = NORMAL", "setting synchronous");
   }
   db.Exec("PRAGMA foreign_keys = ON", "enabling foreign keys");

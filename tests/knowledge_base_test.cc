@@ -431,5 +431,16 @@ TEST(SessionStatus, NamesRoundTrip) {
   EXPECT_FALSE(FromString("current", &f));
 }
 
+TEST(KnowledgeBaseInMemory, OpensWithoutTouchingTheDisk) {
+  // SQLite's ":memory:" (the import fuzzer's database) is not WAL and makes
+  // no file; the fuzzer found the WAL switch waiting on it for the timeout.
+  const auto before = std::filesystem::exists(":memory:");
+  auto kb = KnowledgeBase::Open(":memory:");
+  const int64_t id = kb.EnsureRegion(Region("in-memory"));
+  EXPECT_GT(id, 0);
+  EXPECT_EQ(kb.ListRegions().size(), 1u);
+  EXPECT_EQ(std::filesystem::exists(":memory:"), before);
+}
+
 }  // namespace
 }  // namespace adaptune::database
