@@ -88,7 +88,8 @@ void ApplySet(const std::string& text, adaptive::ControllerParameters* S) {
 }
 
 void ApplySet(const std::string& text, engine::EvaluatorRegion* rig) {
-  for (const auto& [name, v] : ParseSet(text)) {
+  for (const auto& [key, v] : ParseSet(text)) {
+    const std::string name = key;  // a structured binding: not capturable
     auto it = std::find_if(rig->parameters.begin(), rig->parameters.end(),
                            [&](const auto& p) { return p.name == name; });
     if (it == rig->parameters.end()) {

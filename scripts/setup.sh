@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs adaptune's dependencies from Debian packages and builds it into build/.
 # Usage: scripts/setup.sh [--no-install] [--build-dir DIR] [--sanitize]
+#   --sanitize: the checking build (clang, ASan + UBSan, the fuzz targets), as scripts/test.sh uses it
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -11,7 +12,10 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --no-install) install=0 ;;
     --build-dir) build_dir="$2"; shift ;;
-    --sanitize) cmake_extra+=(-DADAPTUNE_SANITIZE=ON -DADAPTUNE_BUILD_BENCH=OFF) ;;
+    # The checking build: clang, ASan + UBSan, and the libFuzzer targets from the same objects
+    # (one build instead of two; scripts/fuzz.sh --build-dir runs them).
+    --sanitize) cmake_extra+=(-DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DADAPTUNE_SANITIZE=ON
+                              -DADAPTUNE_FUZZ=ON -DADAPTUNE_BUILD_BENCH=OFF) ;;
     *) echo "setup.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
   shift

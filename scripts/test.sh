@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Sets up, builds and runs every adaptune test (what CI runs): the suite on the Release build, the same
-# suite under AddressSanitizer + UndefinedBehaviorSanitizer (LeakSanitizer included) in build-asan/, and
-# a bounded run (5 s each) of the libFuzzer targets (scripts/fuzz.sh).
+# suite under AddressSanitizer + UndefinedBehaviorSanitizer (LeakSanitizer included) in build-asan/
+# (clang), and a bounded run (5 s each) of the libFuzzer targets built from those same objects
+# (scripts/fuzz.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh "$@"
 ctest --test-dir build --output-on-failure -j "$(nproc)"
 scripts/setup.sh --no-install --sanitize --build-dir build-asan
 ctest --test-dir build-asan --output-on-failure -j "$(nproc)"
-scripts/fuzz.sh 5
+scripts/fuzz.sh --build-dir build-asan 5

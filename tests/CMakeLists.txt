@@ -1,10 +1,16 @@
 include(GoogleTest)
 
+# ADAPTUNE_TEST_COST, when set, is the ctest COST of the suite's tests: ctest -j starts costly tests
+# first, so the long ones do not run alone at the end.
 function(adaptune_test name)
   add_executable(${name} ${name}.cc)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest_main GTest::gmock)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  if(ADAPTUNE_TEST_COST)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES COST ${ADAPTUNE_TEST_COST})
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 adaptune_test(diagram_test adaptune_plants)
@@ -26,7 +32,9 @@ target_compile_definitions(clips_test PRIVATE
   CLIPS_PARSER_SEGV="${PROJECT_SOURCE_DIR}/fuzz/corpus/rule_file/regression-clips-parser-segv.clp")
 adaptune_test(rule_test_runner_test adaptune_engine)
 target_compile_definitions(rule_test_runner_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SOURCE_DIR}/kb")
+set(ADAPTUNE_TEST_COST 100)  # the SIGKILL-and-resume test is the longest of the suite
 adaptune_test(learn_test adaptune_engine SQLite::SQLite3)
+unset(ADAPTUNE_TEST_COST)
 
 # The project's own rule tests (kb/tests/*.toml), run the way a user runs theirs.
 file(GLOB rule_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/kb/tests/*.toml)
@@ -53,7 +61,7 @@ target_compile_definitions(reliability_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FI
 add_dependencies(reliability_test adaptune)
 # The reliability drill: faults thrown at the binary, about a minute (tests/drill.sh, TESTING.md).
 add_test(NAME drill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/drill.sh $<TARGET_FILE:adaptune>)
-set_tests_properties(drill PROPERTIES TIMEOUT 600)
+set_tests_properties(drill PROPERTIES TIMEOUT 600 COST 200)
 adaptune_test(supervisor_test adaptune_engine)
 target_compile_definitions(supervisor_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SOURCE_DIR}/kb")
 adaptune_test(mnmv_test adaptune_uncertainty)
