@@ -6,6 +6,7 @@ add_library(adaptune_adaptive
   scenario.cc
   metrics.cc
   mrac.cc
+  pid.cc
   reference_model.cc
   region.cc)
 target_include_directories(adaptune_adaptive PUBLIC ${PROJECT_SOURCE_DIR})

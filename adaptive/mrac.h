@@ -1,13 +1,13 @@
 #pragma once
 // The direct model-reference adaptive controller of Gao et al. eqs. 1-4, as a
-// sampled (digital) block:
-//   r~ = [e_y, x_m, u_m],  e_y = y_m - y_p,  u_p = K r~,  K = K_P + K_I (eqs.
-//   1, 2) dK_I/dt = -sigma1 K_I + L      e_y r~^T T (eq. 3) dK_P/dt = -sigma2
-//   K_P + Ltilde e_y r~^T Tbar                                     (eq. 4)
-// K, K_I, K_P are rows of length r + 2 (r = order of the reference model); T
-// and Tbar are fixed diagonal weightings. Like Gao et al. (section 4.2),
-// adaptune discretises eqs. 3-4 by backward differences with the sample period
-// h:
+// sampled (digital) block, for a square plant of q inputs and q outputs:
+//   r~ = [e_y; x_m; u_m],  e_y = y_m - y_p,  u_p = K r~,  K = K_P + K_I (eqs.
+//   1, 2) dK_I/dt = -sigma1 K_I + L e_y r~^T T (eq. 3), dK_P/dt = -sigma2 K_P +
+//   Ltilde e_y r~^T Tbar (eq. 4)
+// with x_m every output's reference state, so r~ has N = q + 2q + q entries and
+// K, K_I, K_P are q x N; T and Tbar are fixed diagonal weightings of length N.
+// Like Gao et al. (section 4.2), adaptune discretises eqs. 3-4 by backward
+// differences with the sample period h:
 //   K_I[k] = (K_I[k-1] + h L      e_y[k] r~[k]^T T)    / (1 + h sigma1)
 //   K_P[k] = (K_P[k-1] + h Ltilde e_y[k] r~[k]^T Tbar) / (1 + h sigma2)
 //   u_p[k] = (K_I[k] + K_P[k]) r~[k], held until the next sample (zero-order
@@ -15,7 +15,7 @@
 // The leak terms are implicit, so the discrete gains stay bounded for any sigma
 // >= 0 (a forward difference needs h sigma < 2); the data term uses the sample
 // just measured, as a digital controller does. The discrete state is [K_I[k-1],
-// K_P[k-1]].
+// K_P[k-1]], each row by row. For q = 1 this is the antenna's SISO law.
 
 #include <vector>
 
@@ -24,16 +24,18 @@
 namespace adaptune::adaptive {
 
 struct MracWeights {
-  std::vector<double> T;     // diagonal of T, length r + 2
-  std::vector<double> Tbar;  // diagonal of Tbar, length r + 2
+  std::vector<double> T;     // diagonal of T, length N = 4q
+  std::vector<double> Tbar;  // diagonal of Tbar, length N
 };
 
-/// Block "controller". Inputs "y_p", "y_m", "x_m" (r), "u_m"; outputs "u_p",
-/// "e_y" and "K" = [K_I; K_P] (the gains used at this sample). Parameters
-/// "sigma1", "sigma2", "L", "Ltilde" (the set S).
+/// Block "controller". Inputs "y_p" (q), "y_m" (q), "x_m" (2q), "u_m" (q);
+/// outputs "u_p" (q), "e_y" (q) and "K" = [K_I; K_P] (the gains used at this
+/// sample, 2 q N). Parameters "sigma1", "sigma2", "L", "Ltilde" (the set S).
 class DirectMrac final : public plants::Block {
  public:
-  static constexpr int kMaxRegressor = 8;
+  static constexpr int kMaxOutputs = 8;
+  static constexpr int kMaxRegressor = 4 * kMaxOutputs;
+  /// The SISO law of the antenna (`model_order` = 2).
   DirectMrac(std::string name,
              int model_order,
              double period,
@@ -42,24 +44,31 @@ class DirectMrac final : public plants::Block {
              double sigma2,
              double L,
              double Ltilde);
+  /// q outputs, each with a second-order reference model.
+  DirectMrac(std::string name,
+             int outputs,
+             int model_order,
+             double period,
+             const MracWeights& weights,
+             double sigma1,
+             double sigma2,
+             double L,
+             double Ltilde);
   int regressor_size() const { return n_; }
+  int outputs() const { return q_; }
   bool HasDirectFeedthrough(int input_port) const override;
   void CalcOutput(const plants::BlockContext& context,
                   int port,
                   Eigen::Ref<Eigen::VectorXd> y) const override;
   void CalcOutputs(const plants::BlockContext& context,
                    Eigen::Ref<Eigen::VectorXd> y) const override;
+  /// The new gains are the "K" output of this sample: copied, not recomputed.
   void CalcUpdate(const plants::BlockContext& context,
                   Eigen::Ref<Eigen::VectorXd> xd_next) const override;
 
  private:
-  // One sample of eqs. 1-4: the gains (backward differences), r~, e_y, u_p.
-  struct Step {
-    double KI[kMaxRegressor], KP[kMaxRegressor], r[kMaxRegressor];
-    double e = 0.0, u = 0.0;
-  };
-  void Gains(const plants::BlockContext& context, Step* step) const;
-  int n_;
+  int q_;  // outputs = inputs
+  int n_;  // regressor entries, N
   double T_[kMaxRegressor] = {}, Tbar_[kMaxRegressor] = {};
 };
 

@@ -3,7 +3,7 @@ add_library(adaptune_plants
   block.cc
   cvode_integrator.cc
   diagram.cc
-  flexible_structure.cc
+  flexible_structure.cc linear_plants.cc
   mechanical.cc
   primitives.cc
   simulator.cc)

@@ -26,6 +26,11 @@ Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::input(int port) const {
                                    layout_->input_size[port]);
 }
 
+Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::output(int port) const {
+  return context_->signals.segment(layout_->output_offset[port],
+                                   layout_->output_size[port]);
+}
+
 Block::Block(std::string name) : name_(std::move(name)) {
   if (name_.empty())
     throw std::invalid_argument("a block needs a non-empty name");

@@ -40,6 +40,9 @@ class BlockContext {
   double parameter(int index) const { return parameters()[index]; }
   Eigen::VectorBlock<const Eigen::VectorXd> input(int port) const;
   double scalar_input(int port) const { return input(port)[0]; }
+  /// The block's own output port as computed at this instant (current in
+  /// CalcUpdate, which may reuse it instead of computing it again).
+  Eigen::VectorBlock<const Eigen::VectorXd> output(int port) const;
 
  private:
   const Context* context_;

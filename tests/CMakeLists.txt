@@ -15,6 +15,7 @@ endfunction()
 
 adaptune_test(diagram_test adaptune_plants)
 adaptune_test(mechanical_plants_test adaptune_plants)
+adaptune_test(linear_plants_test adaptune_adaptive)
 adaptune_test(simulator_test adaptune_adaptive)
 adaptune_test(metrics_test adaptune_adaptive)
 adaptune_test(antenna_test adaptune_adaptive)
