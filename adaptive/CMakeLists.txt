@@ -1,7 +1,7 @@
 # adaptive/: the direct model-reference adaptive controller, its reference model, metrics, regions and the
 # antenna loop. Depends on plants/ and config/.
 add_library(adaptune_adaptive
-  antenna_loop.cc
+  closed_loop.cc
   disturbance.cc
   scenario.cc
   metrics.cc

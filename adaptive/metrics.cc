@@ -1,5 +1,6 @@
 #include "adaptive/metrics.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -68,6 +69,30 @@ Metrics ComputeMetrics(const ErrorHistory& h,
   if (scale == 0.0) scale = MaximumAbsolute(deviation);
   m.band = rule.fraction * scale;
   m.st = SettlingTime(h.t, deviation, m.band, rule.hold, &m.settled);
+  m.pi = PerformanceIndex(m.rms, m.me, m.st, w);
+  return m;
+}
+
+Metrics ComputeMetrics(const std::vector<ErrorHistory>& outputs,
+                       const SettlingRule& rule,
+                       const PerformanceWeights& w) {
+  if (outputs.empty())
+    throw std::invalid_argument("metrics need at least one output");
+  if (outputs.size() == 1) return ComputeMetrics(outputs[0], rule, w);
+  // RMS of |e_y|: the trapezoidal mean of sum_i e_i^2 is the sum of the
+  // outputs' mean squares.
+  Metrics m;
+  double mean_square = 0.0;
+  m.settled = true;
+  for (const auto& h : outputs) {
+    const Metrics one = ComputeMetrics(h, rule, w);
+    mean_square += one.rms * one.rms;
+    m.me = std::max(m.me, one.me);
+    m.st = std::max(m.st, one.st);
+    m.band = std::max(m.band, one.band);
+    m.settled = m.settled && one.settled;
+  }
+  m.rms = std::sqrt(mean_square);
   m.pi = PerformanceIndex(m.rms, m.me, m.st, w);
   return m;
 }

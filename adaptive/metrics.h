@@ -76,5 +76,12 @@ double PerformanceIndex(double rms,
 Metrics ComputeMetrics(const ErrorHistory& history,
                        const SettlingRule& rule,
                        const PerformanceWeights& w);
+/// For q outputs sampled together: RMS of the Euclidean norm of e_y, ME the
+/// largest |e_y,i| over outputs and samples, ST the largest of the outputs'
+/// settling times (each by the rule above, settled when all are), band the
+/// widest. One output: the same as above.
+Metrics ComputeMetrics(const std::vector<ErrorHistory>& outputs,
+                       const SettlingRule& rule,
+                       const PerformanceWeights& w);
 
 }  // namespace adaptune::adaptive

@@ -152,26 +152,37 @@ Region ScenarioRegion(const Scenario& scenario, int s) {
   Region r = scenario.base;
   r.name = g.region;
   r.parameters = scenario.parameters;
-  r.reference.y0 = 0.0;
-  r.reference.ydot0 = 0.0;
-  r.reference.command = scenario.amplitude;
+  // Every output slews from rest.
+  r.reference.y0 = {0.0};
+  r.reference.ydot0 = {0.0};
+  r.reference.command = {scenario.amplitude};
+  r.reference.schedule.clear();
   r.reference.alternate = scenario.interval;
-  if (g.reference_omega > 0.0) r.reference.omega = g.reference_omega;
-  if (g.reference_zeta > 0.0) r.reference.zeta = g.reference_zeta;
-  for (auto& m : r.structure.modes) m.q0 = m.qdot0 = 0.0;
+  if (g.reference_omega > 0.0) r.reference.omega = {g.reference_omega};
+  if (g.reference_zeta > 0.0) r.reference.zeta = {g.reference_zeta};
+  auto& modes = r.plant.modal.modes;
+  for (auto& m : modes) m.q0 = m.qdot0 = 0.0;
+  for (double& x : r.plant.x0) x = 0.0;
   std::ostringstream words;
   words << "slews of u_m between +" << scenario.amplitude << " and -"
         << scenario.amplitude << " every " << scenario.interval
         << " s from rest, the second measured; reference omega "
-        << r.reference.omega << " rad/s, zeta " << r.reference.zeta;
+        << ReferenceSettings::Of(r.reference.omega, 0) << " rad/s, zeta "
+        << ReferenceSettings::Of(r.reference.zeta, 0);
   for (const auto& c : g.modes) {
-    if (c.mode > static_cast<int>(r.structure.modes.size())) {
+    if (r.plant.kind != "modal") {
+      throw config::ConfigError("segment at " + Number(g.start) +
+                                " s: mode changes need a modal plant (the "
+                                "base region's plant is " +
+                                r.plant.kind + ")");
+    }
+    if (c.mode > static_cast<int>(modes.size())) {
       throw config::ConfigError("segment at " + Number(g.start) + " s: mode " +
                                 std::to_string(c.mode) +
                                 " does not exist (the structure has " +
-                                std::to_string(r.structure.modes.size()) + ")");
+                                std::to_string(modes.size()) + ")");
     }
-    auto& m = r.structure.modes[c.mode - 1];
+    auto& m = modes[c.mode - 1];
     m.frequency *= c.frequency_scale;
     m.damping *= c.damping_scale;
     words << "; mode " << c.mode << " at " << m.frequency << " rad/s, zeta "
@@ -332,7 +343,7 @@ ScenarioRun::ScenarioRun(const Scenario& scenario,
   long_run.parameters = start;
   long_run.simulation.horizon = scenario.duration;
   long_run.performance.measure_from = 0.0;
-  loop_ = std::make_unique<AntennaLoop>(long_run, false, signals);
+  loop_ = std::make_unique<ClosedLoop>(long_run, false, signals);
   context_ = loop_->Start(start);
 }
 
@@ -351,14 +362,24 @@ void ScenarioRun::EnterSegment(int s) {
   segment_ = s;
   const Region& r = regions_[s];
   const auto& d = loop_->diagram();
-  d.SetParameter(&context_, "reference", "omega", r.reference.omega);
-  d.SetParameter(&context_, "reference", "zeta", r.reference.zeta);
-  for (size_t i = 0; i < r.structure.modes.size(); ++i) {
+  const int q = r.outputs();
+  for (int i = 0; i < q; ++i) {
+    std::string k;  // "", or "_1", "_2", ...
+    if (q > 1) {
+      k += '_';
+      k += std::to_string(i + 1);
+    }
+    d.SetParameter(&context_, "reference", "omega" + k,
+                   ReferenceSettings::Of(r.reference.omega, i));
+    d.SetParameter(&context_, "reference", "zeta" + k,
+                   ReferenceSettings::Of(r.reference.zeta, i));
+  }
+  if (!loop_->modal_plant()) return;
+  const auto& modes = r.plant.modal.modes;
+  for (size_t i = 0; i < modes.size(); ++i) {
     const std::string k = std::to_string(i + 1);
-    d.SetParameter(&context_, "antenna", "omega_" + k,
-                   r.structure.modes[i].frequency);
-    d.SetParameter(&context_, "antenna", "zeta_" + k,
-                   r.structure.modes[i].damping);
+    d.SetParameter(&context_, "plant", "omega_" + k, modes[i].frequency);
+    d.SetParameter(&context_, "plant", "zeta_" + k, modes[i].damping);
   }
 }
 
@@ -374,29 +395,37 @@ WindowReport ScenarioRun::NextWindow() {
              ? scenario_.duration
              : (next_ + 1) * scenario_.interval;
   ++next_;
-  ErrorHistory h;
+  const int q = loop_->region().outputs();
+  std::vector<ErrorHistory> history(static_cast<size_t>(q));
   std::vector<double> effort;
   const bool first = w.index == 0;
   const auto summary =
       loop_->Advance(&context_, w.t1, [&](const TraceSample& sample) {
-        h.t.push_back(sample.t);
-        h.e.push_back(sample.e_y);
-        h.y_m.push_back(sample.y_m);
-        h.y_p.push_back(sample.y_p);
+        for (int i = 0; i < q; ++i) {
+          auto& h = history[static_cast<size_t>(i)];
+          h.t.push_back(sample.t);
+          h.e.push_back(sample.y_m_all[i] - sample.y_p_all[i]);
+          h.y_m.push_back(sample.y_m_all[i]);
+          h.y_p.push_back(sample.y_p_all[i]);
+        }
         effort.push_back(sample.u_p);
         // The window's first sample is the previous window's last one.
-        if (record_ && (first || h.t.size() > 1)) trace_.push_back(sample);
+        if (record_ && (first || history[0].t.size() > 1))
+          trace_.push_back(sample);
       });
+  const auto& h = history[0];
   if (!summary.ok() || h.t.size() < 2) {
     stopped_ = true;
     w.message = summary.message;
     return w;
   }
-  h.y_final =
-      loop_->region().reference.CommandAt(w.t0 + 0.5 * scenario_.interval);
+  for (int i = 0; i < q; ++i) {
+    history[static_cast<size_t>(i)].y_final = loop_->region().reference.CommandAt(
+        w.t0 + 0.5 * scenario_.interval, i);
+  }
   const Region& base = scenario_.base;
-  w.metrics =
-      ComputeMetrics(h, base.performance.settling, base.performance.weights);
+  w.metrics = ComputeMetrics(history, base.performance.settling,
+                             base.performance.weights);
   // The signature of the effort over the window's second half.
   const double half = 0.5 * (w.t0 + w.t1);
   std::vector<double> t, u;
@@ -407,8 +436,8 @@ WindowReport ScenarioRun::NextWindow() {
   }
   w.observed = EffortSignature(t, u);
   const Region& r = regions_[s];
-  w.observed.reference_omega = r.reference.omega;
-  w.observed.reference_zeta = r.reference.zeta;
+  w.observed.reference_omega = ReferenceSettings::Of(r.reference.omega, 0);
+  w.observed.reference_zeta = ReferenceSettings::Of(r.reference.zeta, 0);
   return w;
 }
 

@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 #include "adaptive/region.h"
 
 namespace adaptune::adaptive {
@@ -136,7 +136,7 @@ class ScenarioRun {
   std::vector<Region> regions_;  // each segment's region (ScenarioRegion)
   ControllerParameters params_;
   bool record_;
-  std::unique_ptr<AntennaLoop> loop_;
+  std::unique_ptr<ClosedLoop> loop_;
   plants::Context context_;
   int next_ = 0;
   int segment_ = -1;

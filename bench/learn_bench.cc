@@ -29,9 +29,9 @@ void Report(benchmark::State& state, const engine::HookeJeevesSummary& s) {
 
 void BM_LearnBuiltInRegionRulesOnly(benchmark::State& state) {
   const auto region = adaptive::DefaultAntennaRegion();
-  const auto experimenter = engine::AntennaExperimenter(region);
+  const auto experimenter = engine::RegionExperimenter(region);
   std::vector<engine::ParameterSpec> specs;
-  for (const auto& name : adaptive::ControllerParameters::Names()) {
+  for (const auto& name : adaptive::ControllerParameters::MracNames()) {
     specs.push_back(
         {name, region.parameters.Get(name), region.parameters.Limits(name)});
   }
@@ -56,7 +56,7 @@ void BM_LearnBuiltInRegionJournaled(benchmark::State& state) {
     auto kb = database::KnowledgeBase::Open(path);
     state.ResumeTiming();
     r = engine::RunLearningSession(&kb, region,
-                                   engine::AntennaExperimenter(region),
+                                   engine::RegionExperimenter(region),
                                    engine::LearnOptions{});
   }
   for (const char* suffix : {"", "-wal", "-shm"})

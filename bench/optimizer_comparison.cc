@@ -126,7 +126,7 @@ int main(int argc, char** argv) {
   nlopt::srand(20261212);  // PRAXIS draws random numbers: a fixed seed makes
                            // the table repeatable
   const auto region = adaptive::DefaultAntennaRegion();
-  const auto antenna = engine::AntennaExperimenter(region);
+  const auto antenna = engine::RegionExperimenter(region);
   std::vector<Problem> problems = {
       {"antenna PI",
        {0.5, 6.0, 50.0, 50.0},

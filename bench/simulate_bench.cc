@@ -6,11 +6,11 @@
 
 #include <benchmark/benchmark.h>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 
 namespace {
 
-using adaptune::adaptive::AntennaLoop;
+using adaptune::adaptive::ClosedLoop;
 using adaptune::adaptive::DefaultAntennaRegion;
 using adaptune::plants::CvodeMethod;
 using adaptune::plants::SimulationMethod;
@@ -20,7 +20,7 @@ void Run(benchmark::State& state,
          const char* integrator) {
   auto region = DefaultAntennaRegion();
   region.simulation.integrator = integrator;
-  AntennaLoop loop(region);
+  ClosedLoop loop(region);
   long rhs = 0, steps = 0;
   for (auto _ : state) {
     auto r = loop.Run(region.parameters, false, method);

@@ -37,7 +37,7 @@ void Remove(const std::string& path) {
 void Learn(database::KnowledgeBase* kb, const adaptive::Scenario& s) {
   for (const auto& region : engine::ScenarioLearningRegions(s)) {
     engine::RunLearningSession(kb, engine::ScenarioProblem(s, region),
-                               engine::AntennaExperimenter(region), {});
+                               engine::RegionExperimenter(region), {});
   }
 }
 

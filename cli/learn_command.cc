@@ -13,7 +13,7 @@
 #include <optional>
 #include <set>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 #include "adaptive/scenario.h"
 #include "config/tuning.h"
 #include "cli/commands.h"
@@ -150,7 +150,7 @@ Target TargetOfRegionFile(const std::string& path) {
     t.antenna = path.empty() ? adaptive::DefaultAntennaRegion()
                              : adaptive::LoadRegionFile(path);
     adaptive::ValidateRegion(*t.antenna);
-    t.problem = engine::AntennaProblem(*t.antenna);
+    t.problem = engine::RegionProblem(*t.antenna);
     t.file_search = t.antenna->search;
   }
   return t;
@@ -170,7 +170,7 @@ bool SameParameters(const std::vector<engine::ParameterSpec>& a,
 // True for Gao et al.'s own experiment: the built-in region from the paper's
 // starting S, so that their numbers may stand beside adaptune's.
 bool IsPaperExperiment(const engine::LearningProblem& problem) {
-  const auto paper = engine::AntennaProblem(adaptive::DefaultAntennaRegion());
+  const auto paper = engine::RegionProblem(adaptive::DefaultAntennaRegion());
   return problem.region.name == paper.region.name &&
          database::SameDefinition(problem.region.definition,
                                   paper.region.definition) &&
@@ -303,11 +303,11 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
       return process->Evaluate(e.values);
     };
   } else {
-    experimenter = engine::AntennaExperimenter(*target.antenna);
+    experimenter = engine::RegionExperimenter(*target.antenna);
   }
   std::optional<adaptive::RunResult> open;
   if (target.antenna)
-    open = adaptive::AntennaLoop(*target.antenna, true)
+    open = adaptive::ClosedLoop(*target.antenna, true)
                .Run(target.antenna->parameters);
   engine::InstallInterruptHandlers();
   const engine::LearnResult r =
@@ -533,7 +533,7 @@ int RunLearnScenario(const LearnCliOptions& o, const GlobalOptions& g) {
       std::fprintf(stderr, "learning region %s ...\n", region.name.c_str());
     const auto r = engine::RunLearningSession(
         &kb, engine::ScenarioProblem(scenario, region),
-        engine::AntennaExperimenter(region), options);
+        engine::RegionExperimenter(region), options);
     const auto& s = r.summary;
     const bool ok = s.termination != engine::SearchTermination::kStartFailed;
     failed += ok ? 0 : 1;

@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 #include "cli/commands.h"
 #include "database/knowledge_base.h"
 #include "engine/evaluator_region.h"
@@ -190,10 +190,31 @@ nlohmann::json Nullable(const std::optional<adaptive::Metrics>& m,
   return m ? nlohmann::json((*m).*field) : nlohmann::json(nullptr);
 }
 
-std::string TraceCsv(const adaptive::RunResult& r) {
+// Channel names: "y_p" for one, "y_p_1", "y_p_2", ... for more.
+std::vector<std::string> Channels(const std::string& base, long n) {
+  std::vector<std::string> out;
+  for (long i = 0; i < n; ++i) {
+    std::string name = base;
+    if (n > 1) {
+      name += '_';
+      name += std::to_string(i + 1);
+    }
+    out.push_back(name);
+  }
+  return out;
+}
+
+std::string TraceCsv(const adaptive::RunResult& r, bool modal) {
   std::ostringstream out;
   out.precision(10);
-  out << "t,y_p,y_m,e_y,u_p,deflection";
+  const long q = r.trace.empty() ? 1 : r.trace.front().y_p_all.size();
+  const long m = r.trace.empty() ? 1 : r.trace.front().u_p_all.size();
+  out << "t";
+  for (const char* base : {"y_p", "y_m", "e_y"}) {
+    for (const auto& c : Channels(base, q)) out << "," << c;
+  }
+  for (const auto& c : Channels("u_p", m)) out << "," << c;
+  if (modal) out << ",deflection";
   const int n =
       r.trace.empty() ? 0 : static_cast<int>(r.trace.front().K.size()) / 2;
   const char* names[] = {"e_y", "y_m", "ydot_m", "u_m"};
@@ -204,8 +225,12 @@ std::string TraceCsv(const adaptive::RunResult& r) {
   }
   out << "\n";
   for (const auto& s : r.trace) {
-    out << s.t << "," << s.y_p << "," << s.y_m << "," << s.e_y << "," << s.u_p
-        << "," << s.deflection;
+    out << s.t;
+    for (long i = 0; i < q; ++i) out << "," << s.y_p_all[i];
+    for (long i = 0; i < q; ++i) out << "," << s.y_m_all[i];
+    for (long i = 0; i < q; ++i) out << "," << s.y_m_all[i] - s.y_p_all[i];
+    for (long i = 0; i < m; ++i) out << "," << s.u_p_all[i];
+    if (modal) out << "," << s.deflection;
     for (int i = 0; i < s.K.size(); ++i) out << "," << s.K[i];
     out << "\n";
   }
@@ -217,19 +242,38 @@ std::string ResponsePlot(const adaptive::RunResult& r,
   report::Figure f;
   f.title = title;
   f.x_label = "time (s)";
-  report::Series yp{"y_p plant", {}, {}, "#1f77b4", false};
-  report::Series ym{"y_m reference", {}, {}, "#d62728", true};
-  report::Series u{"u_p control", {}, {}, "#2ca02c", false};
-  report::Series e{"e_y = y_m - y_p", {}, {}, "#ff7f0e", false};
-  for (const auto& s : r.trace) {
-    yp.x.push_back(s.t), yp.y.push_back(s.y_p);
-    ym.x.push_back(s.t), ym.y.push_back(s.y_m);
-    u.x.push_back(s.t), u.y.push_back(s.u_p);
-    e.x.push_back(s.t), e.y.push_back(s.e_y);
+  const long q = r.trace.empty() ? 1 : r.trace.front().y_p_all.size();
+  const long m = r.trace.empty() ? 1 : r.trace.front().u_p_all.size();
+  report::Panel output{"output", {}, false}, error{"tracking error", {}, false},
+      control{"control", {}, false};
+  const auto yp = Channels("y_p", q), ym = Channels("y_m", q),
+             e = Channels("e_y", q), u = Channels("u_p", m);
+  for (long i = 0; i < q; ++i) {
+    report::Series plant{yp[i] + " plant", {}, {}, "", false};
+    report::Series ref{ym[i] + " reference", {}, {}, "", true};
+    report::Series err{e[i] + " = y_m - y_p", {}, {}, "", false};
+    for (const auto& s : r.trace) {
+      plant.x.push_back(s.t), plant.y.push_back(s.y_p_all[i]);
+      ref.x.push_back(s.t), ref.y.push_back(s.y_m_all[i]);
+      err.x.push_back(s.t), err.y.push_back(s.y_m_all[i] - s.y_p_all[i]);
+    }
+    output.series.push_back(std::move(plant));
+    output.series.push_back(std::move(ref));
+    error.series.push_back(std::move(err));
   }
-  f.panels.push_back({"output", {yp, ym}, false});
-  f.panels.push_back({"tracking error", {e}, false});
-  f.panels.push_back({"control", {u}, false});
+  for (long i = 0; i < m; ++i) {
+    report::Series c{u[i] + " control", {}, {}, "", false};
+    for (const auto& s : r.trace)
+      c.x.push_back(s.t), c.y.push_back(s.u_p_all[i]);
+    control.series.push_back(std::move(c));
+  }
+  if (q == 1) {  // the earlier colours of the SISO plot
+    output.series[0].color = "#1f77b4";
+    output.series[1].color = "#d62728";
+    error.series[0].color = "#ff7f0e";
+    control.series[0].color = "#2ca02c";
+  }
+  f.panels = {output, error, control};
   return report::RenderSvg(f);
 }
 
@@ -269,7 +313,7 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
   std::optional<database::KnowledgeBase> kb;
   if (o.record) kb.emplace(database::KnowledgeBase::Open(global.db));
 
-  adaptive::AntennaLoop loop(region, o.open_loop);
+  adaptive::ClosedLoop loop(region, o.open_loop);
   const bool keep_trace = !o.trace_file.empty() || !o.plot_file.empty();
   const auto start = std::chrono::steady_clock::now();
   const adaptive::RunResult r = loop.Run(region.parameters, keep_trace);
@@ -278,7 +322,8 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
           .count();
 
   if (!o.trace_file.empty())
-    report::WriteFileAtomically(o.trace_file, TraceCsv(r));
+    report::WriteFileAtomically(o.trace_file,
+                                TraceCsv(r, region.plant.kind == "modal"));
   if (!o.plot_file.empty()) {
     report::WriteFileAtomically(
         o.plot_file,
@@ -293,8 +338,7 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
   const auto& m = r.metrics;
   if (global.json) {
     nlohmann::json params;
-    for (const auto& name : adaptive::ControllerParameters::Names())
-      params[name] = r.params.Get(name);
+    for (const auto& name : r.params.names()) params[name] = r.params.Get(name);
     nlohmann::json doc = {{"region", region.name},
                           {"open_loop", o.open_loop},
                           {"params", params},
@@ -330,8 +374,13 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
 
   std::printf("region      %s%s\n", region.name.c_str(),
               o.open_loop ? "  (open loop: u_p = 0)" : "");
-  std::printf("parameters  sigma1 = %g, sigma2 = %g, L = %g, Ltilde = %g\n",
-              r.params.sigma1, r.params.sigma2, r.params.L, r.params.Ltilde);
+  std::string params;
+  for (const auto& name : r.params.names()) {
+    char value[64];
+    std::snprintf(value, sizeof(value), "%g", r.params.Get(name));
+    params += (params.empty() ? "" : ", ") + name + " = " + value;
+  }
+  std::printf("parameters  %s\n", params.c_str());
   std::printf("simulation  %s\n", r.summary.BriefReport().c_str());
   if (!m) {
     std::printf("\nno metrics: the run %s (%s)\n",

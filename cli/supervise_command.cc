@@ -42,8 +42,7 @@ Json Optional(const std::optional<double>& v) {
 
 Json WindowJson(const adaptive::WindowReport& w) {
   Json params = Json::object();
-  for (const auto& name : adaptive::ControllerParameters::Names())
-    params[name] = w.params.Get(name);
+  for (const auto& name : w.params.names()) params[name] = w.params.Get(name);
   if (!w.metrics) return {{"params", params}, {"pi", nullptr}};
   return {{"params", params},    {"rms", w.metrics->rms},
           {"me", w.metrics->me}, {"st", w.metrics->st},
@@ -75,7 +74,7 @@ std::string Plot(const adaptive::Scenario& scenario,
 
   // Each parameter in a panel of its own, as steps at the window ends, so
   // that parameters at equal values (or equal ratios) stay apart.
-  for (const auto& name : adaptive::ControllerParameters::Names()) {
+  for (const auto& name : scenario.parameters.names()) {
     report::Series s{name + " supervised", {}, {}, "#1f77b4", false};
     report::Series start{name + " fixed", {}, {}, "#ff7f0e", true};
     for (const auto& w : r.supervised) {

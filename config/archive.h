@@ -26,10 +26,27 @@ class ConfigError : public std::runtime_error {
   explicit ConfigError(const std::string& what) : std::runtime_error(what) {}
 };
 
+/// What a key holds in the file being read (a reader's answer; a writer says
+/// kAbsent): lets a Serialize accept a number or an array for the same key,
+/// or tell an old file's form from the current one.
+enum class NodeKind {
+  kAbsent,
+  kNumber,
+  kString,
+  kBoolean,
+  kTable,
+  kArray,          // of numbers (or empty)
+  kArrayOfArrays,  // of arrays (a matrix as rows)
+  kArrayOfTables,
+  kOther,
+};
+
 class Archive {
  public:
   virtual ~Archive() = default;
   virtual bool is_reader() const = 0;
+  /// The kind of `key` in the current table of the file being read.
+  virtual NodeKind KindOf(const char* key) const = 0;
 
   virtual void Visit(const char* key, double* value, const char* doc) = 0;
   virtual void Visit(const char* key, int* value, const char* doc) = 0;
@@ -40,6 +57,11 @@ class Archive {
                      const char* doc) = 0;
   virtual void Visit(const char* key,
                      std::vector<std::string>* value,
+                     const char* doc) = 0;
+  /// A matrix written as an array of rows, each an array of numbers (rows may
+  /// differ in length here; the Serialize checks the shape it needs).
+  virtual void Visit(const char* key,
+                     std::vector<std::vector<double>>* rows,
                      const char* doc) = 0;
   /// One tuned parameter: `key = VALUE` (its starting value) or `key =
   /// {initial = V, lower = L, upper = U, scale = S}` (config/tuning.h). Keys

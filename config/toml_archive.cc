@@ -92,6 +92,46 @@ class TomlReader final : public Archive {
     *value = std::move(out);
   }
 
+  NodeKind KindOf(const char* key) const override {
+    const Frame& f = frames_.back();
+    const toml::node* node = f.table != nullptr ? f.table->get(key) : nullptr;
+    if (node == nullptr) return NodeKind::kAbsent;
+    if (node->is_floating_point() || node->is_integer()) return NodeKind::kNumber;
+    if (node->is_string()) return NodeKind::kString;
+    if (node->is_boolean()) return NodeKind::kBoolean;
+    if (node->is_table()) return NodeKind::kTable;
+    if (const toml::array* a = node->as_array()) {
+      if (!a->empty() && a->is_array_of_tables()) return NodeKind::kArrayOfTables;
+      if (!a->empty() && (*a)[0].is_array()) return NodeKind::kArrayOfArrays;
+      return NodeKind::kArray;
+    }
+    return NodeKind::kOther;
+  }
+
+  void Visit(const char* key,
+             std::vector<std::vector<double>>* rows,
+             const char* /*doc*/) override {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    const toml::array* array = node->as_array();
+    if (array == nullptr)
+      TypeError(key, *node, "an array of rows, each an array of numbers");
+    std::vector<std::vector<double>> out;
+    for (const auto& row : *array) {
+      const toml::array* r = row.as_array();
+      if (r == nullptr)
+        TypeError(key, row, "an array of rows, each an array of numbers");
+      std::vector<double> values;
+      for (const auto& element : *r) {
+        if (!(element.is_floating_point() || element.is_integer()))
+          TypeError(key, element, "an array of rows of numbers");
+        values.push_back(*element.value<double>());
+      }
+      out.push_back(std::move(values));
+    }
+    *rows = std::move(out);
+  }
+
   void VisitParameter(const char* key,
                       double* initial,
                       ParameterLimits* limits,
@@ -379,6 +419,21 @@ class TomlWriter final : public Archive {
     for (size_t i = 0; i < value->size(); ++i) {
       if (i > 0) text += ", ";
       text += Quote((*value)[i]);
+    }
+    Line(key, text + "]", doc);
+  }
+  NodeKind KindOf(const char* /*key*/) const override {
+    return NodeKind::kAbsent;
+  }
+  void Visit(const char* key,
+             std::vector<std::vector<double>>* rows,
+             const char* doc) override {
+    std::string text = "[";
+    for (size_t i = 0; i < rows->size(); ++i) {
+      text += i ? ", [" : "[";
+      for (size_t j = 0; j < (*rows)[i].size(); ++j)
+        text += (j ? ", " : "") + FormatDouble((*rows)[i][j]);
+      text += "]";
     }
     Line(key, text + "]", doc);
   }

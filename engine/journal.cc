@@ -7,14 +7,21 @@ namespace adaptune::engine {
 database::RegionRecord RegionRecordOf(const adaptive::Region& region) {
   database::RegionRecord r;
   r.name = region.name;
-  r.plant = region.plant;
+  r.plant = region.plant.kind;
   r.disturbance = region.disturbance;
   const auto& ref = region.reference;
-  r.reference_json =
-      nlohmann::ordered_json{{"order", 2},         {"omega", ref.omega},
-                             {"zeta", ref.zeta},   {"y0", ref.y0},
-                             {"ydot0", ref.ydot0}, {"command", ref.command}}
-          .dump();
+  // One number per setting for a single output (as before), else arrays.
+  auto value = [](const std::vector<double>& v) {
+    return v.size() == 1 ? nlohmann::ordered_json(v[0])
+                         : nlohmann::ordered_json(v);
+  };
+  r.reference_json = nlohmann::ordered_json{{"order", 2},
+                                            {"omega", value(ref.omega)},
+                                            {"zeta", value(ref.zeta)},
+                                            {"y0", value(ref.y0)},
+                                            {"ydot0", value(ref.ydot0)},
+                                            {"command", value(ref.command)}}
+                         .dump();
   r.description = region.description;
   // The operating condition without the starting S: runs and sessions from any
   // S0 share the region.
@@ -22,10 +29,29 @@ database::RegionRecord RegionRecordOf(const adaptive::Region& region) {
   return r;
 }
 
+database::RegionRecord StoredOrNew(const database::KnowledgeBase& kb,
+                                   const database::RegionRecord& record) {
+  const auto stored = kb.FindRegion(record.name);
+  if (!stored || database::SameDefinition(stored->definition, record.definition))
+    return record;
+  // A definition stored in an earlier form of the region file: the same
+  // region when it reads back to the same text.
+  try {
+    const adaptive::Region earlier =
+        adaptive::ParseRegion(stored->definition, "the stored region");
+    if (database::SameDefinition(
+            adaptive::RegionToToml(earlier, /*with_parameters=*/false),
+            record.definition))
+      return *stored;
+  } catch (const std::exception&) {
+    // Not a region file of this program's (an evaluator's, say): as given.
+  }
+  return record;
+}
+
 database::NamedValues ParamsOf(const adaptive::ControllerParameters& S) {
   database::NamedValues out;
-  for (const auto& name : adaptive::ControllerParameters::Names())
-    out.emplace_back(name, S.Get(name));
+  for (const auto& name : S.names()) out.emplace_back(name, S.Get(name));
   return out;
 }
 
@@ -70,7 +96,7 @@ RecordedRun RecordSimulation(database::KnowledgeBase* kb,
                              bool open_loop,
                              double wall_seconds) {
   RecordedRun out;
-  out.region_id = kb->EnsureRegion(RegionRecordOf(region));
+  out.region_id = kb->EnsureRegion(StoredOrNew(*kb, RegionRecordOf(region)));
   const std::string options = nlohmann::ordered_json{
       {"open_loop", open_loop},
       {"method", region.simulation.method},

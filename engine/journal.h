@@ -5,7 +5,7 @@
 
 #include <cstdint>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 #include "adaptive/region.h"
 #include "database/knowledge_base.h"
 
@@ -15,7 +15,14 @@ namespace adaptune::engine {
 /// model (JSON) and the whole region file (TOML).
 database::RegionRecord RegionRecordOf(const adaptive::Region& region);
 
-/// S as named values, in the order sigma1, sigma2, L, Ltilde.
+/// `record`, or the region `kb` already holds under its name when that one's
+/// definition is the same region written in an earlier form of the region
+/// file (a knowledge base made before the [plant] table): the stored record
+/// then goes to EnsureRegion, so frames keep filing under it.
+database::RegionRecord StoredOrNew(const database::KnowledgeBase& kb,
+                                   const database::RegionRecord& record);
+
+/// S as named values, in the controller's order.
 database::NamedValues ParamsOf(const adaptive::ControllerParameters& S);
 /// rms, me, st, pi (null when the run diverged or the solver failed).
 database::NamedOptionals MetricsOf(const adaptive::RunResult& run);

@@ -9,18 +9,19 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 #include "engine/interrupt.h"
 #include "engine/journal.h"
 #include "engine/rule_generation.h"
 
 namespace adaptune::engine {
 
-Experimenter AntennaExperimenter(const adaptive::Region& region) {
-  auto loop = std::make_shared<adaptive::AntennaLoop>(region);
-  return [loop](const Experiment& e) {
-    adaptive::ControllerParameters S;
-    const auto& names = adaptive::ControllerParameters::Names();
+Experimenter RegionExperimenter(const adaptive::Region& region) {
+  auto loop = std::make_shared<adaptive::ClosedLoop>(region);
+  const auto names = region.TunedNames();
+  // The parameters not tuned keep the region's values.
+  return [loop, names](const Experiment& e) {
+    adaptive::ControllerParameters S = loop->region().parameters;
     for (size_t i = 0; i < names.size() && i < e.values.size(); ++i)
       S.Set(names[i], e.values[i]);
     return OutcomeOf(loop->Run(S));
@@ -41,11 +42,11 @@ ExperimentOutcome OutcomeOf(const adaptive::RunResult& run) {
   return o;
 }
 
-LearningProblem AntennaProblem(const adaptive::Region& region) {
+LearningProblem RegionProblem(const adaptive::Region& region) {
   LearningProblem p;
   p.region = RegionRecordOf(region);
   p.weights = region.performance.weights;
-  for (const auto& name : adaptive::ControllerParameters::Names()) {
+  for (const auto& name : region.TunedNames()) {
     p.parameters.push_back({name, region.parameters.Get(name),
                             region.parameters.Limits(name)});
   }
@@ -67,7 +68,7 @@ std::vector<adaptive::Region> ScenarioLearningRegions(
 
 LearningProblem ScenarioProblem(const adaptive::Scenario& scenario,
                                 const adaptive::Region& region) {
-  LearningProblem problem = AntennaProblem(region);
+  LearningProblem problem = RegionProblem(region);
   // The envelope narrows the declared bounds, never widens them.
   for (auto& p : problem.parameters) {
     const double a = p.initial / scenario.envelope,
@@ -81,7 +82,7 @@ LearningProblem ScenarioProblem(const adaptive::Scenario& scenario,
 void CheckScenarioRegions(const database::KnowledgeBase& kb,
                           const adaptive::Scenario& scenario) {
   for (const auto& region : ScenarioLearningRegions(scenario)) {
-    const auto record = RegionRecordOf(region);
+    const auto record = StoredOrNew(kb, RegionRecordOf(region));
     const auto existing = kb.FindRegion(region.name);
     if (existing &&
         !database::SameDefinition(existing->definition, record.definition)) {
@@ -259,7 +260,7 @@ StoredSession LoadStoredSession(const database::KnowledgeBase& kb,
       out.antenna->parameters.Set(p.name, p.initial);
       out.antenna->parameters.Limits(p.name) = p.limits;
     }
-    out.problem = AntennaProblem(*out.antenna);
+    out.problem = RegionProblem(*out.antenna);
   }
   // The stored record, not one rebuilt from it, is what the session belongs
   // to; and the parameters are exactly the stored ones (a scenario's envelope
@@ -335,7 +336,7 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
                                const adaptive::Region& region,
                                const Experimenter& experimenter,
                                const LearnOptions& options) {
-  return RunLearningSession(kb, AntennaProblem(region), experimenter, options);
+  return RunLearningSession(kb, RegionProblem(region), experimenter, options);
 }
 
 LearnResult RunLearningSession(database::KnowledgeBase* kb,
@@ -399,7 +400,7 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
     for (auto& t : kb->ListTrials(session->id))
       journal.emplace(t.seq, std::move(t));
   } else {
-    result.region_id = kb->EnsureRegion(region);
+    result.region_id = kb->EnsureRegion(StoredOrNew(*kb, region));
     result.session_id = kb->BeginSession(result.region_id, "hooke-jeeves",
                                          SessionOptionsJson(search, problem));
   }

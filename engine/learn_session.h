@@ -13,7 +13,7 @@
 #include <utility>
 #include <vector>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 #include "adaptive/region.h"
 #include "adaptive/scenario.h"
 #include "database/knowledge_base.h"
@@ -58,7 +58,7 @@ struct LearningProblem {
   /// file.
   std::string directory;
 };
-LearningProblem AntennaProblem(const adaptive::Region& region);
+LearningProblem RegionProblem(const adaptive::Region& region);
 LearningProblem EvaluatorProblem(const EvaluatorRegion& region,
                                  const std::string& directory = "");
 
@@ -110,7 +110,7 @@ std::string SearchOptionsBrief(const std::string& options_json);
 ExperimentOutcome OutcomeOf(const adaptive::RunResult& run);
 
 /// How a region's experiments are run: the built-in antenna loop.
-Experimenter AntennaExperimenter(const adaptive::Region& region);
+Experimenter RegionExperimenter(const adaptive::Region& region);
 
 /// Runs a session on `problem` with `experimenter`, journaling into `kb`.
 LearnResult RunLearningSession(database::KnowledgeBase* kb,

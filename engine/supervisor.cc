@@ -1,6 +1,7 @@
 #include "engine/supervisor.h"
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -8,7 +9,7 @@
 #include <set>
 #include <sstream>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 #include "engine/clips.h"
 
 namespace adaptune::engine {
@@ -40,7 +41,7 @@ std::string DefaultSupervisorRulesFile() {
 
 adaptive::Signature ExpectedSignature(const adaptive::Region& region,
                                       const adaptive::ControllerParameters& S) {
-  adaptive::AntennaLoop loop(region);
+  adaptive::ClosedLoop loop(region);
   const auto run = loop.Run(S, /*record_trace=*/true);
   const double from =
       0.5 * (region.performance.measure_from + region.simulation.horizon);
@@ -51,18 +52,29 @@ adaptive::Signature ExpectedSignature(const adaptive::Region& region,
     u.push_back(s.u_p);
   }
   adaptive::Signature sig = adaptive::EffortSignature(t, u);
-  sig.reference_omega = region.reference.omega;
-  sig.reference_zeta = region.reference.zeta;
+  sig.reference_omega = adaptive::ReferenceSettings::Of(region.reference.omega, 0);
+  sig.reference_zeta = adaptive::ReferenceSettings::Of(region.reference.zeta, 0);
   return sig;
 }
 
 double DefinitionDistance(const adaptive::Region& a,
                           const adaptive::Region& b) {
-  double d = L(a.reference.omega, b.reference.omega) +
-             L(a.reference.zeta, b.reference.zeta);
-  const auto& ma = a.structure.modes;
-  const auto& mb = b.structure.modes;
-  if (ma.size() != mb.size()) {
+  using adaptive::ReferenceSettings;
+  double d = 0.0;
+  const int q = std::min(a.outputs(), b.outputs());
+  for (int i = 0; i < q; ++i) {
+    d += L(ReferenceSettings::Of(a.reference.omega, i),
+           ReferenceSettings::Of(b.reference.omega, i)) +
+         L(ReferenceSettings::Of(a.reference.zeta, i),
+           ReferenceSettings::Of(b.reference.zeta, i));
+  }
+  // Plants of other kinds or sizes are far apart; modal plants compare mode
+  // by mode.
+  if (a.plant.kind != b.plant.kind || a.outputs() != b.outputs()) d += 10.0;
+  const auto& ma = a.plant.modal.modes;
+  const auto& mb = b.plant.modal.modes;
+  if (a.plant.kind != "modal" || b.plant.kind != "modal") {
+  } else if (ma.size() != mb.size()) {
     d += 10.0;
   } else {
     for (size_t i = 0; i < ma.size(); ++i) {
@@ -92,13 +104,19 @@ std::vector<KnownRegion> LoadKnownRegions(const database::KnowledgeBase& kb,
                                           std::vector<std::string>* notes) {
   std::vector<KnownRegion> known;
   for (const auto& record : kb.ListRegions()) {
-    if (record.plant != "antenna") continue;
+    // Regions of the closed loops adaptune simulates (the earlier form's
+    // "antenna", or a plant kind); not an external evaluator's or a learning
+    // task's.
+    if (record.plant != "antenna" && record.plant != "modal" &&
+        record.plant != "state-space" && record.plant != "transfer-function")
+      continue;
     auto frame = kb.CurrentFrame(record.name, std::string("hooke-jeeves"));
     if (!frame) continue;
     KnownRegion k;
     try {
       k.region = adaptive::ParseRegion(
           record.definition, "region '" + record.name + "' in " + kb.path());
+      k.optimum = k.region.parameters;
       for (const auto& [name, value] : frame->optimal_params)
         k.optimum.Set(name, value);
       k.expected = ExpectedSignature(k.region, k.optimum);
@@ -281,7 +299,7 @@ Supervisor::Supervisor(std::vector<KnownRegion> known,
   env.Reset();
   env.AssertString("(supervisor-settings (range " + ClipsNumber(options.range) +
                    "))");
-  for (const auto& name : adaptive::ControllerParameters::Names()) {
+  for (const auto& name : start.names()) {
     const double v = start.Get(name);
     const double floor = v / options.envelope, ceiling = v * options.envelope;
     env.AssertString(

@@ -6,7 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 #include "adaptive/mrac.h"
 #include "plants/diagram.h"
 #include "plants/flexible_structure.h"
@@ -94,8 +94,8 @@ class AntennaTable1 : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     const Region region = DefaultAntennaRegion();
-    open_ = new RunResult(AntennaLoop(region, true).Run(region.parameters));
-    closed_ = new RunResult(AntennaLoop(region, false).Run(region.parameters));
+    open_ = new RunResult(ClosedLoop(region, true).Run(region.parameters));
+    closed_ = new RunResult(ClosedLoop(region, false).Run(region.parameters));
   }
   static void TearDownTestSuite() {
     delete open_;
@@ -134,10 +134,11 @@ TEST_F(AntennaTable1, AdaptiveControlImprovesEveryComponentOfPI) {
   EXPECT_LT(c.pi, 0.2 * o.pi);  // Gao et al.: 1.82 against 9.61
 }
 
-TEST(AntennaLoop, ParametersAreSetPerRunWithoutRebuildingTheDiagram) {
-  AntennaLoop loop(DefaultAntennaRegion());
+TEST(ClosedLoop, ParametersAreSetPerRunWithoutRebuildingTheDiagram) {
+  ClosedLoop loop(DefaultAntennaRegion());
   ControllerParameters slow = loop.region().parameters;
-  slow.L = slow.Ltilde = 5.0;
+  slow.Set("L", 5.0);
+  slow.Set("Ltilde", 5.0);
   const auto a = loop.Run(loop.region().parameters);
   const auto b = loop.Run(slow);
   const auto again = loop.Run(loop.region().parameters);

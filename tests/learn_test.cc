@@ -15,7 +15,7 @@
 #include <map>
 #include <random>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 #include "database/knowledge_base.h"
 #include "engine/learn_session.h"
 #include "test_utilities/temp_dir.h"
@@ -34,7 +34,7 @@ class Learn : public testing::TempDirTest {
     auto kb = database::KnowledgeBase::Open(path);
     const auto region = adaptive::DefaultAntennaRegion();
     reference_ = new LearnResult(RunLearningSession(
-        &kb, region, AntennaExperimenter(region), LearnOptions{}));
+        &kb, region, RegionExperimenter(region), LearnOptions{}));
     trials_ = new std::vector<database::TrialRecord>(
         kb.ListTrials(reference_->session_id));
     frame_ = new database::FrameRecord(*kb.GetFrame(reference_->frame_id));
@@ -65,7 +65,7 @@ TEST_F(Learn, ImprovesPiByAtLeastTwentyPercentFromGaosStartingPoint) {
 
 TEST_F(Learn, KeepsTheOrderingOfTable1) {
   const auto region = adaptive::DefaultAntennaRegion();
-  const auto open = adaptive::AntennaLoop(region, true).Run(region.parameters);
+  const auto open = adaptive::ClosedLoop(region, true).Run(region.parameters);
   ASSERT_TRUE(open.ok());
   EXPECT_GT(open.metrics->pi, reference_->summary.initial.pi);
   EXPECT_GT(reference_->summary.initial.pi, reference_->summary.best.pi);
@@ -126,7 +126,7 @@ TEST_F(Learn, JournalsEveryTrialAndStoresTheFrame) {
 TEST_F(Learn, AFailedExperimentIsJournaledAndTheSearchGoesOn) {
   auto kb = database::KnowledgeBase::Open(Path("k.sqlite"));
   const auto region = adaptive::DefaultAntennaRegion();
-  const Experimenter real = AntennaExperimenter(region);
+  const Experimenter real = RegionExperimenter(region);
   LearnOptions options;
   options.search.max_evaluations = 30;
   const auto r = RunLearningSession(
@@ -171,7 +171,7 @@ void KillAndResume(const std::string& db,
     options.progress = [&](const Experiment&, const ExperimentOutcome&, bool) {
       if (++seen == kill_after) raise(SIGKILL);
     };
-    RunLearningSession(&kb, region, AntennaExperimenter(region), options);
+    RunLearningSession(&kb, region, RegionExperimenter(region), options);
     _exit(0);
   }
   int status = 0;
@@ -188,7 +188,7 @@ void KillAndResume(const std::string& db,
       kb.CurrentFrame(adaptive::DefaultAntennaRegion().name).has_value());
 
   const auto region = adaptive::DefaultAntennaRegion();
-  const Experimenter real = AntennaExperimenter(region);
+  const Experimenter real = RegionExperimenter(region);
   int run_again = 0;
   LearnOptions options;
   options.resume_session = session.id;
@@ -260,7 +260,7 @@ TEST_F(Learn, AResumedSessionWhoseEndWasLostKeepsOneFrame) {
   int64_t session = 0;
   {
     auto kb = database::KnowledgeBase::Open(db);
-    session = RunLearningSession(&kb, region, AntennaExperimenter(region),
+    session = RunLearningSession(&kb, region, RegionExperimenter(region),
                                  options)
                   .session_id;
   }
@@ -275,7 +275,7 @@ TEST_F(Learn, AResumedSessionWhoseEndWasLostKeepsOneFrame) {
   auto kb = database::KnowledgeBase::Open(db);
   options.resume_session = session;
   const auto resumed = RunLearningSession(&kb, region,
-                                          AntennaExperimenter(region), options);
+                                          RegionExperimenter(region), options);
   int frames = 0;
   for (const auto& f : kb.ListFrames(region.name))
     frames += f.session_id == session ? 1 : 0;

@@ -29,19 +29,19 @@ TEST(RegionToml, ThePrintedDefaultReadsBackToTheSameRegion) {
   const std::string printed = RegionToToml(DefaultAntennaRegion());
   const Region back = ParseRegion(printed, "printed.toml");
   EXPECT_EQ(RegionToToml(back), printed);
-  EXPECT_EQ(back.structure.modes.size(), 6u);
-  EXPECT_DOUBLE_EQ(back.parameters.sigma2, 6.0);
-  EXPECT_DOUBLE_EQ(back.structure.modes[5].frequency, 18.8);
+  EXPECT_EQ(back.plant.modal.modes.size(), 6u);
+  EXPECT_DOUBLE_EQ(back.parameters.Get("sigma2"), 6.0);
+  EXPECT_DOUBLE_EQ(back.plant.modal.modes[5].frequency, 18.8);
 }
 
 TEST(RegionToml, AbsentKeysKeepTheirDefaults) {
   const Region r =
       ParseRegion("name = \"mine\"\n[parameters]\nL = 60\n", "small.toml");
   EXPECT_EQ(r.name, "mine");
-  EXPECT_DOUBLE_EQ(r.parameters.L,
+  EXPECT_DOUBLE_EQ(r.parameters.Get("L"),
                    60.0);  // an integer is accepted for a number
-  EXPECT_DOUBLE_EQ(r.parameters.Ltilde, 50.0);
-  EXPECT_EQ(r.structure.modes.size(), 6u);
+  EXPECT_DOUBLE_EQ(r.parameters.Get("Ltilde"), 50.0);
+  EXPECT_EQ(r.plant.modal.modes.size(), 6u);
 }
 
 TEST(RegionToml, AnUnknownKeyIsAnErrorWithItsLineAndTheKnownKeys) {
@@ -108,7 +108,7 @@ TEST(RegionToml, MissingFilesAndDirectoriesAreNamed) {
 
 TEST(RegionToml, ValidateRejectsARegionBuiltWithABadValue) {
   Region r = DefaultAntennaRegion();
-  r.reference.zeta = -1.0;
+  r.reference.zeta = {-1.0};
   try {
     ValidateRegion(r);
     FAIL() << "no error";

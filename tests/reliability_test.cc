@@ -202,16 +202,17 @@ TEST_F(Reliability, ARunTooLargeIsBadInputNamingTheKey) {
   // 5000 modes.
   std::string modes;
   for (int k = 0; k < 5000; ++k)
-    modes += "[[structure.modes]]\nfrequency = " + std::to_string(1 + k) +
+    modes += "[[plant.modes]]\nfrequency = " + std::to_string(1 + k) +
              ".0\ndamping = 0.01\ngain = 0.01\nq0 = 0.0\nqdot0 = 0.0\n";
   std::string text = region;
-  const auto first = text.find("[[structure.modes]]");
-  const auto end = text.find("\n# metrics");
+  const auto first = text.find("[[plant.modes]]");
+  const auto end = text.find("\n# the digital controller");
+  ASSERT_NE(end, std::string::npos);
   text.replace(first, end - first, modes);
   Write("modes.toml", text);
   r = Run("simulate --region modes.toml");
   EXPECT_EQ(r.status, 2);
-  EXPECT_THAT(r.err, HasSubstr("structure.modes"));
+  EXPECT_THAT(r.err, HasSubstr("plant.modes"));
   EXPECT_THAT(r.err, HasSubstr("5000 modes"));
   r = Run("simulate --horizon 100000 --trace t.csv");
   EXPECT_EQ(r.status, 2);

@@ -76,7 +76,7 @@ TEST(Scenario, ARegionsExperimentIsTheSecondWindowOfTheLongRun) {
   s.segments[0].region = "one";
   s.duration = 12.0;
   const Region region = ScenarioRegion(s, 0);
-  const auto experiment = AntennaLoop(region).Run(region.parameters);
+  const auto experiment = ClosedLoop(region).Run(region.parameters);
   ASSERT_TRUE(experiment.ok());
   ScenarioRun run(s, s.parameters);
   run.NextWindow();
@@ -94,13 +94,13 @@ TEST(Scenario, ARegionsExperimentIsTheSecondWindowOfTheLongRun) {
 // zeta w / wd sin wd t)). A step is held exactly by the zero-order hold.
 TEST(Disturbance, AStepForceGivesTheExactModalResponse) {
   Region r = DefaultAntennaRegion();
-  r.structure.modes = {{2.0, 0.1, 1.0, 0.0, 0.0}};
-  r.structure.rate_blend = 0.0;
-  r.reference.y0 = 0.0;
+  r.plant.modal.modes = {{2.0, 0.1, 1.0, 0.0, 0.0}};
+  r.plant.modal.rate_blend = 0.0;
+  r.reference.y0 = {0.0};
   r.disturbance = "step";
   r.disturbance_model.amplitude = 0.3;
   r.simulation.horizon = 5.0;
-  const auto run = AntennaLoop(r, /*open_loop=*/true).Run(r.parameters, true);
+  const auto run = ClosedLoop(r, /*open_loop=*/true).Run(r.parameters, true);
   ASSERT_TRUE(run.ok());
   const double w = 2.0, z = 0.1, F = 0.3, wd = w * std::sqrt(1 - z * z);
   double worst = 0.0;
@@ -118,12 +118,12 @@ TEST(Disturbance, AStepForceGivesTheExactModalResponse) {
 // by sample.
 TEST(Disturbance, SensorNoiseIsAddedToTheMeasuredOutputOnly) {
   Region r = DefaultAntennaRegion();
-  r.structure.rate_blend = 0.0;  // y = deflection
+  r.plant.modal.rate_blend = 0.0;  // y = deflection
   r.disturbance = "noise";
   r.disturbance_model.amplitude = 1e-3;
   r.disturbance_model.seed = 11;
   r.simulation.horizon = 2.0;
-  const auto run = AntennaLoop(r, true).Run(r.parameters, true);
+  const auto run = ClosedLoop(r, true).Run(r.parameters, true);
   ASSERT_TRUE(run.ok());
   const Disturbance d = DisturbanceOf(r);
   for (size_t k = 0; k < run.trace.size(); ++k) {

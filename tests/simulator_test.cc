@@ -8,7 +8,7 @@
 
 #include <cmath>
 
-#include "adaptive/antenna_loop.h"
+#include "adaptive/closed_loop.h"
 #include "plants/diagram.h"
 #include "plants/primitives.h"
 
@@ -69,7 +69,7 @@ double CvodeDeparture(double rtol,
   adaptive::Region region = adaptive::DefaultAntennaRegion();
   region.simulation.rtol = rtol;
   region.simulation.atol = rtol * 1e-2;
-  adaptive::AntennaLoop loop(region);
+  adaptive::ClosedLoop loop(region);
   const auto exact =
       loop.Run(region.parameters, true, SimulationMethod::kExactZoh);
   const auto cvode =
@@ -139,10 +139,10 @@ TEST(Simulate, ACvodeFailureIsATerminationNotACrash) {
 }
 
 TEST(Simulate, AStateBeyondTheLimitEndsTheRunAsDiverged) {
-  adaptive::AntennaLoop loop(adaptive::DefaultAntennaRegion());
+  adaptive::ClosedLoop loop(adaptive::DefaultAntennaRegion());
   auto S = loop.region().parameters;
-  S.L = 1e7;
-  S.Ltilde = 1e7;
+  S.Set("L", 1e7);
+  S.Set("Ltilde", 1e7);
   const auto r = loop.Run(S);
   EXPECT_EQ(r.summary.termination, Termination::kDiverged)
       << r.summary.FullReport();

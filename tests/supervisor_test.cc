@@ -134,7 +134,7 @@ class SupervisedScenario : public ::testing::Test {
     scenario_ = new adaptive::Scenario(adaptive::BuiltinScenario());
     for (const auto& region : ScenarioLearningRegions(*scenario_)) {
       RunLearningSession(&kb, ScenarioProblem(*scenario_, region),
-                         AntennaExperimenter(region), LearnOptions{});
+                         RegionExperimenter(region), LearnOptions{});
     }
     std::vector<std::string> notes;
     known_ = new std::vector<KnownRegion>(LoadKnownRegions(kb, &notes));
@@ -164,7 +164,7 @@ TEST_F(SupervisedScenario, EveryLearnedRegionHasAFrameWithRules) {
   for (const auto& k : *known_) {
     EXPECT_THAT(k.frame.rules, HasSubstr("(defrule")) << k.region.name;
     // S_opt stays in the scenario's envelope around the starting S.
-    for (const auto& name : adaptive::ControllerParameters::Names()) {
+    for (const auto& name : adaptive::ControllerParameters::MracNames()) {
       const double v = k.optimum.Get(name),
                    s0 = scenario_->parameters.Get(name);
       EXPECT_GE(v, s0 / scenario_->envelope * (1 - 1e-12)) << name;

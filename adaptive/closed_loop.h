@@ -1,15 +1,16 @@
 #pragma once
-// The closed loop of Gao et al. Figure 1, built as a diagram:
+// A region's closed loop, built as a diagram from its plant and controller
+// kinds:
 //
-//   command (u_m) --> reference model --y_m, x_m--> controller (direct MRAC,
-//   sampled) --u_p--> antenna
+//   command (u_m) --> reference model --y_m, x_m--> controller (MRAC or PID,
+//   sampled) --u_p--> [delays] --> plant
 //         \______________________________________/^ |
 //                                                  \__________________ y_p
 //                                                  ___________________/
 //
-// and the open loop (antenna with u_p = 0, beside the same reference model).
-// One run = one experiment: set S in the context, simulate the horizon, measure
-// RMS / ME / ST / PI of e_y = y_m - y_p.
+// and the open loop (the plant with u_p = 0, beside the same reference model).
+// One run = one experiment: set the tuned parameters in the context, simulate
+// the horizon, measure RMS / ME / ST / PI of e_y = y_m - y_p over the outputs.
 
 #include <functional>
 #include <memory>
@@ -23,15 +24,17 @@
 
 namespace adaptune::adaptive {
 
-/// One sample of a recorded run.
+/// One sample of a recorded run. The scalars are the first output's and
+/// input's (the whole of a SISO loop); the vectors hold every channel.
 struct TraceSample {
   double t = 0.0;
-  double y_p = 0.0;         // plant (blended sensor) output
+  double y_p = 0.0;         // plant output (the antenna's blended sensor)
   double y_m = 0.0;         // reference output
   double e_y = 0.0;         // y_m - y_p
   double u_p = 0.0;         // control
-  double deflection = 0.0;  // colocated displacement of the structure
-  Eigen::VectorXd K;        // [K_I; K_P] at this sample (empty in open loop)
+  double deflection = 0.0;  // a modal plant's colocated displacement
+  Eigen::VectorXd y_p_all, y_m_all, u_p_all;  // every output / input
+  Eigen::VectorXd K;  // the MRAC's [K_I; K_P] at this sample (else empty)
 };
 
 struct RunResult {
@@ -43,25 +46,26 @@ struct RunResult {
   bool ok() const { return metrics.has_value(); }
 };
 
-/// Time-varying inputs of a long run (a scenario): the command u_m(t), the
-/// force added to the actuator, and the noise added to the sensed output at
-/// sample k. Each is sampled at the controller's rate and held.
+/// Time-varying inputs of a long run (a scenario): the command u_m(t) (of
+/// every output), the force added to the first actuator, and the noise added
+/// to the first sensed output at sample k. Each is sampled at the controller's
+/// rate and held.
 struct LoopSignals {
   std::function<double(double t)> command;
   std::function<double(double t)> actuator;
   std::function<double(long k, double t)> sensor;
 };
 
-class AntennaLoop {
+class ClosedLoop {
  public:
   /// Builds the diagram for `region` (validated first; throws
   /// config::ConfigError when invalid). With `signals`, the command and the
   /// disturbances come from them instead of the region (a scenario's long run).
-  explicit AntennaLoop(const Region& region,
-                       bool open_loop = false,
-                       std::shared_ptr<const LoopSignals> signals = nullptr);
-  AntennaLoop(const AntennaLoop&) = delete;
-  AntennaLoop& operator=(const AntennaLoop&) = delete;
+  explicit ClosedLoop(const Region& region,
+                      bool open_loop = false,
+                      std::shared_ptr<const LoopSignals> signals = nullptr);
+  ClosedLoop(const ClosedLoop&) = delete;
+  ClosedLoop& operator=(const ClosedLoop&) = delete;
 
   const Region& region() const { return region_; }
   bool open_loop() const { return open_loop_; }
@@ -87,13 +91,18 @@ class AntennaLoop {
       plants::Context* context,
       double t_end,
       const std::function<void(const TraceSample&)>& sample) const;
+  /// The name of the plant block ("plant") and whether it is modal (a
+  /// scenario rescales its modes in a running context).
+  bool modal_plant() const { return region_.plant.kind == "modal"; }
 
  private:
+  TraceSample Sample(const plants::Context& c) const;
   Region region_;
   bool open_loop_;
   std::shared_ptr<const LoopSignals> signals_;
   std::unique_ptr<plants::Diagram> diagram_;
   plants::SignalRef y_p_, y_m_, u_p_, deflection_, K_;
+  bool has_deflection_ = false, has_gains_ = false;
 };
 
 }  // namespace adaptune::adaptive
