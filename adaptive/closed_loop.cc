@@ -1,5 +1,6 @@
 #include "adaptive/closed_loop.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "adaptive/mrac.h"
@@ -144,8 +145,10 @@ ClosedLoop::ClosedLoop(const Region& region,
     plant_inputs.emplace_back("delay", "u");
     (void)delayed;
     if (!AllZero(D)) {
+      // With a dead time of a sample or more the direct term is already
+      // late enough: only entries without one are a sample late.
       std::vector<int> late = delays;
-      for (int& d : late) ++d;
+      for (int& d : late) d = std::max(d, 1);
       add_direct(D, columns, late);
       plant_inputs.emplace_back("direct_delay", "u");
     }

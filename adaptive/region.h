@@ -66,9 +66,10 @@ class ControllerParameters {
 ///   and `delay` (s); or a matrix of `[[plant.entries]]` with row and col
 ///   (1-based), num, den, delay; absent entries are zero.
 /// A delay must be a whole number of controller samples; the input before t =
-/// 0 is 0. A direct term D u reaches the sampled output one sample late (the
-/// sample y_k is taken before u_k is applied), so that no controller forms an
-/// algebraic loop with it.
+/// 0 is 0. A direct term D u without dead time reaches the sampled output one
+/// sample late (the sample y_k is taken before u_k is applied), so that no
+/// controller forms an algebraic loop with it; with a dead time of d >= 1
+/// samples it arrives d samples late, as the rest of its entry.
 struct PlantSettings {
   struct Entry {
     int row = 1, col = 1;

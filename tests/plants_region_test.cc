@@ -1,0 +1,258 @@
+// Region files with plants and controllers of every kind: against exact
+// solutions, against an independent simulation, and the bad files each named.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <deque>
+
+#include "adaptive/closed_loop.h"
+#include "adaptive/region.h"
+#include "config/archive.h"
+
+namespace adaptune::adaptive {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+std::string ErrorOf(const std::string& text) {
+  try {
+    ParseRegion(text, "plant.toml");
+  } catch (const config::ConfigError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+// A SISO region under a PID on a set-point step of 1, h = 0.05, 15 s.
+std::string PidRegion(const std::string& plant) {
+  return "name = \"pid\"\n[plant]\n" + plant +
+         "\n[controller]\nkind = \"pid\"\nsample_period = 0.05\n"
+         "derivative_filter = 0.1\n[parameters]\nkp = 1.5\nki = 0.8\nkd = "
+         "0.2\n[reference]\nomega = 1.5\nzeta = 1.0\ny0 = 0.0\ncommand = "
+         "1.0\n[simulation]\nhorizon = 15.0\n";
+}
+
+TEST(PlantRegion, ATransferFunctionAndItsRealisationGiveTheSameMetrics) {
+  // (s + 3) / (s^2 + 3 s + 2) and the observable realisation written by hand.
+  const Region tf = ParseRegion(
+      PidRegion("kind = \"transfer-function\"\nnum = [1.0, 3.0]\nden = [1.0, "
+                "3.0, 2.0]"),
+      "tf.toml");
+  const Region ss = ParseRegion(
+      PidRegion("kind = \"state-space\"\nA = [[-3.0, 1.0], [-2.0, 0.0]]\nB = "
+                "[[1.0], [3.0]]\nC = [[1.0, 0.0]]"),
+      "ss.toml");
+  const auto a = ClosedLoop(tf).Run(tf.parameters);
+  const auto b = ClosedLoop(ss).Run(ss.parameters);
+  ASSERT_TRUE(a.ok() && b.ok());
+  for (auto field : {&Metrics::rms, &Metrics::me, &Metrics::st, &Metrics::pi})
+    EXPECT_NEAR((*a.metrics).*field, (*b.metrics).*field,
+                1e-10 * std::abs((*b.metrics).*field));
+  EXPECT_GT(a.metrics->pi, 0.0);
+}
+
+TEST(PlantRegion, ADelayOfDSamplesShiftsTheInputByExactlyD) {
+  // A static gain of 1 behind a dead time of 7 samples: y_k = u_{k-7}.
+  const Region r = ParseRegion(
+      PidRegion("kind = \"transfer-function\"\nnum = [1.0]\nden = [1.0]\n"
+                "delay = 0.35"),
+      "delay.toml");
+  const auto run = ClosedLoop(r).Run(r.parameters, /*record_trace=*/true);
+  ASSERT_GT(run.trace.size(), 20u);
+  for (size_t k = 0; k < run.trace.size(); ++k) {
+    const double expected = k >= 7 ? run.trace[k - 7].u_p : 0.0;
+    EXPECT_EQ(run.trace[k].y_p, expected) << "sample " << k;
+  }
+}
+
+TEST(PlantRegion, TheAntennaAsAModalPlantGivesTheEarlierAntennasPi) {
+  // PI of Gao et al.'s starting S on the antenna as computed before plants
+  // had kinds (adaptune at 79f4772, `simulate --json`).
+  const Region r = DefaultAntennaRegion();
+  const auto run = ClosedLoop(r).Run(r.parameters);
+  ASSERT_TRUE(run.ok());
+  EXPECT_NEAR(run.metrics->pi, 0.503206108414122, 1e-12);
+}
+
+TEST(PlantRegion, AFileOfTheEarlierFormLoadsAsTheModalPlant) {
+  std::string earlier = RegionToToml(DefaultAntennaRegion());
+  // Rewrite the current form into the earlier one: plant = "antenna" and
+  // [structure] with [[structure.modes]].
+  auto replace_all = [&](const std::string& from, const std::string& to) {
+    for (size_t at = earlier.find(from); at != std::string::npos;
+         at = earlier.find(from, at + to.size()))
+      earlier.replace(at, from.size(), to);
+  };
+  replace_all("[[plant.modes]]", "[[structure.modes]]");
+  replace_all("[plant]\nkind = \"modal\"", "[structure]");
+  replace_all("kind = \"mrac\"", "");
+  earlier = "plant = \"antenna\"\n" + earlier;
+  const Region back = ParseRegion(earlier, "earlier.toml");
+  EXPECT_EQ(RegionToToml(back), RegionToToml(DefaultAntennaRegion()));
+  EXPECT_THAT(ErrorOf("plant = \"boiler\"\n"),
+              AllOf(HasSubstr("plant.toml:1:"), HasSubstr("'plant'"),
+                    HasSubstr("[plant] table")));
+}
+
+TEST(PlantRegion, BadFilesNameTheFileLineAndKey) {
+  // A non-square plant under the MRAC.
+  EXPECT_THAT(ErrorOf("[plant]\nkind = \"state-space\"\nA = [[-1.0]]\nB = "
+                      "[[1.0, 2.0]]\nC = [[1.0]]\n"),
+              AllOf(HasSubstr("controller.kind"), HasSubstr("square"),
+                    HasSubstr("2 inputs and 1 outputs")));
+  // An improper transfer function.
+  EXPECT_THAT(ErrorOf("[plant]\nkind = \"transfer-function\"\nnum = [1.0, "
+                      "0.0, 0.0]\nden = [1.0, 1.0]\n"),
+              AllOf(HasSubstr("plant.toml:4:"), HasSubstr("plant.den"),
+                    HasSubstr("improper")));
+  // Mismatched matrix sizes.
+  EXPECT_THAT(ErrorOf("[plant]\nkind = \"state-space\"\nA = [[-1.0, 0.0], "
+                      "[0.0, -2.0]]\nB = [[1.0]]\nC = [[1.0, 0.0]]\n"),
+              AllOf(HasSubstr("plant.toml:4:"), HasSubstr("plant.B"),
+                    HasSubstr("must be 2 x 1")));
+  // A delay that is not a whole number of samples.
+  EXPECT_THAT(ErrorOf("[plant]\nkind = \"transfer-function\"\nnum = [1.0]\n"
+                      "den = [1.0, 1.0]\ndelay = 0.015\n"),
+              AllOf(HasSubstr("plant.toml:5:"), HasSubstr("plant.delay"),
+                    HasSubstr("whole number of controller samples")));
+  // A pairing that is not a permutation.
+  EXPECT_THAT(
+      ErrorOf("[plant]\nkind = \"state-space\"\nA = [[-1.0, 0.0], [0.0, "
+              "-2.0]]\nB = [[1.0, 0.0], [0.0, 1.0]]\nC = [[1.0, 0.0], [0.0, "
+              "1.0]]\n[controller]\nkind = \"pid\"\npairing = [1, 1]\n"),
+      AllOf(HasSubstr("plant.toml:8:"), HasSubstr("controller.pairing"),
+            HasSubstr("permutation")));
+  // Keys of another kind are unknown keys, listed with the known ones.
+  EXPECT_THAT(ErrorOf("[plant]\nkind = \"modal\"\nA = [[1.0]]\n"),
+              AllOf(HasSubstr("plant.toml:3:"), HasSubstr("unknown key 'plant.A'"),
+                    HasSubstr("rate_blend")));
+  // Gains of a PID under [parameters]: the MRAC's names are unknown there.
+  EXPECT_THAT(
+      ErrorOf("[plant]\nkind = \"transfer-function\"\nnum = [1.0]\nden = "
+              "[1.0, 1.0]\n[controller]\nkind = \"pid\"\n[parameters]\nsigma1 "
+              "= 1.0\n"),
+      AllOf(HasSubstr("unknown key 'parameters.sigma1'"), HasSubstr("kp")));
+}
+
+// The Wood-Berry column (Wood & Berry 1973, time in minutes):
+//   y1 = 12.8 e^-s / (16.7 s + 1) u1 - 18.9 e^-3s / (21 s + 1) u2
+//   y2 = 6.6 e^-7s / (10.9 s + 1) u1 - 19.4 e^-3s / (14.4 s + 1) u2
+// under two decentralised PI loops tuned by the BLT method (Luyben 1986: Kc =
+// 0.375, tau_I = 8.29 min; Kc = -0.075, tau_I = 23.6 min), against a
+// simulation written here from the first-order lags' exact sampled
+// recursions.
+constexpr const char* kWoodBerry = R"(name = "wood-berry"
+[plant]
+kind = "transfer-function"
+[[plant.entries]]
+row = 1
+col = 1
+num = [12.8]
+den = [16.7, 1.0]
+delay = 1.0
+[[plant.entries]]
+row = 1
+col = 2
+num = [-18.9]
+den = [21.0, 1.0]
+delay = 3.0
+[[plant.entries]]
+row = 2
+col = 1
+num = [6.6]
+den = [10.9, 1.0]
+delay = 7.0
+[[plant.entries]]
+row = 2
+col = 2
+num = [-19.4]
+den = [14.4, 1.0]
+delay = 3.0
+[controller]
+kind = "pid"
+sample_period = 0.5
+[parameters]
+kp_1 = 0.375
+ki_1 = 0.04523522316043426
+kd_1 = 0.0
+kp_2 = -0.075
+ki_2 = -0.003177966101694915
+kd_2 = 0.0
+[reference]
+omega = 0.3
+zeta = 1.0
+y0 = 0.0
+command = [{t = 0.0, value = [1.0, 0.0]}, {t = 60.0, value = [1.0, 1.0]}]
+[simulation]
+horizon = 150.0
+)";
+
+TEST(PlantRegion, TheWoodBerryColumnUnderBltLoopsMatchesAnIndependentSimulation) {
+  const Region r = ParseRegion(kWoodBerry, "wood-berry.toml");
+  ASSERT_EQ(r.outputs(), 2);
+  const auto run = ClosedLoop(r).Run(r.parameters, /*record_trace=*/true);
+  ASSERT_TRUE(run.ok());
+  // The same loop, simulated here: each entry y_ij[k+1] = a y_ij[k] + b
+  // u_j[k - d], a = exp(-h / tau), b = K (1 - a); the reference models as a
+  // matrix exponential of their own; the PI as its equations.
+  const double h = 0.5;
+  struct Lag {
+    double K, tau;
+    int j, d;
+    double y = 0.0;
+  };
+  Lag lag[2][2] = {{{12.8, 16.7, 0, 2}, {-18.9, 21.0, 1, 6}},
+                   {{6.6, 10.9, 0, 14}, {-19.4, 14.4, 1, 6}}};
+  std::deque<double> u_past[2] = {std::deque<double>(32, 0.0),
+                                  std::deque<double>(32, 0.0)};
+  const double kp[2] = {0.375, -0.075};
+  const double ki[2] = {0.375 / 8.29, -0.075 / 23.6};
+  double I[2] = {0.0, 0.0};
+  // Reference: critically damped, omega 0.3, exact ZOH of [y, y'] with the
+  // command held.
+  const double w = 0.3;
+  auto ref_step = [&](double* y, double* v, double u) {
+    // x'' + 2 w x' + w^2 x = w^2 u, critically damped: closed form over h.
+    const double e = std::exp(-w * h);
+    const double x0 = *y - u, v0 = *v;
+    *y = u + (x0 + (v0 + w * x0) * h) * e;
+    *v = (v0 - w * (v0 + w * x0) * h) * e;
+  };
+  double ym[2] = {0.0, 0.0}, vm[2] = {0.0, 0.0};
+  for (size_t k = 0; k < run.trace.size(); ++k) {
+    const double t = k * h;
+    double y[2];
+    for (int i = 0; i < 2; ++i) y[i] = lag[i][0].y + lag[i][1].y;
+    ASSERT_NEAR(run.trace[k].y_p_all[0], y[0], 1e-10) << t;
+    ASSERT_NEAR(run.trace[k].y_p_all[1], y[1], 1e-10) << t;
+    ASSERT_NEAR(run.trace[k].y_m_all[0], ym[0], 1e-10) << t;
+    double u[2];
+    for (int i = 0; i < 2; ++i) {
+      const double e = ym[i] - y[i];
+      I[i] += ki[i] * h * e;
+      u[i] = kp[i] * e + I[i];
+    }
+    ASSERT_NEAR(run.trace[k].u_p_all[0], u[0], 1e-10) << t;
+    ASSERT_NEAR(run.trace[k].u_p_all[1], u[1], 1e-10) << t;
+    for (int j = 0; j < 2; ++j) {
+      u_past[j].push_front(u[j]);
+      u_past[j].pop_back();
+    }
+    for (auto& row : lag) {
+      for (auto& g : row) {
+        const double a = std::exp(-h / g.tau);
+        // u_past[j][d] is u_j[k - d] (index 0 is u_j[k]).
+        g.y = a * g.y + g.K * (1 - a) * u_past[g.j][g.d];
+      }
+    }
+    // The command held over [t, t + h): output 2 steps to 1 at 60 min.
+    const double c[2] = {1.0, t + 1e-9 >= 60.0 ? 1.0 : 0.0};
+    for (int i = 0; i < 2; ++i) ref_step(&ym[i], &vm[i], c[i]);
+  }
+}
+
+}  // namespace
+}  // namespace adaptune::adaptive
