@@ -93,8 +93,23 @@ void Scenario::Serialize(config::Archive* a) {
            "window");
   a->Visit("amplitude", &amplitude,
            "the slew: u_m steps to this, back to 0, and so on");
+  if (a->is_reader()) {
+    // The base region first: its controller names the parameters.
+    if (base_region.empty()) {
+      base = DefaultAntennaRegion();
+    } else {
+      namespace fs = std::filesystem;
+      const fs::path p = fs::path(base_region).is_absolute()
+                             ? fs::path(base_region)
+                             : fs::path(directory) / base_region;
+      base = LoadRegionFile(p.string());
+    }
+    if (base.parameters.names() != parameters.names())
+      parameters = base.parameters;
+  }
   a->VisitTable("parameters", &parameters,
-                "the starting S (the fixed-parameter run keeps it)");
+                "the starting parameters of the base region's controller (the "
+                "fixed-parameter run keeps them)");
   a->Visit("envelope", &envelope,
            "offline learning keeps S within [S / envelope, S x envelope] of "
            "the starting S (1e300: unbounded)");
@@ -278,17 +293,9 @@ Scenario ParseScenario(const std::string& toml_text,
                        const std::string& directory) {
   Scenario s;
   s.segments.clear();
+  s.directory = directory;
   config::ReadToml(toml_text, source,
                    [&s](config::Archive* a) { s.Serialize(a); });
-  if (s.base_region.empty()) {
-    s.base = DefaultAntennaRegion();
-  } else {
-    namespace fs = std::filesystem;
-    const fs::path p = fs::path(s.base_region).is_absolute()
-                           ? fs::path(s.base_region)
-                           : fs::path(directory) / s.base_region;
-    s.base = LoadRegionFile(p.string());
-  }
   CheckScenario(&s, source);
   return s;
 }

@@ -62,6 +62,7 @@ struct Scenario {
   double envelope = 4.0;
   std::vector<Segment> segments;
   Region base;  // the base region, loaded (not serialized)
+  std::string directory;  // where base_region is relative to (not serialized)
   void Serialize(config::Archive* a);
   int num_windows() const;
   /// The segment in effect during window `w`.

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -177,19 +178,38 @@ bool IsPaperExperiment(const engine::LearningProblem& problem) {
          SameParameters(problem.parameters, paper.parameters);
 }
 
-// Failed experiments grouped by reason, most frequent first.
+// The kind of a failure: its status and its reason with the numbers left
+// out, so that "diverged at t = 0.74" and "at t = 3.92" are one kind and
+// distinct texts of a rig's are not.
+std::string FailureKind(const engine::ExperimentOutcome& o) {
+  std::string kind = o.status + ":";
+  bool digits = false;
+  for (char c : o.message) {
+    const bool digit = std::isdigit(static_cast<unsigned char>(c)) != 0 ||
+                       (digits && (c == '.' || c == 'e' || c == '-' || c == '+'));
+    if (digit && !digits) kind += '#';
+    if (!digit) kind += c;
+    digits = digit;
+  }
+  return kind;
+}
+
+// Failed experiments grouped by kind (the first one's reason stands for
+// them), most frequent first.
 std::vector<std::pair<std::string, int>> FailureReasons(
     const engine::HookeJeevesSummary& s) {
   std::vector<std::pair<std::string, int>> reasons;
+  std::vector<std::string> kinds;
   for (const auto& [e, o] : s.history) {
     if (o.ok || o.cached) continue;
     const std::string why = o.message.empty() ? o.status : o.message;
-    auto it = std::find_if(reasons.begin(), reasons.end(),
-                           [&](const auto& r) { return r.first == why; });
-    if (it == reasons.end()) {
+    const std::string kind = FailureKind(o);
+    auto it = std::find(kinds.begin(), kinds.end(), kind);
+    if (it == kinds.end()) {
+      kinds.push_back(kind);
       reasons.emplace_back(why, 1);
     } else {
-      ++it->second;
+      ++reasons[static_cast<size_t>(it - kinds.begin())].second;
     }
   }
   std::stable_sort(reasons.begin(), reasons.end(),
@@ -285,7 +305,7 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     // kind (the closing summary counts them all).
     if (!out.ok && !out.cached && !o.quiet) {
       const std::string why = out.message.empty() ? out.status : out.message;
-      if (terminal || reported.insert(why).second) {
+      if (terminal || reported.insert(FailureKind(out)).second) {
         std::fprintf(stderr, "%strial %lld failed: %s\n", terminal ? "\n" : "",
                      static_cast<long long>(e.id),
                      report::OneLine(why).c_str());
@@ -394,16 +414,16 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     out += std::to_string(failed) + " of " + std::to_string(s.evaluations) +
            " experiments failed:\n";
     for (const auto& [why, n] : reasons)
-      out += "  " + std::to_string(n) + " x " + report::OneLine(why) + "\n";
+      out += "  " + std::to_string(n) + " x " + report::OneLine(why) +
+             (n > 1 ? " (the first of them)" : "") + "\n";
   }
   if (start_failed) {
     std::cout << out;
     return 1;
   }
   const bool builtin = IsPaperExperiment(problem);
-  out += open ? std::string("\nTable 1  (adaptune") +
-                   (builtin ? "; Gao et al. in brackets" : "") + ")\n"
-             : std::string("\nPerformance\n");
+  out += builtin ? std::string("\nTable 1  (adaptune; Gao et al. in brackets)\n")
+                 : std::string("\nPerformance\n");
   report::Table t1({{"", Align::kLeft},
                     {"PI", Align::kRight},
                     {"RMS", Align::kRight},
@@ -452,7 +472,7 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     }
   }
 
-  out += std::string(open ? "\nTable 2  sensitivity" : "\nSensitivity") +
+  out += std::string(builtin ? "\nTable 2  sensitivity" : "\nSensitivity") +
          ": mean |relative change of the metric / relative change of the "
          "parameter|\n";
   report::Table t2({{"", Align::kLeft},

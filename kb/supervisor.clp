@@ -107,11 +107,18 @@
   =>
   (retract ?p))
 
-;; Never raise an adaptation gain while the error grows without bound (RMS up by the growth factor in
-;; each of the last two windows): more gain feeds the growth.
+;; A gain: the MRAC's adaptation rates L and Ltilde (not its leaks), or any gain of a PID (kp, ki,
+;; kd, kp_1, ...).
+(deffunction gain-parameter (?name)
+  (bind ?text (str-cat ?name))
+  (or (eq ?name L) (eq ?name Ltilde)
+      (eq (str-index "kp" ?text) 1) (eq (str-index "ki" ?text) 1) (eq (str-index "kd" ?text) 1)))
+
+;; Never raise a gain while the error grows without bound (RMS up by the growth factor in each of the
+;; last two windows): more gain feeds the growth.
 (defrule never-raise-a-gain-while-the-error-grows
   (declare (salience 30))
-  ?p <- (proposal (window ?k) (parameter L|Ltilde) (factor ?f&:(> ?f 1.0)))
+  ?p <- (proposal (window ?k) (parameter ?x&:(gain-parameter ?x)) (factor ?f&:(> ?f 1.0)))
   (supervisor-settings (growth ?g))
   (window (index ?k) (rms ?r2))
   (window (index ?k1&:(= ?k1 (- ?k 1))) (rms ?r1&:(> ?r2 (* ?g ?r1))))

@@ -1,6 +1,7 @@
 #include "plants/simulator.h"
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <stdexcept>
 
@@ -318,11 +319,13 @@ SimulatorSummary Simulate(const Diagram& diagram,
     if (!finite || size > options.divergence_limit) {
       summary.termination = Termination::kDiverged;
       summary.t_end = t_next;
+      char at[32];
+      std::snprintf(at, sizeof(at), "%g s", t_next);
       summary.message = finite
-                            ? "a state exceeded the divergence limit at t = " +
-                                  std::to_string(t_next)
-                            : "a state became NaN or infinite at t = " +
-                                  std::to_string(t_next);
+                            ? std::string("a state exceeded the divergence "
+                                          "limit at t = ") + at
+                            : std::string("a state became NaN or infinite at "
+                                          "t = ") + at;
       break;
     }
   }
