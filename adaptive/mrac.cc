@@ -74,20 +74,25 @@ void DirectMrac::CalcOutputs(const plants::BlockContext& context,
   for (int i = 0; i < q_; ++i) r[k++] = e[i] = y_m[i] - y_p[i];
   for (int i = 0; i < x_m.size(); ++i) r[k++] = x_m[i];
   for (int i = 0; i < q_; ++i) r[k++] = u_m[i];
-  const auto xd = context.discrete_state();
+  const double* KI_old = context.discrete_state().data();
+  const double* KP_old = KI_old + q_ * n_;
+  double* KI = y.data() + 2 * q_;  // the K output: this sample's gains
+  double* KP = KI + q_ * n_;
   const double ci = 1.0 / (1.0 + h * sigma1), cp = 1.0 / (1.0 + h * sigma2);
-  const int gains = q_ * n_;
   for (int i = 0; i < q_; ++i) {
     const double a = h * L * e[i], b = h * Ltilde * e[i];
     double u = 0.0;
     for (int j = 0; j < n_; ++j) {
-      const int at = i * n_ + j;
-      const double KI = (xd[at] + a * r[j] * T_[j]) * ci;
-      const double KP = (xd[gains + at] + b * r[j] * Tbar_[j]) * cp;
-      y[2 * q_ + at] = KI;
-      y[2 * q_ + gains + at] = KP;
-      u += (KI + KP) * r[j];
+      const double ki = (KI_old[j] + a * r[j] * T_[j]) * ci;
+      const double kp = (KP_old[j] + b * r[j] * Tbar_[j]) * cp;
+      KI[j] = ki;
+      KP[j] = kp;
+      u += (ki + kp) * r[j];
     }
+    KI_old += n_;
+    KP_old += n_;
+    KI += n_;
+    KP += n_;
     y[i] = u;
     y[q_ + i] = e[i];
   }

@@ -1,49 +1,220 @@
-// One closed-loop antenna experiment (24.5 s simulated, 2450 controller
-// samples) per simulation path. Counters: rhs = CVODE right-hand-side
-// evaluations per run, steps = integrator steps per run.
+// The closed loop's core: one experiment per simulation path, and the cost
+// per controller sample on the exact path beside independent references
+// measured in the same run.
 //   build/bench/simulate_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
+// Counters: rhs = CVODE right-hand-side evaluations per run, steps =
+// integrator steps per run, per_sample = time per controller sample.
 
 #include <benchmark/benchmark.h>
 
+#include <Eigen/Core>
+#include <cmath>
+#include <random>
+#include <sstream>
+#include <string>
+
 #include "adaptive/closed_loop.h"
+#include "adaptive/reference_model.h"
+#include "plants/flexible_structure.h"
+#include "plants/primitives.h"
 
 namespace {
 
 using adaptune::adaptive::ClosedLoop;
 using adaptune::adaptive::DefaultAntennaRegion;
-using adaptune::plants::CvodeMethod;
+using adaptune::adaptive::Region;
 using adaptune::plants::SimulationMethod;
 
-void Run(benchmark::State& state,
-         SimulationMethod method,
-         const char* integrator) {
-  auto region = DefaultAntennaRegion();
-  region.simulation.integrator = integrator;
+// Counter "per_sample": seconds per controller sample (printed with an SI
+// prefix, 81n = 81 ns).
+void PerSample(benchmark::State& state, long samples) {
+  state.counters["per_sample"] = benchmark::Counter(
+      static_cast<double>(samples) * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+void RunRegion(benchmark::State& state,
+               const Region& region,
+               SimulationMethod method) {
   ClosedLoop loop(region);
-  long rhs = 0, steps = 0;
+  long rhs = 0, steps = 0, samples = 0;
   for (auto _ : state) {
     auto r = loop.Run(region.parameters, false, method);
     benchmark::DoNotOptimize(r.metrics);
     if (!r.ok()) state.SkipWithError("the run did not finish");
     rhs = r.summary.rhs_evaluations;
     steps = r.summary.steps;
+    samples = r.summary.sample_hits;
   }
   state.counters["rhs"] = static_cast<double>(rhs);
   state.counters["steps"] = static_cast<double>(steps);
+  PerSample(state, samples);
+}
+
+Region Antenna(const char* integrator) {
+  auto region = DefaultAntennaRegion();
+  region.simulation.integrator = integrator;
+  return region;
 }
 
 void BM_ClosedLoopExactZoh(benchmark::State& state) {
-  Run(state, SimulationMethod::kExactZoh, "bdf");
+  RunRegion(state, Antenna("bdf"), SimulationMethod::kExactZoh);
 }
 void BM_ClosedLoopCvodeBdf(benchmark::State& state) {
-  Run(state, SimulationMethod::kCvode, "bdf");
+  RunRegion(state, Antenna("bdf"), SimulationMethod::kCvode);
 }
 void BM_ClosedLoopCvodeAdams(benchmark::State& state) {
-  Run(state, SimulationMethod::kCvode, "adams");
+  RunRegion(state, Antenna("adams"), SimulationMethod::kCvode);
+}
+
+// The antenna's loop written independently with fixed-size matrices: the
+// 12-state plant and the reference model stepped by their exact ZOH, the SISO
+// law of Gao et al. eqs. 1-4 in its backward-difference form, the error
+// history kept for the metrics. The floor for adaptune's general loop; its PI
+// must equal adaptune's (checked below).
+void BM_IndependentAntennaLoop(benchmark::State& state) {
+  const Region region = DefaultAntennaRegion();
+  const double h = region.controller.sample_period;
+  adaptune::plants::FlexibleStructure plant("plant", region.plant.modal);
+  adaptune::plants::LinearModel pm, rm;
+  plant.GetLinearModel(plant.default_parameters(), &pm);
+  const double omega = region.reference.omega[0], zeta = region.reference.zeta[0];
+  adaptune::adaptive::ReferenceModel reference("reference", omega, zeta,
+                                               region.reference.y0[0],
+                                               region.reference.ydot0[0]);
+  reference.GetLinearModel(reference.default_parameters(), &rm);
+  const auto pd = adaptune::plants::DiscretizeZeroOrderHold(pm, h);
+  const auto rd = adaptune::plants::DiscretizeZeroOrderHold(rm, h);
+  const Eigen::Matrix<double, 12, 12> Ad = pd.Ad;
+  const Eigen::Matrix<double, 12, 1> Bd = pd.Bd;
+  const Eigen::Matrix<double, 1, 12> C = pm.C.row(0);
+  const Eigen::Matrix2d Ar = rd.Ad;
+  const Eigen::Vector2d Br = rd.Bd;
+  Eigen::Matrix<double, 12, 1> x0 = plant.default_continuous_state();
+  const Eigen::Vector2d xm0 = reference.default_continuous_state();
+  Eigen::Vector4d T, Tbar;
+  for (int j = 0; j < 4; ++j) {
+    T[j] = region.controller.T[static_cast<size_t>(j)];
+    Tbar[j] = region.controller.Tbar[static_cast<size_t>(j)];
+  }
+  const auto& S = region.parameters;
+  const double ci = 1.0 / (1.0 + h * S.Get("sigma1"));
+  const double cp = 1.0 / (1.0 + h * S.Get("sigma2"));
+  const double L = S.Get("L"), Lt = S.Get("Ltilde");
+  const double um = adaptune::adaptive::ReferenceSettings::Of(
+      region.reference.command, 0);
+  const long intervals = std::lround(region.simulation.horizon / h);
+  adaptune::adaptive::Metrics metrics;
+  for (auto _ : state) {
+    Eigen::Matrix<double, 12, 1> x = x0;
+    Eigen::Vector2d xm = xm0;
+    Eigen::Vector4d KI = Eigen::Vector4d::Zero(), KP = KI;
+    std::vector<adaptune::adaptive::ErrorHistory> history(1);
+    auto& hist = history[0];
+    for (auto* v : {&hist.t, &hist.e, &hist.y_m, &hist.y_p})
+      v->reserve(static_cast<size_t>(intervals) + 1);
+    for (long k = 0;; ++k) {
+      const double yp = C * x, ym = xm[0], e = ym - yp;
+      const Eigen::Vector4d r(e, xm[0], xm[1], um);
+      KI = (KI + h * L * e * r.cwiseProduct(T)) * ci;
+      KP = (KP + h * Lt * e * r.cwiseProduct(Tbar)) * cp;
+      const double u = (KI + KP).dot(r);
+      if (k * h >= region.performance.measure_from - 1e-9) {
+        hist.t.push_back(k * h);
+        hist.e.push_back(e);
+        hist.y_m.push_back(ym);
+        hist.y_p.push_back(yp);
+      }
+      if (k == intervals) break;
+      x = Ad * x + Bd * u;
+      xm = Ar * xm + Br * um;
+    }
+    hist.y_final = um;
+    metrics = adaptune::adaptive::ComputeMetrics(
+        history, region.performance.settling, region.performance.weights);
+    benchmark::DoNotOptimize(metrics);
+  }
+  const auto own = ClosedLoop(region).Run(region.parameters, false);
+  if (!own.metrics ||
+      std::abs(own.metrics->pi - metrics.pi) > 1e-9 * own.metrics->pi)
+    state.SkipWithError("the independent loop's PI differs from adaptune's");
+  PerSample(state, intervals + 1);
+}
+
+// A dense 20-state plant with 2 inputs and 2 outputs (stable: a random matrix
+// shifted left of its spectral radius), written as a region file.
+std::string DenseRegion(const std::string& controller) {
+  const int n = 20;
+  std::mt19937 rng(20261216);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  auto matrix = [&](int rows, int cols, double scale, double shift) {
+    std::ostringstream out;
+    out.precision(17);
+    out << "[";
+    for (int i = 0; i < rows; ++i) {
+      out << (i ? ", [" : "[");
+      for (int j = 0; j < cols; ++j)
+        out << (j ? ", " : "")
+            << scale * uniform(rng) + (i == j ? shift : 0.0);
+      out << "]";
+    }
+    out << "]";
+    return out.str();
+  };
+  std::ostringstream toml;
+  toml << "name = \"dense-20\"\n[plant]\nkind = \"state-space\"\n"
+       << "A = " << matrix(n, n, 1.0 / std::sqrt(n), -3.0) << "\n"
+       << "B = " << matrix(n, 2, 1.0, 0.0) << "\n"
+       << "C = " << matrix(2, n, 0.3, 0.0) << "\n"
+       << controller << "[reference]\nomega = [1.0, 1.0]\nzeta = [1.0, 1.0]\n"
+       << "command = [1.0, -1.0]\n[simulation]\nhorizon = 24.5\n";
+  return toml.str();
+}
+
+void BM_Dense20Mrac(benchmark::State& state) {
+  const Region region = adaptune::adaptive::ParseRegion(
+      DenseRegion("[controller]\nkind = \"mrac\"\nsample_period = 0.01\n"
+                  "T = [1, 1, 1, 1, 1, 1, 1, 1]\nTbar = [1, 1, 1, 1, 1, 1, 1, 1]\n"
+                  "[parameters]\nsigma1 = 0.1\nsigma2 = 0.1\nL = 1.0\n"
+                  "Ltilde = 1.0\n"),
+      "dense-20-mrac");
+  RunRegion(state, region, SimulationMethod::kExactZoh);
+}
+
+void BM_Dense20Pid(benchmark::State& state) {
+  const Region region = adaptune::adaptive::ParseRegion(
+      DenseRegion("[controller]\nkind = \"pid\"\nsample_period = 0.01\n"
+                  "derivative_filter = 0.05\n[parameters]\nkp_1 = 0.5\n"
+                  "ki_1 = 0.2\nkd_1 = 0.01\nkp_2 = 0.5\nki_2 = 0.2\n"
+                  "kd_2 = 0.01\n"),
+      "dense-20-pid");
+  RunRegion(state, region, SimulationMethod::kExactZoh);
+}
+
+// One dense 20 x 20 matrix-vector product (Eigen, dynamic size), the unit the
+// dense plants' per-sample cost is compared with.
+void BM_DenseMatVec20(benchmark::State& state) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  Eigen::MatrixXd A(20, 20);
+  Eigen::VectorXd x(20), y(20);
+  for (Eigen::Index i = 0; i < A.size(); ++i) A.data()[i] = uniform(rng);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x[i] = uniform(rng);
+  for (auto _ : state) {
+    y.noalias() = A * x;
+    benchmark::DoNotOptimize(y.data());
+    benchmark::ClobberMemory();
+    x[0] = y[0] * 1e-3;  // each product depends on the one before
+  }
+  PerSample(state, 1);
 }
 
 BENCHMARK(BM_ClosedLoopExactZoh)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_IndependentAntennaLoop)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Dense20Mrac)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Dense20Pid)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_DenseMatVec20)->Unit(benchmark::kNanosecond);
 BENCHMARK(BM_ClosedLoopCvodeBdf)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ClosedLoopCvodeAdams)->Unit(benchmark::kMillisecond);
 

@@ -6,31 +6,6 @@
 
 namespace adaptune::plants {
 
-double BlockContext::time() const { return context_->time; }
-
-Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::continuous_state()
-    const {
-  return context_->continuous_state.segment(layout_->x_offset, layout_->x_size);
-}
-
-Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::discrete_state() const {
-  return context_->discrete_state.segment(layout_->xd_offset, layout_->xd_size);
-}
-
-const Eigen::VectorXd& BlockContext::parameters() const {
-  return context_->parameters[layout_->block];
-}
-
-Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::input(int port) const {
-  return context_->signals.segment(layout_->input_offset[port],
-                                   layout_->input_size[port]);
-}
-
-Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::output(int port) const {
-  return context_->signals.segment(layout_->output_offset[port],
-                                   layout_->output_size[port]);
-}
-
 Block::Block(std::string name) : name_(std::move(name)) {
   if (name_.empty())
     throw std::invalid_argument("a block needs a non-empty name");

@@ -33,16 +33,17 @@ class BlockContext {
  public:
   BlockContext(const Context& context, const BlockLayout& layout)
       : context_(&context), layout_(&layout) {}
-  double time() const;
-  Eigen::VectorBlock<const Eigen::VectorXd> continuous_state() const;
-  Eigen::VectorBlock<const Eigen::VectorXd> discrete_state() const;
-  const Eigen::VectorXd& parameters() const;
+  // Inline (context.h): blocks call these every sample.
+  inline double time() const;
+  inline Eigen::VectorBlock<const Eigen::VectorXd> continuous_state() const;
+  inline Eigen::VectorBlock<const Eigen::VectorXd> discrete_state() const;
+  inline const Eigen::VectorXd& parameters() const;
   double parameter(int index) const { return parameters()[index]; }
-  Eigen::VectorBlock<const Eigen::VectorXd> input(int port) const;
+  inline Eigen::VectorBlock<const Eigen::VectorXd> input(int port) const;
   double scalar_input(int port) const { return input(port)[0]; }
   /// The block's own output port as computed at this instant (current in
   /// CalcUpdate, which may reuse it instead of computing it again).
-  Eigen::VectorBlock<const Eigen::VectorXd> output(int port) const;
+  inline Eigen::VectorBlock<const Eigen::VectorXd> output(int port) const;
 
  private:
   const Context* context_;
@@ -125,3 +126,5 @@ class Block {
 };
 
 }  // namespace adaptune::plants
+
+#include "plants/context.h"  // the inline BlockContext accessors

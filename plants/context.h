@@ -7,6 +7,8 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "plants/block.h"
+
 namespace adaptune::plants {
 
 class Context {
@@ -32,5 +34,33 @@ struct BlockLayout {
   int outputs_offset = 0,
       outputs_size = 0;  // all of the block's outputs together
 };
+
+inline double BlockContext::time() const { return context_->time; }
+
+inline Eigen::VectorBlock<const Eigen::VectorXd>
+BlockContext::continuous_state() const {
+  return context_->continuous_state.segment(layout_->x_offset, layout_->x_size);
+}
+
+inline Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::discrete_state()
+    const {
+  return context_->discrete_state.segment(layout_->xd_offset, layout_->xd_size);
+}
+
+inline const Eigen::VectorXd& BlockContext::parameters() const {
+  return context_->parameters[layout_->block];
+}
+
+inline Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::input(
+    int port) const {
+  return context_->signals.segment(layout_->input_offset[port],
+                                   layout_->input_size[port]);
+}
+
+inline Eigen::VectorBlock<const Eigen::VectorXd> BlockContext::output(
+    int port) const {
+  return context_->signals.segment(layout_->output_offset[port],
+                                   layout_->output_size[port]);
+}
 
 }  // namespace adaptune::plants

@@ -88,17 +88,23 @@ void Diagram::CalcDerivatives(const Context& context,
 void Diagram::CalcDiscreteUpdates(Context* context,
                                   const std::vector<bool>& hit_by_block) const {
   // Every block updates from the same instant: compute all next states first,
-  // then commit.
-  for (int b = 0; b < num_blocks(); ++b) {
+  // then commit. With one such block there is nothing to wait for.
+  const bool alone = updating_.size() == 1;
+  for (int b : updating_) {
+    if (!hit_by_block[b]) continue;
     const BlockLayout& l = layouts_[b];
-    if (l.xd_size == 0 || !hit_by_block[b]) continue;
     blocks_[b]->CalcUpdate(
         BlockContext(*context, l),
         context->discrete_scratch.segment(l.xd_offset, l.xd_size));
+    if (alone) {
+      context->discrete_state.segment(l.xd_offset, l.xd_size) =
+          context->discrete_scratch.segment(l.xd_offset, l.xd_size);
+      return;
+    }
   }
-  for (int b = 0; b < num_blocks(); ++b) {
+  for (int b : updating_) {
+    if (!hit_by_block[b]) continue;
     const BlockLayout& l = layouts_[b];
-    if (l.xd_size == 0 || !hit_by_block[b]) continue;
     context->discrete_state.segment(l.xd_offset, l.xd_size) =
         context->discrete_scratch.segment(l.xd_offset, l.xd_size);
   }
@@ -236,6 +242,9 @@ std::unique_ptr<Diagram> DiagramBuilder::Build() {
   diagram->periods_.erase(
       std::unique(diagram->periods_.begin(), diagram->periods_.end()),
       diagram->periods_.end());
+  for (int b = 0; b < n; ++b) {
+    if (diagram->layouts_[b].xd_size > 0) diagram->updating_.push_back(b);
+  }
   diagram->nx_ = nx;
   diagram->nxd_ = nxd;
   diagram->nsignals_ = ns;

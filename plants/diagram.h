@@ -71,6 +71,7 @@ class Diagram {
   std::vector<BlockLayout> layouts_;
   std::vector<int> order_;
   std::vector<double> periods_;
+  std::vector<int> updating_;  // the blocks with discrete state
   int nx_ = 0;
   int nxd_ = 0;
   int nsignals_ = 0;

@@ -71,6 +71,20 @@ void FlexibleStructure::CalcOutput(const BlockContext& context,
   y[0] = sum;
 }
 
+void FlexibleStructure::CalcOutputs(const BlockContext& context,
+                                    Eigen::Ref<Eigen::VectorXd> y) const {
+  const auto& p = context.parameters();
+  const auto x = context.continuous_state();
+  const double blend = p[3 * num_modes_];
+  double sensed = 0.0, deflection = 0.0;
+  for (int i = 0; i < num_modes_; ++i) {
+    sensed += p[3 * i + 2] * (x[2 * i] + blend * x[2 * i + 1]);
+    deflection += p[3 * i + 2] * x[2 * i];
+  }
+  y[0] = sensed;
+  y[1] = deflection;
+}
+
 void FlexibleStructure::CalcDerivatives(
     const BlockContext& context, Eigen::Ref<Eigen::VectorXd> xdot) const {
   const auto& p = context.parameters();

@@ -52,6 +52,9 @@ class FlexibleStructure final : public Block {
   void CalcOutput(const BlockContext& context,
                   int port,
                   Eigen::Ref<Eigen::VectorXd> y) const override;
+  /// Both outputs in one pass over the modes.
+  void CalcOutputs(const BlockContext& context,
+                   Eigen::Ref<Eigen::VectorXd> y) const override;
   void CalcDerivatives(const BlockContext& context,
                        Eigen::Ref<Eigen::VectorXd> xdot) const override;
   bool GetLinearModel(const Eigen::VectorXd& parameters,

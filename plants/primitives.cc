@@ -80,20 +80,21 @@ LinearSystem::LinearSystem(std::string name,
     throw std::invalid_argument("linear system '" + this->name() +
                                 "': inconsistent A, B, C, D, x0 sizes");
   }
+  has_direct_ = !m_.D.isZero();
   DeclareInputPort("u", static_cast<int>(m_.B.cols()));
   DeclareOutputPort("y", static_cast<int>(m_.C.rows()));
   DeclareContinuousState(x0);
 }
 
 bool LinearSystem::HasDirectFeedthrough(int /*input_port*/) const {
-  return !m_.D.isZero();
+  return has_direct_;
 }
 
 void LinearSystem::CalcOutput(const BlockContext& context,
                               int /*port*/,
                               Eigen::Ref<Eigen::VectorXd> y) const {
   y.noalias() = m_.C * context.continuous_state();
-  if (!m_.D.isZero()) y.noalias() += m_.D * context.input(0);
+  if (has_direct_) y.noalias() += m_.D * context.input(0);
 }
 
 void LinearSystem::CalcDerivatives(const BlockContext& context,

@@ -71,6 +71,7 @@ class LinearSystem final : public Block {
 
  private:
   LinearModel m_;
+  bool has_direct_ = false;  // D is not zero
 };
 
 /// The zero-order-hold discretisation of an LTI model over a period h: x[k+1] =

@@ -150,6 +150,100 @@ TEST(Simulate, AStateBeyondTheLimitEndsTheRunAsDiverged) {
   EXPECT_LT(r.summary.t_end, loop.region().simulation.horizon);
 }
 
+// A plant whose A couples states {0, 3} and {1, 2, 4} (not contiguous), driven
+// by a sampled input on both columns of B, a third column unused.
+struct CoupledPlant {
+  LinearModel model;
+  Eigen::VectorXd x0;
+  CoupledPlant() {
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(5, 5);
+    A(0, 0) = -0.5, A(0, 3) = 2.0, A(3, 0) = -2.0, A(3, 3) = -0.1;
+    A(1, 1) = -1.0, A(1, 2) = 0.3, A(2, 4) = 1.0, A(4, 1) = -4.0;
+    A(4, 4) = -0.2, A(2, 2) = -0.05;
+    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(5, 3);
+    B(0, 0) = 1.0, B(3, 0) = 0.5, B(4, 1) = 2.0, B(1, 0) = -0.3;
+    model = {A, B, Eigen::MatrixXd::Identity(5, 5), Eigen::MatrixXd::Zero(5, 3)};
+    x0 = (Eigen::VectorXd(5) << 0.1, -0.2, 0.3, 0.05, 0.0).finished();
+  }
+};
+
+// Simulates the plant under u_k = (sin k h, cos k h, 1) to t_final; returns
+// the state at the end.
+Eigen::VectorXd SimulateCoupled(const CoupledPlant& p,
+                                double h,
+                                double t_final) {
+  DiagramBuilder b;
+  b.AddBlock<SampledSignal>("u", h, 3,
+                            [](double t, Eigen::Ref<Eigen::VectorXd> y) {
+                              y << std::sin(t), std::cos(t), 1.0;
+                            });
+  b.AddBlock<LinearSystem>("plant", p.model, p.x0);
+  b.Connect("u", "y", "plant", "u");
+  auto d = b.Build();
+  Context c = d->CreateDefaultContext();
+  SimulatorOptions o;
+  o.method = SimulationMethod::kExactZoh;
+  o.t_final = t_final;
+  EXPECT_TRUE(Simulate(*d, o, &c).ok());
+  return c.continuous_state;
+}
+
+TEST(Simulate, TheExactPathStepsCoupledStateGroupsAsTheWholeDiscretisation) {
+  // The exact path splits A into independent groups of states; the result
+  // must be the whole model's ZOH recursion (computed here directly), with a
+  // shorter last interval when t_final is not on the grid.
+  const CoupledPlant p;
+  const double h = 0.05, t_final = 2.02;  // 40 intervals of h, then 0.02 s
+  const auto full = DiscretizeZeroOrderHold(p.model, h);
+  const auto last = DiscretizeZeroOrderHold(p.model, 0.02);
+  Eigen::VectorXd x = p.x0;
+  for (int k = 0; k <= 40; ++k) {
+    const double t = k * h;
+    const Eigen::Vector3d u(std::sin(t), std::cos(t), 1.0);
+    const auto& d = k < 40 ? full : last;
+    x = d.Ad * x + d.Bd * u;
+  }
+  const Eigen::VectorXd simulated = SimulateCoupled(p, h, t_final);
+  EXPECT_LT((simulated - x).lpNorm<Eigen::Infinity>(), 1e-13)
+      << simulated.transpose() << "\n" << x.transpose();
+}
+
+TEST(Simulate, ADifferentPlantIsNeverServedFromTheDiscretisationsKept) {
+  // The exact path keeps the discretisations of the models it has seen; a
+  // model that differs in one entry must get its own.
+  CoupledPlant p;
+  const Eigen::VectorXd first = SimulateCoupled(p, 0.05, 1.0);
+  EXPECT_EQ(SimulateCoupled(p, 0.05, 1.0), first);  // the same, bit for bit
+  p.model.A(2, 4) = 1.5;
+  const Eigen::VectorXd changed = SimulateCoupled(p, 0.05, 1.0);
+  const auto d = DiscretizeZeroOrderHold(p.model, 0.05);
+  Eigen::VectorXd x = p.x0;
+  for (int k = 0; k < 20; ++k) {
+    const Eigen::Vector3d u(std::sin(k * 0.05), std::cos(k * 0.05), 1.0);
+    x = d.Ad * x + d.Bd * u;
+  }
+  EXPECT_LT((changed - x).lpNorm<Eigen::Infinity>(), 1e-13);
+  EXPECT_GT((changed - first).lpNorm<Eigen::Infinity>(), 1e-3);
+}
+
+TEST(Simulate, ANanStateEndsTheRunAsDivergedWithItsOwnMessage) {
+  CoupledPlant p;
+  DiagramBuilder b;
+  b.AddBlock<SampledSignal>("u", 0.1, 3,
+                            [](double t, Eigen::Ref<Eigen::VectorXd> y) {
+                              y << (t > 0.45 ? std::nan("") : 0.0), 0.0, 0.0;
+                            });
+  b.AddBlock<LinearSystem>("plant", p.model, p.x0);
+  b.Connect("u", "y", "plant", "u");
+  auto d = b.Build();
+  Context c = d->CreateDefaultContext();
+  SimulatorOptions o;
+  o.t_final = 2.0;
+  const auto summary = Simulate(*d, o, &c);
+  EXPECT_EQ(summary.termination, Termination::kDiverged);
+  EXPECT_THAT(summary.message, ::testing::HasSubstr("NaN or infinite at t = 0.6 s"));
+}
+
 TEST(SimulatorOptions, IsValidSaysWhatIsWrong) {
   SimulatorOptions o;
   std::string why;
