@@ -172,24 +172,25 @@ std::string DenseRegion(const std::string& controller) {
   return toml.str();
 }
 
-void BM_Dense20Mrac(benchmark::State& state) {
+void RunDense(benchmark::State& state, const std::string& controller) {
   const Region region = adaptune::adaptive::ParseRegion(
-      DenseRegion("[controller]\nkind = \"mrac\"\nsample_period = 0.01\n"
-                  "T = [1, 1, 1, 1, 1, 1, 1, 1]\nTbar = [1, 1, 1, 1, 1, 1, 1, 1]\n"
-                  "[parameters]\nsigma1 = 0.1\nsigma2 = 0.1\nL = 1.0\n"
-                  "Ltilde = 1.0\n"),
-      "dense-20-mrac");
+      DenseRegion("[controller]\nsample_period = 0.01\n" + controller),
+      "dense-20");
   RunRegion(state, region, SimulationMethod::kExactZoh);
 }
 
+void BM_Dense20Mrac(benchmark::State& state) {
+  RunDense(state,
+           "kind = \"mrac\"\nT = [1, 1, 1, 1, 1, 1, 1, 1]\n"
+           "Tbar = [1, 1, 1, 1, 1, 1, 1, 1]\n[parameters]\nsigma1 = 0.1\n"
+           "sigma2 = 0.1\nL = 1.0\nLtilde = 1.0\n");
+}
+
 void BM_Dense20Pid(benchmark::State& state) {
-  const Region region = adaptune::adaptive::ParseRegion(
-      DenseRegion("[controller]\nkind = \"pid\"\nsample_period = 0.01\n"
-                  "derivative_filter = 0.05\n[parameters]\nkp_1 = 0.5\n"
-                  "ki_1 = 0.2\nkd_1 = 0.01\nkp_2 = 0.5\nki_2 = 0.2\n"
-                  "kd_2 = 0.01\n"),
-      "dense-20-pid");
-  RunRegion(state, region, SimulationMethod::kExactZoh);
+  RunDense(state,
+           "kind = \"pid\"\nderivative_filter = 0.05\n[parameters]\n"
+           "kp_1 = 0.5\nki_1 = 0.2\nkd_1 = 0.01\nkp_2 = 0.5\nki_2 = 0.2\n"
+           "kd_2 = 0.01\n");
 }
 
 // One dense 20 x 20 matrix-vector product (Eigen, dynamic size), the unit the
