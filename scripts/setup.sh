@@ -34,6 +34,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libnlopt-cxx-dev         # bench/optimizer_comparison: NLopt's derivative-free methods
   clang libclang-rt-14-dev # scripts/fuzz.sh: libFuzzer targets
+  python3-numpy            # bench/numpy_loop.py: the same loop in numpy, side by side
 )
 
 if [ "$install" = 1 ]; then
