@@ -21,5 +21,11 @@ cd "$work"
 "$a" --db k.sqlite supervise --plot supervise.svg >/dev/null 2>&1
 "$a" mnmv --frequency-data "$OLDPWD/examples/mnmv-closed-loop.json" --optimise-phi --plot mnmv.svg >/dev/null
 "$a" ilc --plot ilc.svg >/dev/null
+# docs/plants.md: the Wood-Berry column under BLT and under the loops learned from it
+wb="$OLDPWD/examples/wood-berry-pi.toml"
+"$a" simulate --region "$wb" --plot wood-berry-blt.svg >/dev/null
+learned=$("$a" --db wb.sqlite learn --region "$wb" --json |
+  /usr/bin/python3 -c 'import json, sys; p = json.load(sys.stdin)["optimal"]["params"]; print(",".join(f"{k}={v!r}" for k, v in p.items()))')
+"$a" simulate --region "$wb" --set "$learned" --plot wood-berry-learned.svg >/dev/null
 for f in *.svg; do rsvg-convert -b white "$f" -o "$out/${f%.svg}.png"; done
 ls -l "$out"
