@@ -1,8 +1,10 @@
 // adaptune query: read the knowledge base (read-only, safe beside a running
 // session); export and import.
 
+#include <algorithm>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -84,11 +86,26 @@ int Regions(const GlobalOptions& g) {
            {"plant", Align::kLeft},
            {"disturbance", Align::kLeft},
            {"frames", Align::kRight},
-           {"current", Align::kRight},
+           {"current frames", Align::kLeft},
            {"description", Align::kLeft}});
   for (const auto& r : kb.ListRegions()) {
     const auto frames = kb.ListFrames(r.name);
-    const auto current = kb.CurrentFrame(r.name);
+    // The current frame per learner: each kind of knowledge (S_opt and its
+    // sensitivities, uncertainty bounds, a learned input) has its own, and
+    // "current_frame" is the S_opt one, which the supervisor uses.
+    std::map<std::string, int64_t> per_learner;
+    for (const auto& f : frames) {
+      if (f.status == database::FrameStatus::kFinished)
+        per_learner[f.learner] = std::max(per_learner[f.learner], f.id);
+    }
+    const auto current = kb.CurrentFrame(r.name, std::string("hooke-jeeves"));
+    Json current_frames = Json::object();
+    std::string current_text;
+    for (const auto& [learner, id] : per_learner) {
+      current_frames[learner] = id;
+      current_text += (current_text.empty() ? "" : " ") + learner + ":" +
+                      std::to_string(id);
+    }
     out.push_back(
         {{"id", r.id},
          {"name", r.name},
@@ -98,13 +115,14 @@ int Regions(const GlobalOptions& g) {
          {"description", r.description},
          {"created", r.created},
          {"frames", frames.size()},
-         {"current_frame", current ? Json(current->id) : Json(nullptr)}});
+         {"current_frame", current ? Json(current->id) : Json(nullptr)},
+         {"current_frames", current_frames}});
     std::string description = r.description.size() > 60
                                   ? r.description.substr(0, 57) + "..."
                                   : r.description;
     t.AddRow({std::to_string(r.id), r.name, r.plant, r.disturbance,
               std::to_string(frames.size()),
-              current ? std::to_string(current->id) : "-", description});
+              current_text.empty() ? "-" : current_text, description});
   }
   Print(g, out, t.Render());
   return 0;

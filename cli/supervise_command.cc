@@ -199,12 +199,14 @@ int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
     }
     Json decisions = Json::array();
     for (const auto& d : r.decisions) {
+      // "kept" before any frame: the starting parameters, no region.
+      const bool none = d.frame == 0;
       decisions.push_back({{"t", d.t},
                            {"window", d.window},
-                           {"region", d.region},
-                           {"frame", d.frame},
+                           {"region", none ? Json() : Json(d.region)},
+                           {"frame", none ? Json() : Json(d.frame)},
                            {"how", d.how},
-                           {"distance", d.distance}});
+                           {"distance", d.how == "kept" ? Json() : Json(d.distance)}});
     }
     Json windows = Json::array();
     for (size_t i = 0; i < r.supervised.size(); ++i) {
@@ -243,8 +245,12 @@ int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
                          {"how", Align::kLeft},
                          {"distance", Align::kRight}});
   for (const auto& d : r.decisions) {
-    regions.AddRow({FormatNumber(d.t), d.region, std::to_string(d.frame), d.how,
-                    d.how == "announced" ? "" : FormatNumber(d.distance, 3)});
+    const bool none = d.frame == 0;  // kept: the starting parameters
+    regions.AddRow({FormatNumber(d.t), none ? "(starting parameters)" : d.region,
+                    none ? "-" : std::to_string(d.frame), d.how,
+                    d.how == "announced" || d.how == "kept"
+                        ? ""
+                        : FormatNumber(d.distance, 3)});
   }
   if (regions.size() > 0) std::printf("%s\n", regions.Render().c_str());
 

@@ -92,6 +92,112 @@ double DefinitionDistance(const adaptive::Region& a,
   return d;
 }
 
+namespace {
+
+std::string Join(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+std::string Values(const std::vector<double>& v) {
+  std::string out = v.size() == 1 ? "" : "[";
+  for (size_t i = 0; i < v.size(); ++i)
+    out += (i ? ", " : "") + Number(v[i]);
+  return out + (v.size() == 1 ? "" : "]");
+}
+
+// Per-output lists: equal when every output's value is (a single number
+// stands for every output).
+bool SamePerOutput(const std::vector<double>& a,
+                   const std::vector<double>& b,
+                   int q) {
+  for (int i = 0; i < q; ++i) {
+    if (adaptive::ReferenceSettings::Of(a, i) !=
+        adaptive::ReferenceSettings::Of(b, i))
+      return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool SameTask(const adaptive::Region& a,
+              const adaptive::Region& b,
+              std::string* why) {
+  // x is a's value, y b's: "key y, not x" reads as b's difference.
+  auto differ = [why](const std::string& key, const std::string& x,
+                      const std::string& y) {
+    if (why) *why = key + " " + y + ", not " + x;
+    return false;
+  };
+  if (a.controller.kind != b.controller.kind)
+    return differ("controller.kind", a.controller.kind, b.controller.kind);
+  if (a.parameters.names() != b.parameters.names())
+    return differ("parameters", "{" + Join(a.parameters.names()) + "}",
+                  "{" + Join(b.parameters.names()) + "}");
+  if (a.TunedNames() != b.TunedNames())
+    return differ("controller.tuned", "{" + Join(a.TunedNames()) + "}",
+                  "{" + Join(b.TunedNames()) + "}");
+  if (a.plant.kind != b.plant.kind)
+    return differ("plant.kind", a.plant.kind, b.plant.kind);
+  if (a.outputs() != b.outputs() || a.plant.inputs() != b.plant.inputs())
+    return differ("plant size",
+                  std::to_string(a.plant.inputs()) + " x " +
+                      std::to_string(a.outputs()),
+                  std::to_string(b.plant.inputs()) + " x " +
+                      std::to_string(b.outputs()));
+  const int q = a.outputs();
+  const auto& ra = a.reference;
+  const auto& rb = b.reference;
+  if (ra.schedule.size() != rb.schedule.size())
+    return differ("reference.command",
+                  std::to_string(ra.schedule.size()) + " steps",
+                  std::to_string(rb.schedule.size()) + " steps");
+  for (size_t k = 0; k < ra.schedule.size(); ++k) {
+    if (ra.schedule[k].t != rb.schedule[k].t ||
+        !SamePerOutput(ra.schedule[k].value, rb.schedule[k].value, q))
+      return differ("reference.command step " + std::to_string(k + 1),
+                    Number(ra.schedule[k].t) + " s: " +
+                        Values(ra.schedule[k].value),
+                    Number(rb.schedule[k].t) + " s: " +
+                        Values(rb.schedule[k].value));
+  }
+  if (ra.schedule.empty() && !SamePerOutput(ra.command, rb.command, q))
+    return differ("reference.command", Values(ra.command), Values(rb.command));
+  if (ra.alternate != rb.alternate)
+    return differ("reference.alternate", Number(ra.alternate),
+                  Number(rb.alternate));
+  if (!SamePerOutput(ra.y0, rb.y0, q))
+    return differ("reference.y0", Values(ra.y0), Values(rb.y0));
+  if (!SamePerOutput(ra.ydot0, rb.ydot0, q))
+    return differ("reference.ydot0", Values(ra.ydot0), Values(rb.ydot0));
+  if (a.plant.kind == "modal") {
+    const auto& ma = a.plant.modal.modes;
+    const auto& mb = b.plant.modal.modes;
+    for (size_t i = 0; i < std::min(ma.size(), mb.size()); ++i) {
+      if (ma[i].q0 != mb[i].q0 || ma[i].qdot0 != mb[i].qdot0)
+        return differ("plant.modes[" + std::to_string(i) + "] initial state",
+                      Values({ma[i].q0, ma[i].qdot0}),
+                      Values({mb[i].q0, mb[i].qdot0}));
+    }
+  } else if (a.plant.kind == "state-space") {
+    std::vector<double> xa = a.plant.x0, xb = b.plant.x0;
+    const size_t n = std::max(xa.size(), xb.size());
+    xa.resize(n, 0.0);
+    xb.resize(n, 0.0);
+    if (xa != xb) return differ("plant.x0", Values(xa), Values(xb));
+  }
+  if (a.simulation.horizon != b.simulation.horizon)
+    return differ("simulation.horizon", Number(a.simulation.horizon),
+                  Number(b.simulation.horizon));
+  if (a.performance.measure_from != b.performance.measure_from)
+    return differ("performance.measure_from",
+                  Number(a.performance.measure_from),
+                  Number(b.performance.measure_from));
+  return true;
+}
+
 double SignatureDistance(const adaptive::Signature& o,
                          const adaptive::Signature& e) {
   return L(o.reference_omega, e.reference_omega) +
@@ -138,6 +244,7 @@ struct Supervisor::Impl {
   ClipsEnvironment env;
   std::set<int64_t> loaded_frames;
   int active = -1;  // index into known
+  std::optional<adaptive::Region> task;  // the region last announced
   long long last_change = 0;
   std::vector<TraceEntry> trace;
   std::vector<RegionDecision> decisions;
@@ -180,6 +287,16 @@ struct Supervisor::Impl {
     if (!note.empty()) notes.push_back(note);
   }
 
+  // Of two candidates at distances d and best_d, whether d wins: nearer by
+  // more than 1e-9 (relative), or as near and the region in use (known is in
+  // region-id order, so the first stored wins the remaining ties).
+  bool Better(double d, int i, double best_d, int best) const {
+    if (best < 0) return true;
+    const double tie = 1e-9 * std::max(1.0, std::abs(best_d));
+    if (d < best_d - tie) return true;
+    return std::abs(d - best_d) <= tie && i == active && best != active;
+  }
+
   void Announced(const adaptive::Region& region, int window, double t) {
     if (known.empty()) {
       SayEmpty();
@@ -187,26 +304,50 @@ struct Supervisor::Impl {
     }
     if (region.name == announced) return;  // still in force
     announced = region.name;
+    task = region;
     int best = -1;
     double best_d = std::numeric_limits<double>::infinity();
+    std::string other_tasks;
     for (size_t i = 0; i < known.size(); ++i) {
+      const int k = static_cast<int>(i);
       if (known[i].region.name == region.name) {
-        best = static_cast<int>(i);
+        best = k;
         best_d = 0.0;
         break;
       }
-      const double d = DefinitionDistance(region, known[i].region);
-      if (d < best_d) {
-        best_d = d;
-        best = static_cast<int>(i);
+      std::string why;
+      if (!SameTask(region, known[i].region, &why)) {
+        other_tasks += (other_tasks.empty() ? "" : "; ") + std::string("'") +
+                       known[i].region.name + "': " + why;
+        continue;
       }
+      const double d = DefinitionDistance(region, known[i].region);
+      if (Better(d, k, best_d, best)) {
+        best_d = d;
+        best = k;
+      }
+    }
+    if (best < 0) {
+      const std::string kept =
+          active >= 0 ? "keeping the frame of '" +
+                            known[active].region.name + "'"
+                      : "keeping the starting parameters";
+      decisions.push_back({window, t, active >= 0 ? known[active].region.name
+                                                  : std::string(),
+                           active >= 0 ? known[active].frame.id : 0, "kept",
+                           0.0, ""});
+      notes.push_back("t = " + Number(t) + " s: region '" + region.name +
+                      "' has no frame and no known region poses its task (" +
+                      other_tasks + "); " + kept);
+      return;
     }
     if (known[best].region.name == region.name) {
       Enter(best, window, t, "announced", 0.0, "");
     } else {
       Enter(best, window, t, "nearest", best_d,
             "t = " + Number(t) + " s: region '" + region.name +
-                "' has no frame; using the nearest known region, '" +
+                "' has no frame; using the nearest known region of its "
+                "task, '" +
                 known[best].region.name + "' (distance " + Number(best_d) +
                 ")");
     }
@@ -221,12 +362,15 @@ struct Supervisor::Impl {
     int best = -1;
     double best_d = std::numeric_limits<double>::infinity();
     for (size_t i = 0; i < known.size(); ++i) {
+      const int k = static_cast<int>(i);
+      if (task && !SameTask(*task, known[i].region)) continue;
       const double d = SignatureDistance(w.observed, known[i].expected);
-      if (d < best_d) {
+      if (Better(d, k, best_d, best)) {
         best_d = d;
-        best = static_cast<int>(i);
+        best = k;
       }
     }
+    if (best < 0) return;  // no known region poses the task: keep
     if (best == active) return;
     if (active >= 0) {
       const double current =

@@ -9,14 +9,19 @@
 //
 // Region identification:
 // - an announced region is taken as told; when it has no frame the frame of
-//   the nearest known region by DefinitionDistance is used, and a note says so;
+//   the nearest known region by DefinitionDistance is used, and a note says so.
+//   Only regions of the same task (SameTask) are candidates; when none is,
+//   the frame in use (or the starting S) is kept, and a note says so;
 // - where no announcement is in force, at every window end, the observed
 //   signature (the reference model
 //   the controller uses, the control effort's residual level and main line) is
 //   is compared with each known region's expected signature (its own
 //   experiment, simulated at its S_opt) by SignatureDistance; the supervisor
 //   switches to the nearest region when it is nearer than the current one by a
-//   margin.
+//   margin. The candidates are the regions of the task last announced (all
+//   known regions while none has been).
+// - Ties: of regions at the same distance (within 1e-9 relative), the one in
+//   use wins, then the one stored first (the lowest region id).
 
 #include <memory>
 #include <optional>
@@ -53,6 +58,18 @@ adaptive::Signature ExpectedSignature(const adaptive::Region& region,
 ///   + 2 when the disturbance types differ, otherwise L(amplitude)
 ///     (+ L(frequency) for sinusoids).
 double DefinitionDistance(const adaptive::Region& a, const adaptive::Region& b);
+/// True when `a` and `b` pose the same task, so that a frame learned on one
+/// may stand in for the other: the same controller and tuned parameters, the
+/// same plant kind and size, the same command (constant, schedule or
+/// alternation), the same initial state of the plant and of the reference
+/// model, the same horizon and measured part. What may differ is the operating
+/// condition DefinitionDistance measures (the plant's and the reference
+/// model's dynamics, the disturbance). Otherwise `why` names the first key
+/// that differs and both values: "reference.command 0, not 0.1" (b's, then
+/// a's).
+bool SameTask(const adaptive::Region& a,
+              const adaptive::Region& b,
+              std::string* why = nullptr);
 /// Distance of an observed window from a region's expected signature:
 ///   L(reference omega) + L(reference zeta) + L(effort RMS)
 ///   + min(line shares) x L(effort line frequency).
@@ -80,7 +97,7 @@ struct RegionDecision {
   double t = 0.0;
   std::string region;  // the frame's region
   int64_t frame = 0;
-  std::string how;  // announced | identified | nearest
+  std::string how;  // announced | identified | nearest | kept
   double distance = 0.0;
   std::string note;
 };

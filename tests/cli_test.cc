@@ -575,6 +575,26 @@ TEST_F(Cli, MnmvBoundsTheShippedExamplesAndStoresAFrame) {
   EXPECT_TRUE(found) << frames.dump();
 }
 
+TEST_F(Cli, EachLearnersKindHasItsOwnCurrentFrame) {
+  // S_opt from `learn`, then uncertainty bounds for the same region: the
+  // region's current S_opt frame stays the learned one (what the supervisor
+  // uses), and the bounds are the current frame of their own kind.
+  ASSERT_EQ(Run("learn --strategy parabolic").status, 0);
+  std::ofstream(dir_ / "data.json") << Run("mnmv --example closed-loop").out;
+  const Result bounds = Run(
+      "mnmv --frequency-data data.json --region antenna-initial-deflection "
+      "--json");
+  ASSERT_EQ(bounds.status, 0) << bounds.err;
+  const auto mnmv_frame = nlohmann::json::parse(bounds.out)["frame"];
+  const auto regions = nlohmann::json::parse(Run("query regions --json").out);
+  ASSERT_EQ(regions.size(), 1u);
+  EXPECT_EQ(regions[0]["current_frame"], 1);
+  EXPECT_EQ(regions[0]["current_frames"]["hooke-jeeves"], 1);
+  EXPECT_EQ(regions[0]["current_frames"]["mnmv"], mnmv_frame);
+  EXPECT_THAT(Run("query regions").out,
+              HasSubstr("hooke-jeeves:1 mnmv:" + mnmv_frame.dump()));
+}
+
 TEST_F(Cli, MnmvRejectsBadDataNamingThePath) {
   std::ofstream(dir_ / "bad.json")
       << R"({"blocks": [[1, 1]], "frequencies": [{"omega": 1}]})";

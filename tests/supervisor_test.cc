@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -222,6 +223,111 @@ TEST_F(SupervisedScenario, RegionsAreAnnouncedIdentifiedOrTakenFromTheNearest) {
       EXPECT_EQ(&x, vibration);
     }
   }
+}
+
+TEST(Distances, SameTaskSeparatesTheTaskFromTheOperatingCondition) {
+  adaptive::Scenario s = adaptive::BuiltinScenario();
+  const auto nominal = adaptive::ScenarioRegion(s, 0);
+  // A faster reference model, a changed structure, a noisy sensor: the same
+  // task (slews), another operating condition.
+  for (int segment : {1, 2, 3, 4}) {
+    std::string why;
+    EXPECT_TRUE(SameTask(nominal, adaptive::ScenarioRegion(s, segment), &why))
+        << segment << ": " << why;
+  }
+  // Regulation from an initial deflection is another task.
+  std::string why;
+  EXPECT_FALSE(SameTask(nominal, adaptive::DefaultAntennaRegion(), &why));
+  EXPECT_EQ(why, "reference.command 0, not 0.1");
+  // Another controller is another task.
+  adaptive::Region pid = nominal;
+  pid.controller.kind = "pid";
+  pid.parameters = adaptive::ControllerParameters::Pid(1);
+  EXPECT_FALSE(SameTask(nominal, pid, &why));
+  EXPECT_THAT(why, HasSubstr("controller.kind"));
+}
+
+// The frame of the antenna's initial-deflection region, learned for real.
+std::vector<KnownRegion> AntennaRegulationFrame() {
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("adaptune_regulation_" + std::to_string(::getpid()) +
+                     ".sqlite");
+  std::filesystem::remove(path);
+  std::vector<KnownRegion> known;
+  {
+    auto kb = database::KnowledgeBase::Open(path.string());
+    const auto region = adaptive::DefaultAntennaRegion();
+    RunLearningSession(&kb, RegionProblem(region), RegionExperimenter(region),
+                       LearnOptions{});
+    known = LoadKnownRegions(kb, nullptr);
+  }
+  for (const char* end : {"", "-wal", "-shm"})
+    std::filesystem::remove(path.string() + end);
+  return known;
+}
+
+TEST_F(SupervisedScenario, AFrameOfAnotherTaskIsNeverTakenForTheNearest) {
+  // `learn` then `learn --scenario builtin`: the regulation frame is stored
+  // first. The noisy-sensor segment must still take slew-nominal's frame,
+  // and the mission must go exactly as without the regulation frame.
+  std::vector<KnownRegion> known = AntennaRegulationFrame();
+  ASSERT_EQ(known.size(), 1u);
+  known.insert(known.end(), known_->begin(), known_->end());
+  const auto r = RunSupervisedScenario(*scenario_, known, SupervisorOptions{});
+  bool noisy = false;
+  for (const auto& d : r.decisions) {
+    EXPECT_NE(d.region, "antenna-initial-deflection") << d.t;
+    if (d.t == 192.0) {
+      noisy = true;
+      EXPECT_EQ(d.how, "nearest");
+      EXPECT_EQ(d.region, "slew-nominal");
+    }
+  }
+  EXPECT_TRUE(noisy);
+  ASSERT_EQ(r.supervised.size(), result_->supervised.size());
+  for (size_t i = 0; i < r.supervised.size(); ++i)
+    EXPECT_EQ(r.supervised[i].metrics->pi, result_->supervised[i].metrics->pi)
+        << "window " << i;
+}
+
+TEST(Supervisor, WithOnlyAnotherTasksFrameItKeepsTheStartingSAndSaysWhy) {
+  const adaptive::Scenario s = adaptive::BuiltinScenario();
+  const auto r = RunSupervisedScenario(s, AntennaRegulationFrame(), {});
+  for (size_t i = 0; i < r.supervised.size(); ++i)
+    EXPECT_EQ(r.supervised[i].metrics->pi, r.fixed[i].metrics->pi);
+  ASSERT_FALSE(r.decisions.empty());
+  for (const auto& d : r.decisions) {
+    EXPECT_EQ(d.how, "kept");
+    EXPECT_EQ(d.frame, 0);
+  }
+  ASSERT_FALSE(r.notes.empty());
+  EXPECT_THAT(r.notes[0],
+              HasSubstr("region 'slew-nominal' has no frame and no known region "
+                        "poses its task ('antenna-initial-deflection': "
+                        "reference.command 0, not 0.1)"));
+}
+
+TEST_F(SupervisedScenario, OfTwoRegionsAsNearTheOneStoredFirstIsTaken) {
+  // A copy of slew-nominal's known region under another name, placed first
+  // (made in the test: the same frame, renamed): the noisy sensor is at
+  // distance 2 from both, and the first stored wins.
+  std::vector<KnownRegion> known = *known_;
+  auto it = std::find_if(known.begin(), known.end(), [](const KnownRegion& k) {
+    return k.region.name == "slew-nominal";
+  });
+  ASSERT_NE(it, known.end());
+  KnownRegion copy = *it;
+  copy.region.name = "slew-nominal-copy";
+  known.insert(known.begin(), copy);
+  const auto r = RunSupervisedScenario(*scenario_, known, SupervisorOptions{});
+  bool seen = false;
+  for (const auto& d : r.decisions) {
+    if (d.t != 192.0) continue;
+    seen = true;
+    EXPECT_EQ(d.region, "slew-nominal-copy");
+    EXPECT_DOUBLE_EQ(d.distance, 2.0);
+  }
+  EXPECT_TRUE(seen);
 }
 
 }  // namespace
