@@ -148,6 +148,7 @@ int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
   engine::SupervisorOptions options;
   options.rules_file = o.rules;
   options.tuning_rules = !o.frames_only;
+  options.explain_facts = g.json || o.all_firings;  // only they show facts
   const auto r = engine::RunSupervisedScenario(scenario, std::move(known),
                                                options, !o.plot_file.empty());
   notes.insert(notes.end(), r.notes.begin(), r.notes.end());

@@ -269,29 +269,150 @@ ClipsEnvironment::Activation ClipsEnvironment::NextActivation() const {
   void* act = EnvGetNextActivation(impl_->env, nullptr);
   if (act == nullptr) return out;
   out.rule = EnvGetActivationName(impl_->env, act);
-  std::vector<char> buffer(4096);
-  EnvGetActivationBasisPPForm(impl_->env, buffer.data(), buffer.size(), act);
-  // "f-3,f-7,*": the facts of the patterns, '*' for a not-pattern.
-  const std::string basis = buffer.data();
-  for (size_t i = 0; (i = basis.find("f-", i)) != std::string::npos;) {
-    i += 2;
-    size_t end = i;
-    while (end < basis.size() &&
-           std::isdigit(static_cast<unsigned char>(basis[end])))
-      ++end;
-    if (end > i) out.facts.push_back(std::stoll(basis.substr(i, end - i)));
-    i = end;
+  // The partial match holds one entry per pattern: the matched fact, or none
+  // for a not-pattern (what EnvGetActivationBasisPPForm prints as f-N and *).
+  const struct partialMatch* basis = static_cast<ACTIVATION*>(act)->basis;
+  for (unsigned short i = 0; basis != nullptr && i < basis->bcount; ++i) {
+    const struct alphaMatch* match = basis->binds[i].gm.theMatch;
+    if (match == nullptr || match->matchingItem == nullptr) continue;
+    if (match->matchingItem->theInfo->base.type != FACT_ADDRESS) continue;
+    auto* fact = reinterpret_cast<struct fact*>(match->matchingItem);
+    out.facts.push_back(fact->factIndex);
+    out.handles.push_back(fact);
   }
   return out;
 }
 
-std::string ClipsEnvironment::FactText(long long index) const {
-  void* f = FindIndexedFact(impl_->env, index);
-  if (f == nullptr) return "";
+std::string ClipsEnvironment::FactText(void* handle) const {
   char buffer[4096];
-  EnvGetFactPPForm(impl_->env, buffer, sizeof(buffer), f);
+  EnvGetFactPPForm(impl_->env, buffer, sizeof(buffer), handle);
   const char* open = std::strchr(buffer, '(');  // after the "f-N" prefix
   return open == nullptr ? std::string(buffer) : std::string(open);
+}
+
+namespace {
+
+// CLIPS 6.30's FloatToString: %.15g, and ".0" when that shows no '.' or 'e'.
+std::string ClipsFloatText(double x) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.15g", x);
+  std::string text = buffer;
+  if (text.find_first_of(".e") == std::string::npos) text += ".0";
+  return text;
+}
+
+}  // namespace
+
+ClipsEnvironment::FactSnapshot ClipsEnvironment::Snapshot(void* handle) const {
+  using Kind = FactSnapshot::Kind;
+  auto field = [](int type, void* value) {
+    FactSnapshot::Field f;
+    switch (type) {
+      case SYMBOL:
+        f.kind = Kind::kSymbol;
+        f.text = ValueToString(value);
+        break;
+      case STRING:
+        f.kind = Kind::kString;
+        f.text = ValueToString(value);
+        break;
+      case INTEGER:
+        f.kind = Kind::kInteger;
+        f.integer = ValueToLong(value);
+        break;
+      case FLOAT:
+        f.kind = Kind::kFloat;
+        f.real = ValueToDouble(value);
+        break;
+      default:  // an address or an instance: never in adaptune's facts
+        f.kind = Kind::kOther;
+        f.text = "<type ";
+        f.text += std::to_string(type);
+        f.text += '>';
+    }
+    return f;
+  };
+  auto fields_of = [&field](void* multifield) {
+    std::vector<FactSnapshot::Field> out;
+    const long n = GetMFLength(multifield);
+    out.reserve(static_cast<size_t>(n));
+    for (long i = 1; i <= n; ++i)
+      out.push_back(field(GetMFType(multifield, i), GetMFValue(multifield, i)));
+    return out;
+  };
+  FactSnapshot snap;
+  auto* fact = static_cast<struct fact*>(handle);
+  const struct deftemplate* t = fact->whichDeftemplate;
+  snap.head_ = ValueToString(t->header.name);
+  snap.ordered_ = t->implied;
+  void* proposition = &fact->theProposition;
+  if (snap.ordered_) {
+    FactSnapshot::Slot all;
+    all.multi = true;
+    all.fields = fields_of(GetMFValue(proposition, 1));
+    snap.slots_.push_back(std::move(all));
+    return snap;
+  }
+  snap.slots_.reserve(t->numberOfSlots);
+  long i = 1;
+  for (const struct templateSlot* slot = t->slotList; slot != nullptr;
+       slot = slot->next, ++i) {
+    FactSnapshot::Slot s;
+    s.name = ValueToString(slot->slotName);
+    s.multi = slot->multislot;
+    if (s.multi) {
+      s.fields = fields_of(GetMFValue(proposition, i));
+    } else {
+      s.fields.push_back(
+          field(GetMFType(proposition, i), GetMFValue(proposition, i)));
+    }
+    snap.slots_.push_back(std::move(s));
+  }
+  return snap;
+}
+
+std::string ClipsEnvironment::FactSnapshot::Text() const {
+  auto append = [](std::string* out, const Field& f) {
+    switch (f.kind) {
+      case Kind::kString:
+        *out += '"';  // += piecewise: GCC 12 warns on '"' + s
+        *out += f.text;
+        *out += '"';
+        break;
+      case Kind::kInteger:
+        *out += std::to_string(f.integer);
+        break;
+      case Kind::kFloat:
+        *out += ClipsFloatText(f.real);
+        break;
+      default:
+        *out += f.text;
+    }
+  };
+  std::string out = "(";
+  out += head_;
+  if (ordered_) {
+    for (const auto& f : slots_.front().fields) {
+      out += ' ';
+      append(&out, f);
+    }
+    return out + ")";
+  }
+  for (const auto& slot : slots_) {
+    out += " (";
+    out += slot.name;
+    for (const auto& f : slot.fields) {
+      out += ' ';
+      append(&out, f);
+    }
+    out += ')';
+  }
+  return out + ")";
+}
+
+std::string ClipsEnvironment::FactText(long long index) const {
+  void* f = FindIndexedFact(impl_->env, index);
+  return f == nullptr ? "" : FactText(f);
 }
 
 void ClipsEnvironment::AssertString(const std::string& fact) {

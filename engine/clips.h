@@ -89,11 +89,42 @@ class ClipsEnvironment {
   struct Activation {
     std::string rule;
     std::vector<long long> facts;
+    std::vector<void*> handles;  // the same facts, for Retain / FactText
   };
+  /// Read from the activation's partial match itself (no text printed).
   Activation NextActivation() const;
   /// A fact as CLIPS prints it, e.g. "(window (index 3) (rms 0.1) ...)";
   /// empty when no fact has that index any more.
   std::string FactText(long long index) const;
+  /// The same by handle (a fact of an Activation still asserted).
+  std::string FactText(void* handle) const;
+  /// A fact's content copied out of CLIPS without printing anything, to be
+  /// rendered later, when asked, exactly as CLIPS prints it (FactText): an
+  /// explanation recorded at every firing costs a copy, not a print. Text()
+  /// needs the environment alive (names point into its templates).
+  class FactSnapshot {
+   public:
+    std::string Text() const;
+
+   private:
+    friend class ClipsEnvironment;
+    enum class Kind { kSymbol, kString, kInteger, kFloat, kOther };
+    struct Field {
+      Kind kind = Kind::kOther;
+      long long integer = 0;
+      double real = 0.0;
+      std::string text;
+    };
+    struct Slot {
+      const char* name = "";  // the deftemplate's own (it outlives the copy)
+      bool multi = false;
+      std::vector<Field> fields;
+    };
+    const char* head_ = "";  // the template's name (an ordered fact's relation)
+    bool ordered_ = false;  // an ordered fact: (head field ...)
+    std::vector<Slot> slots_;
+  };
+  FactSnapshot Snapshot(void* handle) const;
   /// Evaluates a CLIPS expression; true when it returns anything but the symbol
   /// FALSE.
   bool EvalTrue(const std::string& expression);

@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <unordered_map>
 #include <sstream>
 
 #include "adaptive/closed_loop.h"
@@ -244,6 +245,24 @@ struct Supervisor::Impl {
   ClipsEnvironment env;
   std::set<int64_t> loaded_frames;
   int active = -1;  // index into known
+  // Per trace entry, the indices of the facts it matched whose text is not
+  // yet in its `facts` (cleared once rendered), and a copy of each fact.
+  std::vector<std::vector<long long>> unrendered;
+  std::unordered_map<long long, ClipsEnvironment::FactSnapshot> snapshots;
+  std::unordered_map<long long, std::string> texts;  // rendered once
+  size_t rendered = 0;  // entries before this one are rendered
+
+  void Render() {
+    for (; rendered < trace.size(); ++rendered) {
+      for (long long f : unrendered[rendered]) {
+        auto text = texts.find(f);
+        if (text == texts.end())
+          text = texts.emplace(f, snapshots.at(f).Text()).first;
+        trace[rendered].facts.push_back(text->second);
+      }
+      unrendered[rendered].clear();
+    }
+  }
   std::optional<adaptive::Region> task;  // the region last announced
   long long last_change = 0;
   std::vector<TraceEntry> trace;
@@ -411,7 +430,14 @@ struct Supervisor::Impl {
       entry.window = window;
       entry.t = t;
       entry.rule = next.rule;
-      for (long long f : next.facts) entry.facts.push_back(env.FactText(f));
+      // The matched facts are copied, not printed: trace() renders them. A
+      // fact never changes (a modify asserts a new one), so one copy serves
+      // every firing it matches.
+      for (size_t i = 0; i < next.facts.size(); ++i) {
+        if (snapshots.find(next.facts[i]) == snapshots.end())
+          snapshots.emplace(next.facts[i], env.Snapshot(next.handles[i]));
+      }
+      unrendered.push_back(next.facts);
       env.Run(1);
       for (const auto& c : env.FactsOf("change", last_change)) {
         last_change = std::max(last_change, c.index);
@@ -484,6 +510,10 @@ std::vector<ParameterChange> Supervisor::Cycle(
 }
 
 const std::vector<TraceEntry>& Supervisor::trace() const {
+  impl_->Render();
+  return impl_->trace;
+}
+const std::vector<TraceEntry>& Supervisor::firings() const {
   return impl_->trace;
 }
 const std::vector<RegionDecision>& Supervisor::decisions() const {
@@ -541,7 +571,7 @@ SupervisedScenario RunSupervisedScenario(const adaptive::Scenario& scenario,
   adaptive::ScenarioRun fixed(scenario, scenario.parameters, record_samples);
   while (!fixed.done()) out.fixed.push_back(fixed.NextWindow());
   simulation += Seconds(f0);
-  out.trace = supervisor.trace();
+  out.trace = options.explain_facts ? supervisor.trace() : supervisor.firings();
   out.decisions = supervisor.decisions();
   out.notes = supervisor.notes();
   out.supervised_samples = supervised.trace();

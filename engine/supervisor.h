@@ -88,6 +88,7 @@ struct TraceEntry {
   double t = 0.0;  // s, when it fired (the window's end)
   std::string rule;
   std::vector<std::string> facts;  // the facts that matched, as CLIPS prints
+                                   // (Supervisor::trace renders them)
   std::vector<ParameterChange> changes;
 };
 
@@ -111,6 +112,9 @@ struct SupervisorOptions {
                                // the starting S
   int max_firings_per_cycle = 10000;
   bool tuning_rules = true;  // false: frames' S_opt only, no generated rules
+  // RunSupervisedScenario: render the matched facts' text into the trace
+  // (false: every firing and change is kept, TraceEntry::facts left empty).
+  bool explain_facts = true;
 };
 
 class Supervisor {
@@ -131,7 +135,14 @@ class Supervisor {
   std::vector<ParameterChange> Cycle(const adaptive::WindowReport& window,
                                      const adaptive::Region* announced);
 
+  /// Every firing with the text of the facts that matched it. The facts are
+  /// recorded as they match (kept alive in CLIPS, nothing printed) and their
+  /// text is rendered here, on the first call after the cycles that fired
+  /// them: printing them costs more than the cycle itself.
   const std::vector<TraceEntry>& trace() const;
+  /// The same without rendering: the facts of firings not yet rendered are
+  /// left empty.
+  const std::vector<TraceEntry>& firings() const;
   const std::vector<RegionDecision>& decisions() const;
   const std::vector<std::string>& notes() const;
   /// The region of the frame in use ("" before any).

@@ -124,6 +124,41 @@ TEST(ClipsEnvironment,
   EXPECT_TRUE(found);
 }
 
+TEST(ClipsEnvironment, ASnapshotRendersAsCLIPSPrintsTheFact) {
+  // The supervisor copies matched facts and renders them later; the text must
+  // be CLIPS's own, for every kind of value a slot holds.
+  ClipsEnvironment env;
+  env.LoadString(
+      "(deftemplate t (slot a) (slot b) (multislot c) (slot d))\n"
+      "(defrule see-t (t) (not (never)) (seen) =>)\n"
+      "(defrule see-ordered (pair $?) (seen) =>)",
+      "t.clp");
+  env.Reset();
+  env.AssertString("(seen)");
+  const char* facts[] = {
+      "(t (a 1) (b 0.1) (c) (d x))",
+      "(t (a -3.0) (b 1e-20) (c 1 2.5 sym \"a string\") (d \"\"))",
+      "(t (a 12345678901234567) (b 2.0e300) (c 100.0) (d 0.30000000000000004))",
+      "(t (a 3.141592653589793) (b -0.0) (c -7) (d 1.0e15))",
+      "(t (d 123456.789))",
+      "(pair 1.5 two \"three\" 4)",
+  };
+  for (const char* f : facts) env.AssertString(f);
+  int compared = 0;
+  for (;;) {
+    const auto a = env.NextActivation();
+    if (a.rule.empty()) break;
+    ASSERT_EQ(a.facts.size(), a.handles.size());
+    ASSERT_EQ(a.facts.size(), 2u) << a.rule;  // the not-pattern matches none
+    for (size_t i = 0; i < a.facts.size(); ++i) {
+      EXPECT_EQ(env.Snapshot(a.handles[i]).Text(), env.FactText(a.facts[i]));
+      ++compared;
+    }
+    env.Run(1);
+  }
+  EXPECT_EQ(compared, 12);
+}
+
 TEST(ClipsEnvironment, EvalAndWatchTranscript) {
   ClipsEnvironment env;
   env.LoadString(
