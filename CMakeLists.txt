@@ -32,6 +32,7 @@ if(ADAPTUNE_FUZZ)
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SUNDIALS REQUIRED COMPONENTS cvode)
@@ -63,6 +64,38 @@ add_subdirectory(cli)
 if(ADAPTUNE_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+# Install and package (docs/library.md): the program, the libraries as adaptune::NAME (adaptune::adaptune
+# for all of them), the headers under include/adaptune/ (included as "engine/supervisor.h" and so on), the
+# rules under share/adaptune/kb, where the installed program finds them wherever the prefix is moved.
+set(adaptune_libraries adaptune_config adaptune_plants adaptune_adaptive adaptune_database
+  adaptune_uncertainty adaptune_ilc adaptune_engine adaptune_report)
+add_library(adaptune_all INTERFACE)
+target_link_libraries(adaptune_all INTERFACE ${adaptune_libraries})
+set_target_properties(adaptune_all PROPERTIES EXPORT_NAME adaptune)
+foreach(library ${adaptune_libraries})
+  string(REPLACE "adaptune_" "" short ${library})
+  set_target_properties(${library} PROPERTIES EXPORT_NAME ${short})
+endforeach()
+install(TARGETS adaptune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS ${adaptune_libraries} adaptune_all EXPORT adaptuneTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/adaptune)
+foreach(folder config plants adaptive database uncertainty ilc engine report)
+  install(DIRECTORY ${folder}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/adaptune/${folder}
+    FILES_MATCHING PATTERN "*.h")
+endforeach()
+install(DIRECTORY kb/ DESTINATION ${CMAKE_INSTALL_DATADIR}/adaptune/kb
+  FILES_MATCHING PATTERN "*.clp" PATTERN "*.toml")
+set(adaptune_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/adaptune)
+install(EXPORT adaptuneTargets NAMESPACE adaptune:: DESTINATION ${adaptune_cmake_dir})
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/adaptuneConfig.cmake.in ${PROJECT_BINARY_DIR}/adaptuneConfig.cmake
+  INSTALL_DESTINATION ${adaptune_cmake_dir} PATH_VARS CMAKE_INSTALL_DATADIR)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/adaptuneConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/adaptuneConfig.cmake ${PROJECT_BINARY_DIR}/adaptuneConfigVersion.cmake
+  cmake/FindCLIPS.cmake DESTINATION ${adaptune_cmake_dir})
 
 if(ADAPTUNE_BUILD_TESTS)
   enable_testing()

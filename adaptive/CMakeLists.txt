@@ -9,5 +9,5 @@ add_library(adaptune_adaptive
   pid.cc
   reference_model.cc
   region.cc)
-target_include_directories(adaptune_adaptive PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(adaptune_adaptive PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/adaptune>)
 target_link_libraries(adaptune_adaptive PUBLIC adaptune_plants adaptune_config)

@@ -13,6 +13,7 @@
 #include "config/archive.h"
 #include "database/knowledge_base.h"
 #include "engine/clips.h"
+#include "engine/hooke_jeeves.h"
 #include "engine/interrupt.h"
 
 namespace {
@@ -50,7 +51,8 @@ int Run(int argc, char** argv) {
   app.add_flag(
       "--version",
       [](int64_t) {
-        std::cout << "adaptune 0.1.0\n";
+        std::cout << "adaptune 0.1.0\nrules: " << adaptune::engine::RulesDirectory()
+                  << "\n";
         std::exit(0);
       },
       "print the version");

@@ -4,22 +4,35 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
 #include <set>
 #include <sstream>
 
 namespace adaptune::engine {
 
-std::string DefaultRulesFile() {
+std::string RulesDirectory() {
+  namespace fs = std::filesystem;
   const char* dir = std::getenv("ADAPTUNE_KB");
-  return std::string(dir != nullptr && *dir != '\0' ? dir : ADAPTUNE_KB_DIR) +
-         "/hooke_jeeves.clp";
+  if (dir != nullptr && *dir != '\0') return dir;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path beside =
+        exe.parent_path().parent_path() / "share" / "adaptune" / "kb";
+    if (fs::is_regular_file(beside / "hooke_jeeves.clp", ec))
+      return beside.string();
+  }
+  if (fs::is_regular_file(fs::path(ADAPTUNE_KB_INSTALLED) / "hooke_jeeves.clp",
+                          ec))
+    return ADAPTUNE_KB_INSTALLED;
+  return ADAPTUNE_KB_DIR;
 }
 
+std::string DefaultRulesFile() { return RulesDirectory() + "/hooke_jeeves.clp"; }
+
 std::string ParabolicRulesFile() {
-  const char* dir = std::getenv("ADAPTUNE_KB");
-  return std::string(dir != nullptr && *dir != '\0' ? dir : ADAPTUNE_KB_DIR) +
-         "/parabolic_line_search.clp";
+  return RulesDirectory() + "/parabolic_line_search.clp";
 }
 
 bool HookeJeevesOptions::IsValid(std::string* why) const {

@@ -47,6 +47,11 @@ using CachedAnswer =
 /// (config/tuning.h).
 using ParameterSpec = config::TunedParameter;
 
+/// The folder of the rule files shipped with adaptune: $ADAPTUNE_KB when set;
+/// else share/adaptune/kb beside the running program's bin/ (an installed
+/// adaptune, wherever its prefix was moved); else the folder it was installed
+/// to; else this source tree's kb/ (a build tree).
+std::string RulesDirectory();
 /// The rule file shipped with adaptune ($ADAPTUNE_KB/hooke_jeeves.clp when
 /// ADAPTUNE_KB is set).
 std::string DefaultRulesFile();

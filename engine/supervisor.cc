@@ -12,6 +12,7 @@
 
 #include "adaptive/closed_loop.h"
 #include "engine/clips.h"
+#include "engine/hooke_jeeves.h"
 
 namespace adaptune::engine {
 namespace {
@@ -35,9 +36,7 @@ std::string Number(double x) {
 }  // namespace
 
 std::string DefaultSupervisorRulesFile() {
-  const char* dir = std::getenv("ADAPTUNE_KB");
-  return std::string(dir != nullptr && *dir != '\0' ? dir : ADAPTUNE_KB_DIR) +
-         "/supervisor.clp";
+  return RulesDirectory() + "/supervisor.clp";
 }
 
 adaptive::Signature ExpectedSignature(const adaptive::Region& region,

@@ -7,5 +7,5 @@ add_library(adaptune_plants
   mechanical.cc
   primitives.cc
   simulator.cc)
-target_include_directories(adaptune_plants PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(adaptune_plants PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/adaptune>)
 target_link_libraries(adaptune_plants PUBLIC Eigen3::Eigen PRIVATE SUNDIALS::cvode Boost::boost)

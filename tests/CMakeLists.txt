@@ -68,6 +68,13 @@ add_dependencies(examples_test adaptune)
 # The reliability drill: faults thrown at the binary, about a minute (tests/drill.sh, TESTING.md).
 add_test(NAME drill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/drill.sh $<TARGET_FILE:adaptune>)
 set_tests_properties(drill PROPERTIES TIMEOUT 600 COST 200)
+# Installed and embedded (tests/install_test.sh): not in the checking build, whose libraries need the
+# sanitizers' runtime in every program that links them.
+if(NOT ADAPTUNE_SANITIZE AND NOT ADAPTUNE_FUZZ)
+  add_test(NAME install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_BINARY_DIR}
+    ${PROJECT_SOURCE_DIR})
+  set_tests_properties(install PROPERTIES TIMEOUT 600 COST 100)
+endif()
 adaptune_test(supervisor_test adaptune_engine)
 target_compile_definitions(supervisor_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SOURCE_DIR}/kb")
 adaptune_test(mnmv_test adaptune_uncertainty)

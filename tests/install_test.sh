@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The install test (ctest `install`): adaptune installed into a temporary prefix, the prefix moved, then
+# - the installed program, run from another folder, finds its rules beside itself and learns;
+# - a program of its own (examples/embed) configured with find_package(adaptune) against the moved prefix,
+#   built, and run: the online supervisor in C++ on a knowledge base the installed program made, which
+#   must beat fixed S.
+# Usage: tests/install_test.sh BUILD_DIR SOURCE_DIR
+set -euo pipefail
+build="$(realpath "${1:?usage: install_test.sh BUILD_DIR SOURCE_DIR}")"
+source="$(realpath "${2:?usage: install_test.sh BUILD_DIR SOURCE_DIR}")"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail() { echo "install test: $*" >&2; exit 1; }
+
+cmake --install "$build" --prefix "$work/prefix" >"$work/install.log" || fail "cmake --install failed"
+mv "$work/prefix" "$work/moved"  # the export and the program are relocatable
+a="$work/moved/bin/adaptune"
+for f in lib/cmake/adaptune/adaptuneConfig.cmake lib/libadaptune_engine.a \
+         include/adaptune/engine/supervisor.h share/adaptune/kb/hooke_jeeves.clp; do
+  [ -e "$work/moved/$f" ] || fail "$f was not installed"
+done
+
+mkdir "$work/elsewhere"
+cd "$work/elsewhere"
+unset ADAPTUNE_KB
+rules=$("$a" --version | sed -n 's/^rules: //p')
+[ "$rules" = "$work/moved/share/adaptune/kb" ] || fail "the installed program reads its rules from '$rules'"
+"$a" --db k.sqlite learn --strategy parabolic --json >learn.json || fail "the installed program's learn failed"
+grep -q '"termination": "converged"' learn.json || fail "the installed learn did not converge"
+"$a" --db k.sqlite learn --scenario builtin >/dev/null || fail "learn --scenario failed"
+
+cmake -S "$source/examples/embed" -B embed -DCMAKE_PREFIX_PATH="$work/moved" >embed-configure.log 2>&1 ||
+  { cat embed-configure.log; fail "examples/embed does not configure against the installed package"; }
+cmake --build embed >embed-build.log 2>&1 || { cat embed-build.log; fail "examples/embed does not build"; }
+./embed/supervised_loop k.sqlite | tee loop.txt || fail "the embedded supervisor did not beat fixed S"
+grep -q "PI supervised" loop.txt || fail "the embedded supervisor printed nothing"
+echo "install test: passed"
