@@ -15,6 +15,7 @@
 #include "adaptive/scenario.h"
 #include "cli/commands.h"
 #include "database/knowledge_base.h"
+#include "engine/live_supervision.h"
 #include "engine/supervisor.h"
 #include "report/files.h"
 #include "report/svg_plot.h"
@@ -34,6 +35,9 @@ struct SuperviseCliOptions {
   bool print_scenario = false;
   bool all_firings = false;
   bool frames_only = false;
+  std::string process;  // supervise a loop that runs elsewhere
+  std::string region;   // --process: the region it starts in
+  double timeout = 60.0;
 };
 
 Json Optional(const std::optional<double>& v) {
@@ -123,6 +127,72 @@ std::string Plot(const adaptive::Scenario& scenario,
   return report::RenderSvg(f);
 }
 
+// supervise --process: the loop is another process (engine/live_supervision.h).
+int RunLive(const SuperviseCliOptions& o,
+            const GlobalOptions& g,
+            const adaptive::Scenario& scenario) {
+  if (!(o.timeout > 0.0)) throw UsageError("--timeout must be positive");
+  auto kb = database::KnowledgeBase::Open(g.db);
+  engine::LiveSupervisionOptions options;
+  options.command = o.process;
+  options.timeout_s = o.timeout;
+  options.supervisor.rules_file = o.rules;
+  options.supervisor.tuning_rules = !o.frames_only;
+  options.supervisor.explain_facts = false;
+  if (!o.region.empty()) {
+    const auto record = kb.FindRegion(o.region);
+    if (!record)
+      throw UsageError("--region: no region named '" + o.region + "' in " +
+                       g.db);
+    options.start = adaptive::ParseRegion(
+        record->definition, "region '" + o.region + "' in " + g.db);
+  } else {
+    // The scenario's first region, and its envelope, as in-process.
+    options.start = adaptive::ScenarioRegion(scenario, 0);
+    options.supervisor.envelope = scenario.envelope;
+  }
+  // The scenario's regions may be announced, learned or not.
+  if (o.region.empty() || o.scenario != "builtin") {
+    for (int s = 0; s < static_cast<int>(scenario.segments.size()); ++s)
+      options.regions.push_back(adaptive::ScenarioRegion(scenario, s));
+  }
+  const auto r = engine::SuperviseProcess(&kb, options);
+  if (g.json) {
+    Json decisions = Json::array();
+    for (const auto& d : r.decisions)
+      decisions.push_back({{"t", d.t},
+                           {"window", d.window},
+                           {"region", d.frame == 0 ? Json() : Json(d.region)},
+                           {"how", d.how}});
+    Json params = Json::object();
+    for (const auto& name : r.last_sent.names())
+      params[name] = r.last_sent.Get(name);
+    std::cout << Json{{"session", r.session},
+                      {"windows", r.windows},
+                      {"status", r.ok ? "finished" : "failed"},
+                      {"message", r.message},
+                      {"decisions", decisions},
+                      {"changes", r.changes.size()},
+                      {"params", params},
+                      {"notes", r.notes}}
+                     .dump(2)
+              << "\n";
+  } else {
+    for (const auto& note : r.notes)
+      std::fprintf(stderr, "supervise: %s\n", note.c_str());
+    std::printf(
+        "session %lld (query trials %lld): %d windows answered, %zu parameter "
+        "changes, %zu region decisions\n%s\n",
+        static_cast<long long>(r.session), static_cast<long long>(r.session),
+        r.windows, r.changes.size(), r.decisions.size(), r.message.c_str());
+  }
+  if (!r.ok) {
+    std::fprintf(stderr, "supervise: %s\n", r.message.c_str());
+    return 1;
+  }
+  return 0;
+}
+
 int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
   const adaptive::Scenario scenario =
       o.scenario == "builtin" ? adaptive::BuiltinScenario()
@@ -131,6 +201,10 @@ int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
     std::cout << adaptive::ScenarioToToml(scenario);
     return 0;
   }
+  if (!o.rules.empty() && !std::filesystem::is_regular_file(o.rules))
+    throw UsageError("--rules: no such file: " + o.rules);
+  if (!o.process.empty()) return RunLive(o, g, scenario);
+  if (!o.region.empty()) throw UsageError("--region needs --process");
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
   if (!o.rules.empty() && !std::filesystem::is_regular_file(o.rules))
     throw UsageError("--rules: no such file: " + o.rules);
@@ -320,6 +394,15 @@ Action RegisterSupervise(CLI::App* app, GlobalOptions* global) {
   app->add_flag("--frames-only", o->frames_only,
                 "send each region's S_opt but load no generated tuning rules "
                 "(to see what the rules add)");
+  app->add_option("--process", o->process,
+                  "supervise a loop that runs elsewhere: CMD, started once "
+                  "(/bin/sh -c), reports each window and applies the answer "
+                  "(JSON lines, INTERFACE.md)");
+  app->add_option("--region", o->region,
+                  "--process: the region the loop starts in (default: the "
+                  "scenario's first)");
+  app->add_option("--timeout", o->timeout,
+                  "--process: seconds a window's report may take");
   app->add_flag("--all-firings", o->all_firings,
                 "print every rule firing and its facts, not only changes");
   app->add_flag("--json", global->json,
