@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <nlohmann/json.hpp>
 
 #include "engine/journal.h"
@@ -12,15 +13,6 @@ namespace adaptune::engine {
 namespace {
 
 using Json = nlohmann::ordered_json;
-
-// A report the loop sent, or why it is not one.
-struct Report {
-  double t = 0.0;
-  adaptive::Metrics metrics;
-  std::string region;  // "" = none announced
-  bool has_signature = false;
-  adaptive::Signature signature;
-};
 
 bool Finite(const Json& j, const char* key, double* out, std::string* why) {
   const auto it = j.find(key);
@@ -36,39 +28,30 @@ bool Finite(const Json& j, const char* key, double* out, std::string* why) {
   return true;
 }
 
-bool ParseReport(const std::string& line,
-                 const adaptive::PerformanceWeights& weights,
-                 Report* r,
-                 std::string* why) {
+// A report line of the loop as a window, or why it is not one.
+bool ParseReport(const std::string& line, WindowInput* w, std::string* why) {
   const Json j = Json::parse(line, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object()) {
     *why = "the report is not a JSON object: " +
            (line.size() > 200 ? line.substr(0, 200) + "..." : line);
     return false;
   }
-  auto& m = r->metrics;
-  if (!Finite(j, "t", &r->t, why) || !Finite(j, "rms", &m.rms, why) ||
-      !Finite(j, "me", &m.me, why) || !Finite(j, "st", &m.st, why))
+  if (!Finite(j, "t", &w->t, why) || !Finite(j, "rms", &w->rms, why) ||
+      !Finite(j, "me", &w->me, why) || !Finite(j, "st", &w->st, why))
     return false;
-  if (m.rms < 0 || m.me < 0 || m.st < 0) {
-    *why = "rms, me and st must not be negative";
-    return false;
-  }
-  m.pi = adaptive::PerformanceIndex(m.rms, m.me, m.st, weights);
-  m.settled = true;
   if (const auto it = j.find("region"); it != j.end()) {
     if (!it->is_string() || it->get<std::string>().empty()) {
       *why = "\"region\" must be a region's name";
       return false;
     }
-    r->region = it->get<std::string>();
+    w->region = it->get<std::string>();
   }
   if (const auto it = j.find("signature"); it != j.end()) {
     if (!it->is_object()) {
       *why = "\"signature\" must be an object";
       return false;
     }
-    auto& s = r->signature;
+    adaptive::Signature s;
     if (!Finite(*it, "reference_omega", &s.reference_omega, why) ||
         !Finite(*it, "reference_zeta", &s.reference_zeta, why) ||
         !Finite(*it, "effort_rms", &s.effort_rms, why) ||
@@ -77,100 +60,224 @@ bool ParseReport(const std::string& line,
       *why = "signature: " + *why;
       return false;
     }
-    r->has_signature = true;
+    w->signature = s;
   }
   return true;
 }
 
-// The changes of the firings from `first` on, with the rule that made each.
-Json ChangesSince(const std::vector<TraceEntry>& firings, size_t first) {
+Json ChangesJson(const Decision& d) {
   Json list = Json::array();
-  for (size_t i = first; i < firings.size(); ++i) {
-    for (const auto& c : firings[i].changes)
-      list.push_back({{"rule", firings[i].rule},
-                      {"param", c.parameter},
-                      {"from", c.old_value},
-                      {"to", c.new_value},
-                      {"reason", c.reason}});
-  }
+  for (const auto& c : d.changes)
+    list.push_back({{"rule", c.rule},
+                    {"param", c.parameter},
+                    {"from", c.from},
+                    {"to", c.to},
+                    {"reason", c.reason}});
   return list;
 }
 
-Json Answer(const adaptive::ControllerParameters& S,
-            const std::string& region,
-            const std::string& how,
-            const Json* changes) {
+Json Answer(const Decision& d, bool with_changes) {
   Json params = Json::object();
-  for (const auto& name : S.names()) params[name] = S.Get(name);
-  Json out = {{"params", params}, {"region", region}, {"how", how}};
-  if (changes != nullptr) out["changes"] = *changes;
+  for (const auto& name : d.params.names()) params[name] = d.params.Get(name);
+  Json out = {{"params", params}, {"region", d.region}, {"how", d.how}};
+  if (with_changes) out["changes"] = ChangesJson(d);
   return out;
 }
 
 }  // namespace
 
-LiveSupervision SuperviseProcess(database::KnowledgeBase* kb,
-                                 const LiveSupervisionOptions& options) {
-  LiveSupervision out;
-  const adaptive::Region& start = options.start;
-  const auto weights = start.performance.weights;
-  std::vector<std::string> load_notes;
-  Supervisor supervisor(LoadKnownRegions(*kb, &load_notes), start.parameters,
-                        weights, options.supervisor);
-  adaptive::ControllerParameters S = start.parameters;
-  auto apply = [&S](const std::vector<ParameterChange>& changes) {
-    for (const auto& c : changes) S.Set(c.parameter, c.new_value);
-  };
-
-  const auto region = StoredOrNew(*kb, RegionRecordOf(start));
-  const int64_t region_id = kb->EnsureRegion(region);
-  const Json session_options = {{"command", options.command},
-                                {"timeout_s", options.timeout_s}};
-  out.session = kb->BeginSession(region_id, "supervisor", session_options.dump());
-
+struct OnlineSupervisor::Impl {
+  database::KnowledgeBase* kb = nullptr;
+  LiveSupervisionOptions options;
+  std::unique_ptr<Supervisor> supervisor;
+  adaptive::ControllerParameters S;
+  Decision first;
+  int64_t session = 0;
+  int windows = 0;
+  bool ended = false;
+  double last_t = -std::numeric_limits<double>::infinity();
   // The regions the loop may announce: those given, then those the
-  // knowledge base defines.
-  std::vector<adaptive::Region> announced_regions;
-  announced_regions.reserve(1024 + options.regions.size());  // stable
-  announced_regions.insert(announced_regions.end(), options.regions.begin(),
-                           options.regions.end());
-  auto find_region = [&](const std::string& name) -> const adaptive::Region* {
-    for (const auto& r : announced_regions)
+  // knowledge base defines (reserved: pointers handed out stay valid).
+  std::vector<adaptive::Region> regions;
+  const adaptive::Region* in_force = nullptr;  // the announcement in force
+  size_t decisions_seen = 0;
+  std::vector<std::string> notes;
+
+  const adaptive::Region* Find(const std::string& name) {
+    for (const auto& r : regions)
       if (r.name == name) return &r;
     const auto record = kb->FindRegion(name);
-    if (!record || announced_regions.size() == announced_regions.capacity())
-      return nullptr;
+    if (!record || regions.size() == regions.capacity()) return nullptr;
     try {
-      announced_regions.push_back(adaptive::ParseRegion(
+      regions.push_back(adaptive::ParseRegion(
           record->definition, "region '" + name + "' in " + kb->path()));
     } catch (const std::exception&) {
       return nullptr;
     }
-    return &announced_regions.back();
-  };
+    return &regions.back();
+  }
 
-  size_t decisions_seen = 0;
-  auto how_now = [&]() -> std::string {
-    const auto& d = supervisor.decisions();
-    std::string how = "kept";
-    if (d.size() > decisions_seen) how = d.back().how;
-    decisions_seen = d.size();
-    return how;
-  };
-  apply(supervisor.Start(&start));
-  out.last_sent = S;
-  std::string active = supervisor.active_region().empty()
-                           ? start.name
-                           : supervisor.active_region();
-  std::string message = Answer(S, active, how_now(), nullptr).dump();
+  // The decision now: S, the frame in use, how it was chosen at this step.
+  Decision Now(size_t first_firing) {
+    Decision d;
+    d.params = S;
+    d.region = supervisor->active_region();
+    const auto& decisions = supervisor->decisions();
+    d.how = decisions.size() > decisions_seen ? decisions.back().how : "kept";
+    decisions_seen = decisions.size();
+    const auto& firings = supervisor->firings();
+    for (size_t i = first_firing; i < firings.size(); ++i) {
+      for (const auto& c : firings[i].changes)
+        d.changes.push_back(
+            {firings[i].rule, c.parameter, c.reason, c.old_value, c.new_value});
+    }
+    return d;
+  }
 
+  void Apply(const std::vector<ParameterChange>& changes) {
+    for (const auto& c : changes) S.Set(c.parameter, c.new_value);
+  }
+};
+
+OnlineSupervisor::OnlineSupervisor(database::KnowledgeBase* kb,
+                                   const LiveSupervisionOptions& options,
+                                   const std::string& session_options_json)
+    : impl_(std::make_unique<Impl>()) {
+  auto& m = *impl_;
+  m.kb = kb;
+  m.options = options;
+  const adaptive::Region& start = m.options.start;
+  std::vector<std::string> load_notes;
+  m.supervisor = std::make_unique<Supervisor>(
+      LoadKnownRegions(*kb, &load_notes), start.parameters,
+      start.performance.weights, m.options.supervisor);
+  m.notes = load_notes;
+  m.S = start.parameters;
+  m.regions.reserve(1024 + m.options.regions.size());
+  m.regions.insert(m.regions.end(), m.options.regions.begin(),
+                   m.options.regions.end());
+  const auto region = StoredOrNew(*kb, RegionRecordOf(start));
+  m.session = kb->BeginSession(kb->EnsureRegion(region), "supervisor",
+                               session_options_json);
+  m.in_force = &m.options.start;
+  const size_t fired = m.supervisor->firings().size();
+  m.Apply(m.supervisor->Start(&m.options.start));
+  m.first = m.Now(fired);
+  if (m.first.region.empty()) m.first.region = start.name;
+}
+
+OnlineSupervisor::~OnlineSupervisor() {
+  if (!impl_->ended) {
+    try {
+      End(true, "ended after " + std::to_string(impl_->windows) + " windows");
+    } catch (...) {
+      // A destructor does not throw; the session reads as interrupted.
+    }
+  }
+}
+
+const Decision& OnlineSupervisor::start() const { return impl_->first; }
+
+Decision OnlineSupervisor::Step(const WindowInput& in) {
+  auto& m = *impl_;
+  const std::string at = "window " + std::to_string(m.windows + 1) + ": ";
+  for (double v : {in.t, in.rms, in.me, in.st}) {
+    if (!std::isfinite(v))
+      throw std::invalid_argument(at + "t, rms, me and st must be finite");
+  }
+  if (in.rms < 0 || in.me < 0 || in.st < 0)
+    throw std::invalid_argument(at + "rms, me and st must not be negative");
+  if (!(in.t > m.last_t)) {
+    throw std::invalid_argument(at + "t = " + Json(in.t).dump() +
+                                " is not after the last window's " +
+                                Json(m.last_t).dump());
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto& weights = m.options.start.performance.weights;
+  adaptive::WindowReport w;
+  w.index = m.windows;
+  w.t0 = std::isfinite(m.last_t) ? m.last_t : 0.0;
+  w.t1 = in.t;
+  w.params = m.S;
+  adaptive::Metrics metrics;
+  metrics.rms = in.rms;
+  metrics.me = in.me;
+  metrics.st = in.st;
+  metrics.pi = adaptive::PerformanceIndex(in.rms, in.me, in.st, weights);
+  metrics.settled = true;
+  w.metrics = metrics;
+  if (in.signature) w.observed = *in.signature;
+  m.last_t = in.t;
+  if (!in.region.empty()) {
+    const adaptive::Region* named = m.Find(in.region);
+    if (named == nullptr) {
+      m.notes.push_back(at + "region '" + in.region +
+                        "' is defined neither by the knowledge base nor the "
+                        "scenario; not taken as announced");
+    } else {
+      m.in_force = named;
+    }
+  } else if (in.signature) {
+    m.in_force = nullptr;  // identify from the signature
+  }
+  const size_t fired = m.supervisor->firings().size();
+  m.Apply(m.supervisor->Cycle(w, m.in_force));
+  Decision d = m.Now(fired);
+  if (d.region.empty()) d.region = m.first.region;
+  database::TrialRecord trial;
+  trial.session_id = m.session;
+  trial.seq = m.windows + 1;
+  trial.params = ParamsOf(w.params);
+  trial.metrics = {{"rms", metrics.rms},
+                   {"me", metrics.me},
+                   {"st", metrics.st},
+                   {"pi", metrics.pi}};
+  trial.objective = metrics.pi;
+  trial.started = database::NowUtc();
+  trial.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+          .count();
+  trial.detail_json = Json{{"t", in.t},
+                           {"announced", in.region},
+                           {"answer", Answer(d, true)}}
+                          .dump();
+  m.kb->AddTrial(trial);
+  ++m.windows;
+  return d;
+}
+
+void OnlineSupervisor::End(bool ok, const std::string& message) {
+  if (impl_->ended) return;
+  impl_->ended = true;
+  impl_->kb->EndSession(impl_->session,
+                        ok ? database::SessionStatus::kFinished
+                           : database::SessionStatus::kFailed,
+                        message);
+}
+
+int64_t OnlineSupervisor::session() const { return impl_->session; }
+int OnlineSupervisor::windows() const { return impl_->windows; }
+const Supervisor& OnlineSupervisor::supervisor() const {
+  return *impl_->supervisor;
+}
+const std::vector<std::string>& OnlineSupervisor::notes() const {
+  return impl_->notes;
+}
+
+LiveSupervision SuperviseProcess(database::KnowledgeBase* kb,
+                                 const LiveSupervisionOptions& options) {
+  LiveSupervision out;
+  const Json session_options = {{"command", options.command},
+                                {"timeout_s", options.timeout_s}};
+  OnlineSupervisor online(kb, options, session_options.dump());
+  out.session = online.session();
+  Decision decision = online.start();
+  out.last_sent = decision.params;
+  std::string message = Answer(decision, false).dump();
   LineProcess process(options.command, options.timeout_s, options.directory,
                       "loop");
-  const adaptive::Region* in_force = &start;  // the announcement in force
-  double last_t = -std::numeric_limits<double>::infinity();
   for (int k = 0;; ++k) {
     std::string line, status, why;
-    const auto t0 = std::chrono::steady_clock::now();
     if (!process.Exchange(message, &line, &status, &why)) {
       // Closing its output after a whole answer, with exit status 0, is how
       // the loop ends the supervision.
@@ -184,76 +291,30 @@ LiveSupervision SuperviseProcess(database::KnowledgeBase* kb,
                           : why;
       break;
     }
-    Report r;
-    if (!ParseReport(line, weights, &r, &why)) {
+    WindowInput w;
+    if (!ParseReport(line, &w, &why)) {
       out.ok = false;
       out.message = "window " + std::to_string(k + 1) + ": " + why;
       break;
     }
-    if (!(r.t > last_t)) {
+    try {
+      decision = online.Step(w);
+    } catch (const std::invalid_argument& e) {
       out.ok = false;
-      out.message = "window " + std::to_string(k + 1) + ": t = " +
-                    Json(r.t).dump() + " is not after the last window's " +
-                    Json(last_t).dump();
+      out.message = e.what();
       break;
     }
-    adaptive::WindowReport w;
-    w.index = k;
-    w.t0 = std::isfinite(last_t) ? last_t : 0.0;
-    w.t1 = r.t;
-    w.params = S;
-    w.metrics = r.metrics;
-    w.observed = r.signature;
-    last_t = r.t;
-    if (!r.region.empty()) {
-      const adaptive::Region* named = find_region(r.region);
-      if (named == nullptr) {
-        out.notes.push_back("window " + std::to_string(k + 1) + ": region '" +
-                            r.region +
-                            "' is not in the knowledge base; not taken as "
-                            "announced");
-      } else {
-        in_force = named;
-      }
-    } else if (r.has_signature) {
-      in_force = nullptr;  // identify from the signature
-    }
-    const size_t fired = supervisor.firings().size();
-    const auto changes = supervisor.Cycle(w, in_force);
-    apply(changes);
-    const Json made = ChangesSince(supervisor.firings(), fired);
-    const std::string how = how_now();
-    active = supervisor.active_region().empty() ? active
-                                                : supervisor.active_region();
-    database::TrialRecord trial;
-    trial.session_id = out.session;
-    trial.seq = k + 1;
-    trial.params = ParamsOf(w.params);
-    trial.metrics = {{"rms", r.metrics.rms},
-                     {"me", r.metrics.me},
-                     {"st", r.metrics.st},
-                     {"pi", r.metrics.pi}};
-    trial.objective = r.metrics.pi;
-    trial.started = database::NowUtc();
-    trial.wall_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-            .count();
-    const Json answer = Answer(S, active, how, &made);
-    trial.detail_json =
-        Json{{"t", r.t}, {"announced", r.region}, {"answer", answer}}.dump();
-    kb->AddTrial(trial);
-    out.changes.insert(out.changes.end(), changes.begin(), changes.end());
+    for (const auto& c : decision.changes)
+      out.changes.push_back({c.parameter, c.from, c.to, c.reason});
     out.windows = k + 1;
-    out.last_sent = S;
-    message = answer.dump();
+    out.last_sent = decision.params;
+    message = Answer(decision, true).dump();
   }
-  out.decisions = supervisor.decisions();
-  out.notes.insert(out.notes.begin(), supervisor.notes().begin(),
-                   supervisor.notes().end());
-  kb->EndSession(out.session,
-                 out.ok ? database::SessionStatus::kFinished
-                        : database::SessionStatus::kFailed,
-                 out.message);
+  online.End(out.ok, out.message);
+  out.decisions = online.supervisor().decisions();
+  out.notes = online.supervisor().notes();
+  out.notes.insert(out.notes.end(), online.notes().begin(),
+                   online.notes().end());
   return out;
 }
 

@@ -20,6 +20,8 @@
 // supervision: the session fails with the reason, and the parameters last
 // sent stay the answer of record.
 
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,6 +41,57 @@ struct LiveSupervisionOptions {
   // nearest known one to be found.
   std::vector<adaptive::Region> regions;
   SupervisorOptions supervisor;
+};
+
+/// One window of the loop, as it ended.
+struct WindowInput {
+  double t = 0.0;  // s, the window's end; later than the last window's
+  double rms = 0.0, me = 0.0, st = 0.0;  // finite, >= 0
+  std::string region;  // the region the loop is in from now on ("" = none)
+  std::optional<adaptive::Signature> signature;  // identifies a region
+};
+
+/// What the loop is to do from now on.
+struct Decision {
+  adaptive::ControllerParameters params;  // the whole S
+  std::string region;  // the region of the frame in use ("" = none yet)
+  std::string how;     // announced | identified | nearest | kept
+  struct Change {
+    std::string rule, parameter, reason;
+    double from = 0.0, to = 0.0;
+  };
+  std::vector<Change> changes;  // made at this window, with their rules
+};
+
+/// The online supervisor for a program's own loop, one Step per window: the
+/// same rules, frames and explanation as `supervise`, the supervision a
+/// session of `kb` (learner "supervisor", a trial per window, journaled as
+/// it is decided). `options.command` and `timeout_s` are not used.
+class OnlineSupervisor {
+ public:
+  OnlineSupervisor(database::KnowledgeBase* kb,
+                   const LiveSupervisionOptions& options,
+                   const std::string& session_options_json = "{}");
+  ~OnlineSupervisor();
+  OnlineSupervisor(const OnlineSupervisor&) = delete;
+  OnlineSupervisor& operator=(const OnlineSupervisor&) = delete;
+  /// Before the first window: the starting S from the start region's frame.
+  const Decision& start() const;
+  /// Decides after a window. Throws std::invalid_argument, naming what is
+  /// wrong, for a window whose t is not after the last one's or whose
+  /// numbers are not finite and >= 0; the decision before stays in force.
+  Decision Step(const WindowInput& window);
+  /// Ends the session: finished, or failed with `message`. Called by the
+  /// destructor (finished) when not called before.
+  void End(bool ok, const std::string& message);
+  int64_t session() const;
+  int windows() const;
+  const Supervisor& supervisor() const;
+  const std::vector<std::string>& notes() const;  // besides supervisor()'s
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 struct LiveSupervision {

@@ -1,4 +1,4 @@
-# A program that embeds adaptune: the online supervisor in C++ against a knowledge base.
+# A program that embeds adaptune: the online supervisor inside its own loop, against a knowledge base.
 #   cmake -S examples/embed -B embed-build -DCMAKE_PREFIX_PATH=/where/adaptune/is/installed
 #   cmake --build embed-build && embed-build/supervised_loop adaptune.sqlite
 cmake_minimum_required(VERSION 3.22)
