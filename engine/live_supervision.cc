@@ -281,10 +281,7 @@ LiveSupervision SuperviseProcess(database::KnowledgeBase* kb,
     if (!process.Exchange(message, &line, &status, &why)) {
       // Closing its output after a whole answer, with exit status 0, is how
       // the loop ends the supervision.
-      const bool clean =
-          status == "exited" &&
-          (why.find("(exit status 0) before answering") != std::string::npos ||
-           why.find("closed its output and kept running") != std::string::npos);
+      const bool clean = status == "exited" && process.closed_cleanly();
       out.ok = clean;
       out.message = clean ? "the loop closed its output after " +
                                 std::to_string(k) + " windows"

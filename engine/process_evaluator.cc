@@ -192,6 +192,7 @@ bool LineProcess::Exchange(const std::string& request_line,
                            std::string* reply,
                            std::string* status,
                            std::string* message) {
+  closed_cleanly_ = false;
   std::string why;
   if (pid_ < 0 && !Start(&why)) {
     *status = "failed";
@@ -256,6 +257,9 @@ bool LineProcess::Exchange(const std::string& request_line,
       int exit_status = 0;
       const bool exited = WaitFor(pid_, 0.5, &exit_status);
       reaped_ = exited;  // Stop then ends only what is left of its group
+      closed_cleanly_ =
+          partial.empty() &&
+          (!exited || (WIFEXITED(exit_status) && WEXITSTATUS(exit_status) == 0));
       Stop(true);
       *status = "exited";
       const std::string what =

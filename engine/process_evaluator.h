@@ -63,6 +63,10 @@ class LineProcess {
   /// Kills the process (after a reply that was not a valid answer).
   void Restart() { Stop(true); }
   int starts() const { return starts_; }
+  /// After an exchange that failed with "exited": true when the process closed
+  /// its output at a line's end and exited with status 0 (or kept running),
+  /// the way a conversation is ended on purpose.
+  bool closed_cleanly() const { return closed_cleanly_; }
   const std::string& command() const { return command_; }
 
  private:
@@ -79,6 +83,7 @@ class LineProcess {
   std::string buffer_;  // bytes read past the last line
   size_t max_reply_bytes_;
   int starts_ = 0;
+  bool closed_cleanly_ = false;
 };
 
 class ProcessEvaluator {
