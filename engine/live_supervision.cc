@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <stdexcept>
 #include <nlohmann/json.hpp>
@@ -167,12 +168,18 @@ OnlineSupervisor::OnlineSupervisor(database::KnowledgeBase* kb,
 }
 
 OnlineSupervisor::~OnlineSupervisor() {
-  if (!impl_->ended) {
-    try {
-      End(true, "ended after " + std::to_string(impl_->windows) + " windows");
-    } catch (...) {
-      // A destructor does not throw; the session reads as interrupted.
-    }
+  if (impl_->ended) return;
+  // Not ended by the program: finished after its windows, or failed when an
+  // exception is taking it down.
+  const bool unwinding = std::uncaught_exceptions() > 0;
+  try {
+    End(!unwinding, unwinding ? "ended by an exception after " +
+                                    std::to_string(impl_->windows) + " windows"
+                              : "ended after " +
+                                    std::to_string(impl_->windows) +
+                                    " windows");
+  } catch (...) {
+    // A destructor does not throw; the session then reads as interrupted.
   }
 }
 

@@ -81,8 +81,9 @@ class OnlineSupervisor {
   /// wrong, for a window whose t is not after the last one's or whose
   /// numbers are not finite and >= 0; the decision before stays in force.
   Decision Step(const WindowInput& window);
-  /// Ends the session: finished, or failed with `message`. Called by the
-  /// destructor (finished) when not called before.
+  /// Ends the session: finished, or failed with `message`. When the program
+  /// does not, the destructor does: finished, or failed while an exception
+  /// unwinds.
   void End(bool ok, const std::string& message);
   int64_t session() const;
   int windows() const;

@@ -14,6 +14,7 @@
 
 #include "engine/clips.h"
 #include "engine/learn_session.h"
+#include "engine/live_supervision.h"
 
 namespace adaptune::engine {
 namespace {
@@ -328,6 +329,72 @@ TEST_F(SupervisedScenario, OfTwoRegionsAsNearTheOneStoredFirstIsTaken) {
     EXPECT_DOUBLE_EQ(d.distance, 2.0);
   }
   EXPECT_TRUE(seen);
+}
+
+// The built-in mission flown window by window through OnlineSupervisor::Step,
+// as a program's own loop does (examples/embed).
+TEST_F(SupervisedScenario, StepInAProgramsOwnLoopDecidesAsTheScenarioRun) {
+  auto kb = database::KnowledgeBase::Open(path_.string());
+  LiveSupervisionOptions options;
+  options.start = adaptive::ScenarioRegion(*scenario_, 0);
+  for (int s = 0; s < static_cast<int>(scenario_->segments.size()); ++s)
+    options.regions.push_back(adaptive::ScenarioRegion(*scenario_, s));
+  options.supervisor.envelope = scenario_->envelope;
+  int64_t session = 0;
+  {
+    OnlineSupervisor online(&kb, options);
+    session = online.session();
+    adaptive::ScenarioRun loop(*scenario_, scenario_->parameters);
+    auto use = [&loop](const adaptive::ControllerParameters& S) {
+      for (const auto& name : S.names()) loop.SetParameter(name, S.Get(name));
+    };
+    use(online.start().params);
+    EXPECT_EQ(online.start().region, "slew-nominal");
+    EXPECT_EQ(online.start().how, "announced");
+    while (!loop.done()) {
+      const auto w = loop.NextWindow();
+      ASSERT_TRUE(w.metrics);
+      // Exactly the in-process run's window, so the same decisions came.
+      EXPECT_EQ(w.metrics->pi, result_->supervised[w.index].metrics->pi)
+          << "window " << w.index;
+      WindowInput in{w.t1, w.metrics->rms, w.metrics->me, w.metrics->st, "",
+                     w.observed};
+      const int next = w.index + 1;
+      if (next < scenario_->num_windows()) {
+        const auto& seg = scenario_->segments[scenario_->SegmentOfWindow(next)];
+        if (seg.announced) in.region = seg.region;
+      }
+      const Decision d = online.Step(in);
+      for (const auto& c : d.changes) EXPECT_FALSE(c.rule.empty());
+      use(d.params);
+    }
+    // A window that is not after the last is refused, and changes nothing.
+    WindowInput late{1.0, 0.001, 0.001, 1.0, "", std::nullopt};
+    EXPECT_THROW(online.Step(late), std::invalid_argument);
+    WindowInput nan{1e6, std::nan(""), 0.001, 1.0, "", std::nullopt};
+    EXPECT_THROW(online.Step(nan), std::invalid_argument);
+    EXPECT_EQ(online.windows(), scenario_->num_windows());
+  }
+  EXPECT_EQ(kb.GetSession(session)->status, database::SessionStatus::kFinished);
+  EXPECT_EQ(kb.ListTrials(session).size(),
+            static_cast<size_t>(scenario_->num_windows()));
+}
+
+TEST_F(SupervisedScenario, ASupervisionAnExceptionEndsIsFailedNotFinished) {
+  auto kb = database::KnowledgeBase::Open(path_.string());
+  LiveSupervisionOptions options;
+  options.start = adaptive::ScenarioRegion(*scenario_, 0);
+  int64_t session = 0;
+  try {
+    OnlineSupervisor online(&kb, options);
+    session = online.session();
+    online.Step({6.0, 0.001, 0.002, 2.9, "", std::nullopt});
+    throw std::runtime_error("the rig tripped");
+  } catch (const std::runtime_error&) {
+  }
+  const auto s = kb.GetSession(session);
+  EXPECT_EQ(s->status, database::SessionStatus::kFailed);
+  EXPECT_THAT(s->message, HasSubstr("ended by an exception after 1 windows"));
 }
 
 }  // namespace
