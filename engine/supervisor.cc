@@ -1,14 +1,14 @@
 #include "engine/supervisor.h"
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
 #include <map>
 #include <set>
-#include <unordered_map>
 #include <sstream>
+#include <unordered_map>
 
 #include "adaptive/closed_loop.h"
 #include "engine/clips.h"
@@ -52,8 +52,10 @@ adaptive::Signature ExpectedSignature(const adaptive::Region& region,
     u.push_back(s.u_p);
   }
   adaptive::Signature sig = adaptive::EffortSignature(t, u);
-  sig.reference_omega = adaptive::ReferenceSettings::Of(region.reference.omega, 0);
-  sig.reference_zeta = adaptive::ReferenceSettings::Of(region.reference.zeta, 0);
+  sig.reference_omega =
+      adaptive::ReferenceSettings::Of(region.reference.omega, 0);
+  sig.reference_zeta =
+      adaptive::ReferenceSettings::Of(region.reference.zeta, 0);
   return sig;
 }
 
@@ -102,8 +104,7 @@ std::string Join(const std::vector<std::string>& names) {
 
 std::string Values(const std::vector<double>& v) {
   std::string out = v.size() == 1 ? "" : "[";
-  for (size_t i = 0; i < v.size(); ++i)
-    out += (i ? ", " : "") + Number(v[i]);
+  for (size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + Number(v[i]);
   return out + (v.size() == 1 ? "" : "]");
 }
 
@@ -142,11 +143,10 @@ bool SameTask(const adaptive::Region& a,
   if (a.plant.kind != b.plant.kind)
     return differ("plant.kind", a.plant.kind, b.plant.kind);
   if (a.outputs() != b.outputs() || a.plant.inputs() != b.plant.inputs())
-    return differ("plant size",
-                  std::to_string(a.plant.inputs()) + " x " +
-                      std::to_string(a.outputs()),
-                  std::to_string(b.plant.inputs()) + " x " +
-                      std::to_string(b.outputs()));
+    return differ(
+        "plant size",
+        std::to_string(a.plant.inputs()) + " x " + std::to_string(a.outputs()),
+        std::to_string(b.plant.inputs()) + " x " + std::to_string(b.outputs()));
   const int q = a.outputs();
   const auto& ra = a.reference;
   const auto& rb = b.reference;
@@ -157,11 +157,10 @@ bool SameTask(const adaptive::Region& a,
   for (size_t k = 0; k < ra.schedule.size(); ++k) {
     if (ra.schedule[k].t != rb.schedule[k].t ||
         !SamePerOutput(ra.schedule[k].value, rb.schedule[k].value, q))
-      return differ("reference.command step " + std::to_string(k + 1),
-                    Number(ra.schedule[k].t) + " s: " +
-                        Values(ra.schedule[k].value),
-                    Number(rb.schedule[k].t) + " s: " +
-                        Values(rb.schedule[k].value));
+      return differ(
+          "reference.command step " + std::to_string(k + 1),
+          Number(ra.schedule[k].t) + " s: " + Values(ra.schedule[k].value),
+          Number(rb.schedule[k].t) + " s: " + Values(rb.schedule[k].value));
   }
   if (ra.schedule.empty() && !SamePerOutput(ra.command, rb.command, q))
     return differ("reference.command", Values(ra.command), Values(rb.command));
@@ -255,8 +254,11 @@ struct Supervisor::Impl {
     for (; rendered < trace.size(); ++rendered) {
       for (long long f : unrendered[rendered]) {
         auto text = texts.find(f);
-        if (text == texts.end())
-          text = texts.emplace(f, snapshots.at(f).Text()).first;
+        if (text == texts.end()) {  // rendered once; the copy is not needed
+          const auto copy = snapshots.find(f);
+          text = texts.emplace(f, copy->second.Text()).first;
+          snapshots.erase(copy);
+        }
         trace[rendered].facts.push_back(text->second);
       }
       unrendered[rendered].clear();
@@ -346,14 +348,12 @@ struct Supervisor::Impl {
       }
     }
     if (best < 0) {
-      const std::string kept =
-          active >= 0 ? "keeping the frame of '" +
-                            known[active].region.name + "'"
-                      : "keeping the starting parameters";
-      decisions.push_back({window, t, active >= 0 ? known[active].region.name
-                                                  : std::string(),
-                           active >= 0 ? known[active].frame.id : 0, "kept",
-                           0.0, ""});
+      const std::string kept = active >= 0 ? "keeping the frame of '" +
+                                                 known[active].region.name + "'"
+                                           : "keeping the starting parameters";
+      decisions.push_back(
+          {window, t, active >= 0 ? known[active].region.name : std::string(),
+           active >= 0 ? known[active].frame.id : 0, "kept", 0.0, ""});
       notes.push_back("t = " + Number(t) + " s: region '" + region.name +
                       "' has no frame and no known region poses its task (" +
                       other_tasks + "); " + kept);
@@ -431,12 +431,17 @@ struct Supervisor::Impl {
       entry.rule = next.rule;
       // The matched facts are copied, not printed: trace() renders them. A
       // fact never changes (a modify asserts a new one), so one copy serves
-      // every firing it matches.
-      for (size_t i = 0; i < next.facts.size(); ++i) {
-        if (snapshots.find(next.facts[i]) == snapshots.end())
-          snapshots.emplace(next.facts[i], env.Snapshot(next.handles[i]));
+      // every firing it matches. Without explain_facts nothing is kept.
+      if (options.explain_facts) {
+        for (size_t i = 0; i < next.facts.size(); ++i) {
+          if (snapshots.find(next.facts[i]) == snapshots.end() &&
+              texts.find(next.facts[i]) == texts.end())
+            snapshots.emplace(next.facts[i], env.Snapshot(next.handles[i]));
+        }
+        unrendered.push_back(next.facts);
+      } else {
+        unrendered.emplace_back();
       }
-      unrendered.push_back(next.facts);
       env.Run(1);
       for (const auto& c : env.FactsOf("change", last_change)) {
         last_change = std::max(last_change, c.index);
@@ -570,7 +575,7 @@ SupervisedScenario RunSupervisedScenario(const adaptive::Scenario& scenario,
   adaptive::ScenarioRun fixed(scenario, scenario.parameters, record_samples);
   while (!fixed.done()) out.fixed.push_back(fixed.NextWindow());
   simulation += Seconds(f0);
-  out.trace = options.explain_facts ? supervisor.trace() : supervisor.firings();
+  out.trace = supervisor.trace();  // facts rendered when explain_facts
   out.decisions = supervisor.decisions();
   out.notes = supervisor.notes();
   out.supervised_samples = supervised.trace();

@@ -112,8 +112,8 @@ struct SupervisorOptions {
                                // the starting S
   int max_firings_per_cycle = 10000;
   bool tuning_rules = true;  // false: frames' S_opt only, no generated rules
-  // RunSupervisedScenario: render the matched facts' text into the trace
-  // (false: every firing and change is kept, TraceEntry::facts left empty).
+  // Keep the facts each firing matched, for trace() to render (false: every
+  // firing and change is kept, TraceEntry::facts left empty, nothing copied).
   bool explain_facts = true;
 };
 
