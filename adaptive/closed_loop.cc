@@ -5,8 +5,8 @@
 
 #include "adaptive/mrac.h"
 #include "adaptive/pid.h"
-#include "plants/linear_plants.h"
 #include "adaptive/reference_model.h"
+#include "plants/linear_plants.h"
 #include "plants/primitives.h"
 
 namespace adaptune::adaptive {
@@ -62,8 +62,8 @@ ClosedLoop::ClosedLoop(const Region& region,
           y.setConstant(sig->command(t));
         });
   } else if (uniform_constant) {
-    builder.AddBlock<plants::Constant>("command",
-                                       ReferenceSettings::Of(ref.command, 0), q);
+    builder.AddBlock<plants::Constant>(
+        "command", ReferenceSettings::Of(ref.command, 0), q);
   } else {
     const ReferenceSettings reference = ref;
     builder.AddBlock<plants::SampledSignal>(
@@ -137,8 +137,8 @@ ClosedLoop::ClosedLoop(const Region& region,
     plants::LinearModel lm = plants::RealiseTransferMatrix(te, q);
     const Eigen::MatrixXd D = lm.D;
     lm.D.setZero();
-    builder.AddBlock<plants::LinearSystem>(
-        "plant", lm, Eigen::VectorXd::Zero(lm.A.rows()));
+    builder.AddBlock<plants::LinearSystem>("plant", lm,
+                                           Eigen::VectorXd::Zero(lm.A.rows()));
     // Every entry has an input of its own: u_col, delayed by its dead time.
     builder.AddBlock<plants::DelayBank>("delay", m, columns, delays, h);
     builder.Connect("delay", "v", "plant", "u");
@@ -297,9 +297,10 @@ plants::SimulatorSummary ClosedLoop::Advance(
   return plants::Simulate(*diagram_, options, context, observer);
 }
 
-RunResult ClosedLoop::Run(const ControllerParameters& S,
-                          bool record_trace,
-                          std::optional<plants::SimulationMethod> method) const {
+RunResult ClosedLoop::Run(
+    const ControllerParameters& S,
+    bool record_trace,
+    std::optional<plants::SimulationMethod> method) const {
   RunResult result;
   result.params = S;
   plants::Context context = Start(S);

@@ -13,8 +13,15 @@ DirectMrac::DirectMrac(std::string name,
                        double sigma2,
                        double L,
                        double Ltilde)
-    : DirectMrac(std::move(name), 1, model_order, period, weights, sigma1,
-                 sigma2, L, Ltilde) {}
+    : DirectMrac(std::move(name),
+                 1,
+                 model_order,
+                 period,
+                 weights,
+                 sigma1,
+                 sigma2,
+                 L,
+                 Ltilde) {}
 
 DirectMrac::DirectMrac(std::string name,
                        int outputs,
@@ -25,9 +32,7 @@ DirectMrac::DirectMrac(std::string name,
                        double sigma2,
                        double L,
                        double Ltilde)
-    : Block(std::move(name)),
-      q_(outputs),
-      n_(outputs * (model_order + 2)) {
+    : Block(std::move(name)), q_(outputs), n_(outputs * (model_order + 2)) {
   if (q_ < 1 || q_ > kMaxOutputs)
     throw std::invalid_argument("controller: the MRAC takes 1.." +
                                 std::to_string(kMaxOutputs) + " outputs");

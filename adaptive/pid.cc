@@ -43,7 +43,8 @@ Pid::Pid(std::string name,
   DeclareOutputPort("u_p", loops);
   DeclareOutputPort("e_y", loops);
   const auto names = PidParameterNames(loops);
-  for (size_t k = 0; k < names.size(); ++k) DeclareParameter(names[k], gains[k]);
+  for (size_t k = 0; k < names.size(); ++k)
+    DeclareParameter(names[k], gains[k]);
   DeclareDiscreteState(Eigen::VectorXd::Zero(4 * loops), period);
 }
 

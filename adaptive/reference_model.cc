@@ -7,8 +7,10 @@ namespace adaptune::adaptive {
 
 ReferenceModel::ReferenceModel(
     std::string name, double omega, double zeta, double y0, double ydot0)
-    : ReferenceModel(std::move(name), std::vector<double>{omega},
-                     std::vector<double>{zeta}, std::vector<double>{y0},
+    : ReferenceModel(std::move(name),
+                     std::vector<double>{omega},
+                     std::vector<double>{zeta},
+                     std::vector<double>{y0},
                      std::vector<double>{ydot0}) {}
 
 ReferenceModel::ReferenceModel(std::string name,

@@ -153,7 +153,8 @@ void ControllerParameters::Serialize(config::Archive* a) {
   }
 }
 
-// ---- The plant ----------------------------------------------------------------
+// ---- The plant
+// ----------------------------------------------------------------
 
 namespace {
 
@@ -177,11 +178,11 @@ void CheckMatrix(config::Archive* a,
   if (m.size() != rows || !IsRectangular(m, cols)) {
     size_t widest = 0;
     for (const auto& r : m) widest = std::max(widest, r.size());
-    a->Fail(key, "must be " + Shape(rows, cols) + " (" + why + "), got " +
-                     (IsRectangular(m, m.empty() ? 0 : m[0].size())
-                          ? Shape(m.size(), m.empty() ? 0 : m[0].size())
-                          : std::to_string(m.size()) +
-                                " rows of unequal length"));
+    a->Fail(key,
+            "must be " + Shape(rows, cols) + " (" + why + "), got " +
+                (IsRectangular(m, m.empty() ? 0 : m[0].size())
+                     ? Shape(m.size(), m.empty() ? 0 : m[0].size())
+                     : std::to_string(m.size()) + " rows of unequal length"));
   }
   for (const auto& r : m) {
     for (double x : r)
@@ -205,7 +206,8 @@ void SerializeEntry(config::Archive* a, PlantSettings::Entry* e) {
 }  // namespace
 
 int PlantSettings::inputs() const {
-  if (kind == "state-space") return B.empty() ? 0 : static_cast<int>(B[0].size());
+  if (kind == "state-space")
+    return B.empty() ? 0 : static_cast<int>(B[0].size());
   if (kind == "transfer-function" && !entries.empty()) {
     int m = 0;
     for (const auto& e : entries) m = std::max(m, e.col);
@@ -272,9 +274,9 @@ void PlantSettings::Serialize(config::Archive* a) {
     CheckMatrix(a, "A", A, n, n, "square");
     CheckMatrix(a, "B", B, n, m, "one row per state of A");
     CheckMatrix(a, "C", C, C.size(), n, "one column per state of A");
-    if (D.empty())
-      D.assign(C.size(), std::vector<double>(m, 0.0));
-    CheckMatrix(a, "D", D, C.size(), m, "one row per output, one column per input");
+    if (D.empty()) D.assign(C.size(), std::vector<double>(m, 0.0));
+    CheckMatrix(a, "D", D, C.size(), m,
+                "one row per output, one column per input");
     if (x0.empty()) x0.assign(n, 0.0);
     if (x0.size() != n)
       a->Fail("x0", "needs " + std::to_string(n) + " entries, one per state");
@@ -296,23 +298,29 @@ void PlantSettings::Serialize(config::Archive* a) {
       RequireNonNegative(a, "delay", delay);
     } else {
       if (!num.empty() || !den.empty())
-        a->Fail("num", "give either num and den or [[plant.entries]], not both");
+        a->Fail("num",
+                "give either num and den or [[plant.entries]], not both");
       for (size_t i = 0; i < entries.size(); ++i) {
         for (size_t j = 0; j < i; ++j) {
-          if (entries[i].row == entries[j].row && entries[i].col == entries[j].col)
+          if (entries[i].row == entries[j].row &&
+              entries[i].col == entries[j].col)
             a->Fail("entries", "entry " + std::to_string(i + 1) +
-                                   " repeats row " + std::to_string(entries[i].row) +
-                                   ", col " + std::to_string(entries[i].col));
+                                   " repeats row " +
+                                   std::to_string(entries[i].row) + ", col " +
+                                   std::to_string(entries[i].col));
         }
       }
     }
   } else {
-    a->Fail("kind", "must be \"modal\", \"state-space\" or "
-                    "\"transfer-function\", got \"" + kind + "\"");
+    a->Fail("kind",
+            "must be \"modal\", \"state-space\" or "
+            "\"transfer-function\", got \"" +
+                kind + "\"");
   }
 }
 
-// ---- The controller -------------------------------------------------------------
+// ---- The controller
+// -------------------------------------------------------------
 
 void ControllerSettings::Serialize(config::Archive* a) {
   a->Visit("kind", &kind, "mrac (Gao et al. eqs. 1-4) | pid");
@@ -353,7 +361,8 @@ void ControllerSettings::Serialize(config::Archive* a) {
   }
 }
 
-// ---- The reference ----------------------------------------------------------------
+// ---- The reference
+// ----------------------------------------------------------------
 
 namespace {
 
@@ -496,10 +505,9 @@ void Region::Serialize(config::Archive* a) {
   a->Visit("description", &description, "free text");
   // A region file of the earlier form: `plant = "antenna"` and [structure].
   const bool legacy =
-      a->is_reader() &&
-      (a->KindOf("plant") == config::NodeKind::kString ||
-       (a->KindOf("plant") == config::NodeKind::kAbsent &&
-        a->KindOf("structure") == config::NodeKind::kTable));
+      a->is_reader() && (a->KindOf("plant") == config::NodeKind::kString ||
+                         (a->KindOf("plant") == config::NodeKind::kAbsent &&
+                          a->KindOf("structure") == config::NodeKind::kTable));
   std::string legacy_plant = "antenna";
   if (legacy) a->Visit("plant", &legacy_plant, "plant variant (earlier form)");
   a->Visit("disturbance", &disturbance,
@@ -563,16 +571,17 @@ void Region::Serialize(config::Archive* a) {
     if (m != q) {
       a->Fail("controller.kind",
               "\"mrac\" needs a square plant (as many inputs as outputs); the "
-              "plant has " + std::to_string(m) + " inputs and " +
-                  std::to_string(q) + " outputs");
+              "plant has " +
+                  std::to_string(m) + " inputs and " + std::to_string(q) +
+                  " outputs");
     }
     if (q > DirectMrac::kMaxOutputs)
       a->Fail("controller.kind", "\"mrac\" takes at most " +
                                      std::to_string(DirectMrac::kMaxOutputs) +
                                      " outputs");
     for (const char* key : {"controller.T", "controller.Tbar"}) {
-      const auto& v = std::string(key) == "controller.T" ? controller.T
-                                                          : controller.Tbar;
+      const auto& v =
+          std::string(key) == "controller.T" ? controller.T : controller.Tbar;
       if (static_cast<int>(v.size()) != 4 * q)
         a->Fail(key, "needs " + std::to_string(4 * q) +
                          " entries (4 per output: e_y, y_m, y_m', u_m), got " +
@@ -582,20 +591,22 @@ void Region::Serialize(config::Archive* a) {
     if (m != q) {
       a->Fail("controller.kind",
               "\"pid\" runs one loop per output and needs as many inputs; the "
-              "plant has " + std::to_string(m) + " inputs and " +
-                  std::to_string(q) + " outputs");
+              "plant has " +
+                  std::to_string(m) + " inputs and " + std::to_string(q) +
+                  " outputs");
     }
     if (!controller.pairing.empty()) {
       std::vector<int> seen(static_cast<size_t>(q), 0);
       bool ok = static_cast<int>(controller.pairing.size()) == q;
       for (double p : controller.pairing) {
         const int k = static_cast<int>(p);
-        ok = ok && p == k && k >= 1 && k <= q && seen[static_cast<size_t>(k - 1)]++ == 0;
+        ok = ok && p == k && k >= 1 && k <= q &&
+             seen[static_cast<size_t>(k - 1)]++ == 0;
       }
       if (!ok)
-        a->Fail("controller.pairing",
-                "must be a permutation of 1.." + std::to_string(q) +
-                    " (loop i drives input pairing[i])");
+        a->Fail("controller.pairing", "must be a permutation of 1.." +
+                                          std::to_string(q) +
+                                          " (loop i drives input pairing[i])");
     }
     for (const auto& t : controller.tuned) {
       if (!parameters.Has(t))
@@ -626,9 +637,9 @@ void Region::Serialize(config::Archive* a) {
       const double d = entries[e].delay / h;
       if (std::abs(d - std::round(d)) > 1e-9 * std::max(1.0, d)) {
         const std::string key =
-            plant.entries.empty() ? std::string("plant.delay")
-                                  : "plant.entries[" + std::to_string(e + 1) +
-                                        "].delay";
+            plant.entries.empty()
+                ? std::string("plant.delay")
+                : "plant.entries[" + std::to_string(e + 1) + "].delay";
         char text[160];
         std::snprintf(text, sizeof(text),
                       "= %g s is not a whole number of controller samples "

@@ -108,7 +108,7 @@ struct ControllerSettings {
   double derivative_filter = 0.0;  // Tf, s
   double u_min = -std::numeric_limits<double>::infinity();
   double u_max = std::numeric_limits<double>::infinity();
-  std::vector<double> pairing;    // 1-based: loop i drives input pairing[i]
+  std::vector<double> pairing;     // 1-based: loop i drives input pairing[i]
   std::vector<std::string> tuned;  // the gains a session tunes; empty: all
   void Serialize(config::Archive* a);
 };
@@ -121,14 +121,14 @@ struct ReferenceSettings {
     double t = 0.0;             // s
     std::vector<double> value;  // u_m from t on (one number: every output)
   };
-  std::vector<double> omega = {2.0};  // rad/s; settles (2 %) in 2.9 s alone
-  std::vector<double> zeta = {1.0};   // Gao et al. section 5: highly damped
-  std::vector<double> y0 = {0.1};     // initial output
-  std::vector<double> ydot0 = {0.0};  // initial rate
+  std::vector<double> omega = {2.0};    // rad/s; settles (2 %) in 2.9 s alone
+  std::vector<double> zeta = {1.0};     // Gao et al. section 5: highly damped
+  std::vector<double> y0 = {0.1};       // initial output
+  std::vector<double> ydot0 = {0.0};    // initial rate
   std::vector<double> command = {0.0};  // u_m (0: regulation)
   std::vector<Step> schedule;  // steps of u_m; when given, `command` is unused
-  double alternate = 0.0;  // s; > 0: u_m alternates +command, -command, ...
-                           // every `alternate` seconds (slews)
+  double alternate = 0.0;      // s; > 0: u_m alternates +command, -command, ...
+                               // every `alternate` seconds (slews)
   /// u_m of output i at time t.
   double CommandAt(double t, int i = 0) const;
   /// The value of a per-output setting for output i.

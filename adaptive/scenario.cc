@@ -427,8 +427,8 @@ WindowReport ScenarioRun::NextWindow() {
     return w;
   }
   for (int i = 0; i < q; ++i) {
-    history[static_cast<size_t>(i)].y_final = loop_->region().reference.CommandAt(
-        w.t0 + 0.5 * scenario_.interval, i);
+    history[static_cast<size_t>(i)].y_final =
+        loop_->region().reference.CommandAt(w.t0 + 0.5 * scenario_.interval, i);
   }
   const Region& base = scenario_.base;
   w.metrics = ComputeMetrics(history, base.performance.settling,

@@ -61,7 +61,7 @@ struct Scenario {
   /// of the starting S: a frame's S_opt must stay safe for the long run.
   double envelope = 4.0;
   std::vector<Segment> segments;
-  Region base;  // the base region, loaded (not serialized)
+  Region base;            // the base region, loaded (not serialized)
   std::string directory;  // where base_region is relative to (not serialized)
   void Serialize(config::Archive* a);
   int num_windows() const;

@@ -79,7 +79,8 @@ void BM_IndependentAntennaLoop(benchmark::State& state) {
   adaptune::plants::FlexibleStructure plant("plant", region.plant.modal);
   adaptune::plants::LinearModel pm, rm;
   plant.GetLinearModel(plant.default_parameters(), &pm);
-  const double omega = region.reference.omega[0], zeta = region.reference.zeta[0];
+  const double omega = region.reference.omega[0],
+               zeta = region.reference.zeta[0];
   adaptune::adaptive::ReferenceModel reference("reference", omega, zeta,
                                                region.reference.y0[0],
                                                region.reference.ydot0[0]);
@@ -102,8 +103,8 @@ void BM_IndependentAntennaLoop(benchmark::State& state) {
   const double ci = 1.0 / (1.0 + h * S.Get("sigma1"));
   const double cp = 1.0 / (1.0 + h * S.Get("sigma2"));
   const double L = S.Get("L"), Lt = S.Get("Ltilde");
-  const double um = adaptune::adaptive::ReferenceSettings::Of(
-      region.reference.command, 0);
+  const double um =
+      adaptune::adaptive::ReferenceSettings::Of(region.reference.command, 0);
   const long intervals = std::lround(region.simulation.horizon / h);
   adaptune::adaptive::Metrics metrics;
   for (auto _ : state) {
@@ -155,8 +156,7 @@ std::string DenseRegion(const std::string& controller) {
     for (int i = 0; i < rows; ++i) {
       out << (i ? ", [" : "[");
       for (int j = 0; j < cols; ++j)
-        out << (j ? ", " : "")
-            << scale * uniform(rng) + (i == j ? shift : 0.0);
+        out << (j ? ", " : "") << scale * uniform(rng) + (i == j ? shift : 0.0);
       out << "]";
     }
     out << "]";

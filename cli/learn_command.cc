@@ -16,8 +16,8 @@
 
 #include "adaptive/closed_loop.h"
 #include "adaptive/scenario.h"
-#include "config/tuning.h"
 #include "cli/commands.h"
+#include "config/tuning.h"
 #include "database/knowledge_base.h"
 #include "engine/evaluator_region.h"
 #include "engine/interrupt.h"
@@ -109,9 +109,8 @@ std::string PiPlot(const engine::HookeJeevesSummary& s,
 
 // The search options: the defaults, the region file's [search] table, then
 // what the command line gives. Bad ones are usage errors.
-engine::HookeJeevesOptions SearchOptionsOf(
-    const LearnCliOptions& o,
-    const config::SearchSettings& file) {
+engine::HookeJeevesOptions SearchOptionsOf(const LearnCliOptions& o,
+                                           const config::SearchSettings& file) {
   engine::HookeJeevesOptions search;
   search.Apply(file);
   search.rules_file = o.rules;
@@ -134,18 +133,20 @@ engine::LearnOptions LearnOptionsOf(const LearnCliOptions& o) {
 // What a `learn` run tunes and how its experiments run.
 struct Target {
   engine::LearningProblem problem;
-  std::optional<adaptive::Region> antenna;          // the built-in plant
+  std::optional<adaptive::Region> antenna;           // the built-in plant
   std::optional<engine::EvaluatorRegion> evaluator;  // an external process
-  config::SearchSettings file_search;               // the region's [search]
+  config::SearchSettings file_search;                // the region's [search]
 };
 
 Target TargetOfRegionFile(const std::string& path) {
   Target t;
   if (!path.empty() && engine::IsEvaluatorRegionFile(path)) {
     t.evaluator = engine::LoadEvaluatorRegion(path);
-    t.problem = engine::EvaluatorProblem(
-        *t.evaluator,
-        std::filesystem::absolute(path).parent_path().lexically_normal().string());
+    t.problem =
+        engine::EvaluatorProblem(*t.evaluator, std::filesystem::absolute(path)
+                                                   .parent_path()
+                                                   .lexically_normal()
+                                                   .string());
     t.file_search = t.evaluator->search;
   } else {
     t.antenna = path.empty() ? adaptive::DefaultAntennaRegion()
@@ -185,8 +186,9 @@ std::string FailureKind(const engine::ExperimentOutcome& o) {
   std::string kind = o.status + ":";
   bool digits = false;
   for (char c : o.message) {
-    const bool digit = std::isdigit(static_cast<unsigned char>(c)) != 0 ||
-                       (digits && (c == '.' || c == 'e' || c == '-' || c == '+'));
+    const bool digit =
+        std::isdigit(static_cast<unsigned char>(c)) != 0 ||
+        (digits && (c == '.' || c == 'e' || c == '-' || c == '+'));
     if (digit && !digits) kind += '#';
     if (!digit) kind += c;
     digits = digit;
@@ -212,8 +214,9 @@ std::vector<std::pair<std::string, int>> FailureReasons(
       ++reasons[static_cast<size_t>(it - kinds.begin())].second;
     }
   }
-  std::stable_sort(reasons.begin(), reasons.end(),
-                   [](const auto& a, const auto& b) { return a.second > b.second; });
+  std::stable_sort(
+      reasons.begin(), reasons.end(),
+      [](const auto& a, const auto& b) { return a.second > b.second; });
   return reasons;
 }
 
@@ -224,9 +227,10 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   if (o.resume != 0) {
     for (const auto* opt : o.search_options) {
       if (o.Given(opt))
-        throw UsageError("learn --resume: a session keeps its search options; "
-                         "only --max-evals may change (" +
-                         opt->get_name() + " was given)");
+        throw UsageError(
+            "learn --resume: a session keeps its search options; "
+            "only --max-evals may change (" +
+            opt->get_name() + " was given)");
     }
   }
   Target target;
@@ -271,8 +275,8 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     }
     std::vector<engine::ParameterSpec> stored;
     std::string directory;
-    if (session &&
-        engine::ParametersFromJson(session->options_json, &stored, &directory)) {
+    if (session && engine::ParametersFromJson(session->options_json, &stored,
+                                              &directory)) {
       if (!SameParameters(stored, target.problem.parameters))
         throw UsageError("learn --resume " + std::to_string(o.resume) +
                          ": --region " + o.region_file +
@@ -337,8 +341,7 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   const auto& s = r.summary;
   if (!o.plot_file.empty()) {
     report::WriteFileAtomically(
-        o.plot_file,
-        PiPlot(s, problem.region.name + ": PI against trial"));
+        o.plot_file, PiPlot(s, problem.region.name + ": PI against trial"));
   }
   const auto reasons = FailureReasons(s);
   int failed = 0;
@@ -347,10 +350,10 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
       s.termination == engine::SearchTermination::kStartFailed;
   if (start_failed) {
     const auto& first = s.history.front().second;
-    std::fprintf(stderr, "adaptune: %s: %s\n", s.message.c_str(),
-                 report::OneLine(first.message.empty() ? first.status
-                                                       : first.message)
-                     .c_str());
+    std::fprintf(
+        stderr, "adaptune: %s: %s\n", s.message.c_str(),
+        report::OneLine(first.message.empty() ? first.status : first.message)
+            .c_str());
   }
 
   const engine::ExperimentOutcome open_outcome =
@@ -373,28 +376,28 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     Json failures = Json::array();
     for (const auto& [why, n] : reasons)
       failures.push_back({{"reason", why}, {"count", n}});
-    Json doc = {{"session", r.session_id},
-                {"region", problem.region.name},
-                {"frame", r.frame_id != 0 ? Json(r.frame_id) : Json(nullptr)},
-                {"evaluations", s.evaluations},
-                {"cached", s.cached},
-                {"initial",
-                 MetricsJson(s.initial, s.history.front().first.values, names)},
-                {"optimal", start_failed
-                                ? Json(nullptr)
-                                : MetricsJson(s.best, s.best_values, names)},
-                {"sensitivity", sensitivity},
-                {"signed_mean", signed_mean},
-                {"at_bound", at_bound},
-                {"failed", failed},
-                {"failures", failures},
-                {"open_loop",
-                 open ? MetricsJson(open_outcome, {}, names) : Json(nullptr)},
-                {"termination", engine::ToString(s.termination)},
-                {"message", s.message},
-                {"replayed", r.replayed},
-                {"rules_seconds", s.rules_seconds},
-                {"experiment_seconds", s.experiment_seconds}};
+    Json doc = {
+        {"session", r.session_id},
+        {"region", problem.region.name},
+        {"frame", r.frame_id != 0 ? Json(r.frame_id) : Json(nullptr)},
+        {"evaluations", s.evaluations},
+        {"cached", s.cached},
+        {"initial",
+         MetricsJson(s.initial, s.history.front().first.values, names)},
+        {"optimal", start_failed ? Json(nullptr)
+                                 : MetricsJson(s.best, s.best_values, names)},
+        {"sensitivity", sensitivity},
+        {"signed_mean", signed_mean},
+        {"at_bound", at_bound},
+        {"failed", failed},
+        {"failures", failures},
+        {"open_loop",
+         open ? MetricsJson(open_outcome, {}, names) : Json(nullptr)},
+        {"termination", engine::ToString(s.termination)},
+        {"message", s.message},
+        {"replayed", r.replayed},
+        {"rules_seconds", s.rules_seconds},
+        {"experiment_seconds", s.experiment_seconds}};
     if (open) doc["open_loop"].erase("params");
     std::cout << doc.dump(2) + "\n";
     return start_failed ? 1 : 0;
@@ -422,8 +425,9 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     return 1;
   }
   const bool builtin = IsPaperExperiment(problem);
-  out += builtin ? std::string("\nTable 1  (adaptune; Gao et al. in brackets)\n")
-                 : std::string("\nPerformance\n");
+  out += builtin
+             ? std::string("\nTable 1  (adaptune; Gao et al. in brackets)\n")
+             : std::string("\nPerformance\n");
   report::Table t1({{"", Align::kLeft},
                     {"PI", Align::kRight},
                     {"RMS", Align::kRight},
@@ -433,9 +437,9 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
                                               &s.best};
   // An external process has no open loop, and may not be a closed loop at
   // all: its rows are the start and S_opt.
-  const char* labels[3] = {"open loop",
-                           open ? "closed loop without learning" : "at the start",
-                           open ? "closed loop with learning" : "at S_opt"};
+  const char* labels[3] = {
+      "open loop", open ? "closed loop without learning" : "at the start",
+      open ? "closed loop with learning" : "at S_opt"};
   for (int i = open ? 0 : 1; i < 3;
        ++i) {  // an external process has no open loop
     const auto& m = *rows[i];
@@ -458,8 +462,8 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   }
   out += "\nS_opt = {";
   for (size_t i = 0; i < names.size(); ++i) {
-    out += (i ? ", " : "") + names[i] + " = " +
-           FormatNumber(s.best_values[i], 4);
+    out +=
+        (i ? ", " : "") + names[i] + " = " + FormatNumber(s.best_values[i], 4);
   }
   out += std::string("}") +
          (builtin ? "   [Gao et al.: {0.061, 8.49, 115.5, 178.4}]" : "") + "\n";

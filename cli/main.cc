@@ -51,8 +51,8 @@ int Run(int argc, char** argv) {
   app.add_flag(
       "--version",
       [](int64_t) {
-        std::cout << "adaptune 0.1.0\nrules: " << adaptune::engine::RulesDirectory()
-                  << "\n";
+        std::cout << "adaptune 0.1.0\nrules: "
+                  << adaptune::engine::RulesDirectory() << "\n";
         std::exit(0);
       },
       "print the version");

@@ -373,7 +373,8 @@ std::string TrialReason(const database::TrialRecord& t) {
       detail["cached_from"].is_number_integer()) {
     const std::string same =
         "same point as trial " +
-        std::to_string(detail["cached_from"].get<int64_t>()) + ", not run again";
+        std::to_string(detail["cached_from"].get<int64_t>()) +
+        ", not run again";
     reason = reason.empty() ? same : same + ": " + reason;
   }
   return reason;

@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -390,9 +390,8 @@ int RunSimulate(const SimulateOptions& o, const GlobalOptions& global) {
   }
   // Gao et al.'s numbers stand beside adaptune's only for their experiment:
   // the built-in region from its starting S, nothing overridden.
-  const bool builtin =
-      adaptive::RegionToToml(region) ==
-      adaptive::RegionToToml(adaptive::DefaultAntennaRegion());
+  const bool builtin = adaptive::RegionToToml(region) ==
+                       adaptive::RegionToToml(adaptive::DefaultAntennaRegion());
   // Gao et al. Table 1, for comparison in form (their antenna model is not
   // published).
   const double paper_open[] = {9.61, 0.058, 0.139, 24.5},

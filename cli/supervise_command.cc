@@ -6,9 +6,9 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <limits>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -86,8 +86,8 @@ std::string Plot(const adaptive::Scenario& scenario,
       s.x.insert(s.x.end(), {w.t0, w.t1});
       s.y.insert(s.y.end(), {v, v});
       start.x.insert(start.x.end(), {w.t0, w.t1});
-      start.y.insert(start.y.end(),
-                     {scenario.parameters.Get(name), scenario.parameters.Get(name)});
+      start.y.insert(start.y.end(), {scenario.parameters.Get(name),
+                                     scenario.parameters.Get(name)});
     }
     f.panels.push_back({name, {start, s}, false});
   }
@@ -276,12 +276,13 @@ int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
     for (const auto& d : r.decisions) {
       // "kept" before any frame: the starting parameters, no region.
       const bool none = d.frame == 0;
-      decisions.push_back({{"t", d.t},
-                           {"window", d.window},
-                           {"region", none ? Json() : Json(d.region)},
-                           {"frame", none ? Json() : Json(d.frame)},
-                           {"how", d.how},
-                           {"distance", d.how == "kept" ? Json() : Json(d.distance)}});
+      decisions.push_back(
+          {{"t", d.t},
+           {"window", d.window},
+           {"region", none ? Json() : Json(d.region)},
+           {"frame", none ? Json() : Json(d.frame)},
+           {"how", d.how},
+           {"distance", d.how == "kept" ? Json() : Json(d.distance)}});
     }
     Json windows = Json::array();
     for (size_t i = 0; i < r.supervised.size(); ++i) {
@@ -321,7 +322,8 @@ int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
                          {"distance", Align::kRight}});
   for (const auto& d : r.decisions) {
     const bool none = d.frame == 0;  // kept: the starting parameters
-    regions.AddRow({FormatNumber(d.t), none ? "(starting parameters)" : d.region,
+    regions.AddRow({FormatNumber(d.t),
+                    none ? "(starting parameters)" : d.region,
                     none ? "-" : std::to_string(d.frame), d.how,
                     d.how == "announced" || d.how == "kept"
                         ? ""

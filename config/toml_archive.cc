@@ -96,12 +96,14 @@ class TomlReader final : public Archive {
     const Frame& f = frames_.back();
     const toml::node* node = f.table != nullptr ? f.table->get(key) : nullptr;
     if (node == nullptr) return NodeKind::kAbsent;
-    if (node->is_floating_point() || node->is_integer()) return NodeKind::kNumber;
+    if (node->is_floating_point() || node->is_integer())
+      return NodeKind::kNumber;
     if (node->is_string()) return NodeKind::kString;
     if (node->is_boolean()) return NodeKind::kBoolean;
     if (node->is_table()) return NodeKind::kTable;
     if (const toml::array* a = node->as_array()) {
-      if (!a->empty() && a->is_array_of_tables()) return NodeKind::kArrayOfTables;
+      if (!a->empty() && a->is_array_of_tables())
+        return NodeKind::kArrayOfTables;
       if (!a->empty() && (*a)[0].is_array()) return NodeKind::kArrayOfArrays;
       return NodeKind::kArray;
     }
@@ -159,11 +161,10 @@ class TomlReader final : public Archive {
       entries.emplace_back(v.source().begin.line, v.source().begin.column,
                            std::move(p));
     }
-    std::sort(entries.begin(), entries.end(),
-              [](const auto& a, const auto& b) {
-                return std::tie(std::get<0>(a), std::get<1>(a)) <
-                       std::tie(std::get<0>(b), std::get<1>(b));
-              });
+    std::sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) {
+      return std::tie(std::get<0>(a), std::get<1>(a)) <
+             std::tie(std::get<0>(b), std::get<1>(b));
+    });
     value->clear();
     for (auto& entry : entries) value->push_back(std::move(std::get<2>(entry)));
   }
@@ -177,11 +178,10 @@ class TomlReader final : public Archive {
     CheckUnknownKeys(/*plain_keys_only=*/true);
     const Frame& f = frames_.back();
     // A dotted key ("controller.sample_period") names a value in a sub-table.
-    const toml::node* node =
-        f.table == nullptr ? nullptr
-        : key.find('.') == std::string::npos
-            ? f.table->get(key)
-            : f.table->at_path(key).node();
+    const toml::node* node = f.table == nullptr ? nullptr
+                             : key.find('.') == std::string::npos
+                                 ? f.table->get(key)
+                                 : f.table->at_path(key).node();
     throw ConfigError(Where(node != nullptr      ? node->source()
                             : f.table != nullptr ? f.table->source()
                                                  : toml::source_region{}) +
@@ -195,7 +195,8 @@ class TomlReader final : public Archive {
       const std::string key(k.str());
       if (f.known.count(key) != 0) continue;
       if (plain_keys_only &&
-          (v.is_table() || (v.is_array() && v.as_array()->is_array_of_tables())))
+          (v.is_table() ||
+           (v.is_array() && v.as_array()->is_array_of_tables())))
         continue;
       std::string known;
       for (const auto& name : f.known)
@@ -369,8 +370,10 @@ std::string ParameterText(double initial, const ParameterLimits& limits) {
       limits.scale == 0.0)
     return FormatDouble(initial);
   std::string text = "{initial = " + FormatDouble(initial);
-  if (std::isfinite(limits.lower)) text += ", lower = " + FormatDouble(limits.lower);
-  if (std::isfinite(limits.upper)) text += ", upper = " + FormatDouble(limits.upper);
+  if (std::isfinite(limits.lower))
+    text += ", lower = " + FormatDouble(limits.lower);
+  if (std::isfinite(limits.upper))
+    text += ", upper = " + FormatDouble(limits.upper);
   if (limits.scale != 0.0) text += ", scale = " + FormatDouble(limits.scale);
   return text + "}";
 }

@@ -182,10 +182,9 @@ void CreateAtomically(const std::string& path, const OpenOptions& options) {
   namespace fs = std::filesystem;
   fs::path dir = fs::path(path).parent_path();
   if (dir.empty()) dir = ".";
-  const std::string temp =
-      (dir / (".adaptune-new-" + std::to_string(getpid()) + "-" +
-              fs::path(path).filename().string()))
-          .string();
+  const std::string temp = (dir / (".adaptune-new-" + std::to_string(getpid()) +
+                                   "-" + fs::path(path).filename().string()))
+                               .string();
   auto remove_temp = [&temp] {
     std::error_code ec;
     for (const char* suffix : {"", "-journal", "-wal", "-shm"})
@@ -219,9 +218,9 @@ void CreateAtomically(const std::string& path, const OpenOptions& options) {
     if (error == EPERM || error == ENOTSUP || error == EOPNOTSUPP ||
         error == EXDEV)
       return;
-    throw DatabaseError(ErrorKind::kFailure,
-                        path + ": cannot create the file: " +
-                            std::strerror(error));
+    throw DatabaseError(
+        ErrorKind::kFailure,
+        path + ": cannot create the file: " + std::strerror(error));
   }
   remove_temp();
 }
@@ -651,7 +650,8 @@ std::string DefinitionDifference(const std::string& stored,
   }
   for (const auto& [key, value] : a) {
     if (in_given.count(key) == 0)
-      return "key '" + key + "' = " + value + " in the knowledge base is missing here";
+      return "key '" + key + "' = " + value +
+             " in the knowledge base is missing here";
   }
   return "the same keys and values, in another order";
 }

@@ -121,7 +121,7 @@ class ClipsEnvironment {
       std::vector<Field> fields;
     };
     const char* head_ = "";  // the template's name (an ordered fact's relation)
-    bool ordered_ = false;  // an ordered fact: (head field ...)
+    bool ordered_ = false;   // an ordered fact: (head field ...)
     std::vector<Slot> slots_;
   };
   FactSnapshot Snapshot(void* handle) const;

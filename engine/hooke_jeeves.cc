@@ -29,7 +29,9 @@ std::string RulesDirectory() {
   return ADAPTUNE_KB_DIR;
 }
 
-std::string DefaultRulesFile() { return RulesDirectory() + "/hooke_jeeves.clp"; }
+std::string DefaultRulesFile() {
+  return RulesDirectory() + "/hooke_jeeves.clp";
+}
 
 std::string ParabolicRulesFile() {
   return RulesDirectory() + "/parabolic_line_search.clp";
@@ -150,8 +152,7 @@ std::string ResultFact(int64_t id, const ExperimentOutcome& outcome) {
         c = '_';
     }
     if (status.empty() || status == "ok") status = "failed";
-    f << "(result (id " << id << ") (status " << status << ")" << cached
-      << ")";
+    f << "(result (id " << id << ") (status " << status << ")" << cached << ")";
   }
   return f.str();
 }

@@ -32,7 +32,8 @@ database::RegionRecord RegionRecordOf(const adaptive::Region& region) {
 database::RegionRecord StoredOrNew(const database::KnowledgeBase& kb,
                                    const database::RegionRecord& record) {
   const auto stored = kb.FindRegion(record.name);
-  if (!stored || database::SameDefinition(stored->definition, record.definition))
+  if (!stored ||
+      database::SameDefinition(stored->definition, record.definition))
     return record;
   // A definition stored in an earlier form of the region file: the same
   // region when it reads back to the same text.

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <limits>
 #include <map>
-#include <sstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "adaptive/closed_loop.h"
 #include "engine/interrupt.h"
@@ -47,8 +47,8 @@ LearningProblem RegionProblem(const adaptive::Region& region) {
   p.region = RegionRecordOf(region);
   p.weights = region.performance.weights;
   for (const auto& name : region.TunedNames()) {
-    p.parameters.push_back({name, region.parameters.Get(name),
-                            region.parameters.Limits(name)});
+    p.parameters.push_back(
+        {name, region.parameters.Get(name), region.parameters.Limits(name)});
   }
   return p;
 }
@@ -238,8 +238,9 @@ StoredSession LoadStoredSession(const database::KnowledgeBase& kb,
               " session; `learn --resume` continues hooke-jeeves sessions");
   }
   const auto region = kb.FindRegion(session->region);
-  if (!region) throw bad("the region of session " + std::to_string(session_id) +
-                         " is missing");
+  if (!region)
+    throw bad("the region of session " + std::to_string(session_id) +
+              " is missing");
   std::string directory;
   std::vector<ParameterSpec> parameters;
   if (!ParametersFromJson(session->options_json, &parameters, &directory)) {
@@ -480,10 +481,10 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
     const auto& sum = result.summary;
     if (sum.termination == SearchTermination::kStartFailed) {
       const auto& first = sum.history.front().second;
-      kb->EndSession(result.session_id, database::SessionStatus::kFailed,
-                     sum.message + (first.message.empty()
-                                        ? std::string()
-                                        : " (" + first.message + ")"));
+      kb->EndSession(
+          result.session_id, database::SessionStatus::kFailed,
+          sum.message + (first.message.empty() ? std::string()
+                                               : " (" + first.message + ")"));
       return result;
     }
     result.at_bound = AtBounds(problem.parameters, sum.best_values);
@@ -516,8 +517,9 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
           kb->FinishSession(result.session_id, frame, sum.message);
     } catch (const database::DatabaseError& e) {
       throw database::DatabaseError(
-          e.kind() == database::ErrorKind::kBusy ? e.kind()
-                                                 : database::ErrorKind::kFailure,
+          e.kind() == database::ErrorKind::kBusy
+              ? e.kind()
+              : database::ErrorKind::kFailure,
           std::string("storing the frame of session ") +
               std::to_string(result.session_id) + ": " + e.what());
     }

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <exception>
 #include <limits>
-#include <stdexcept>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "engine/journal.h"
 #include "engine/process_evaluator.h"
@@ -173,11 +173,11 @@ OnlineSupervisor::~OnlineSupervisor() {
   // exception is taking it down.
   const bool unwinding = std::uncaught_exceptions() > 0;
   try {
-    End(!unwinding, unwinding ? "ended by an exception after " +
-                                    std::to_string(impl_->windows) + " windows"
-                              : "ended after " +
-                                    std::to_string(impl_->windows) +
-                                    " windows");
+    End(!unwinding,
+        unwinding
+            ? "ended by an exception after " + std::to_string(impl_->windows) +
+                  " windows"
+            : "ended after " + std::to_string(impl_->windows) + " windows");
   } catch (...) {
     // A destructor does not throw; the session then reads as interrupted.
   }
@@ -244,10 +244,9 @@ Decision OnlineSupervisor::Step(const WindowInput& in) {
   trial.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
           .count();
-  trial.detail_json = Json{{"t", in.t},
-                           {"announced", in.region},
-                           {"answer", Answer(d, true)}}
-                          .dump();
+  trial.detail_json =
+      Json{{"t", in.t}, {"announced", in.region}, {"answer", Answer(d, true)}}
+          .dump();
   m.kb->AddTrial(trial);
   ++m.windows;
   return d;

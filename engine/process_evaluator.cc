@@ -140,8 +140,8 @@ namespace {
 
 // Waits up to `seconds` for `pid` to exit; true (and `status` set) once reaped.
 bool WaitFor(pid_t pid, double seconds, int* status) {
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::duration<double>(seconds);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
   for (;;) {
     const pid_t r = waitpid(pid, status, WNOHANG);
     if (r == pid || (r < 0 && errno == ECHILD)) return true;
@@ -242,8 +242,8 @@ bool LineProcess::Exchange(const std::string& request_line,
     const int ready =
         poll(&p, 1, static_cast<int>(std::min<long long>(left.count(), 1000)));
     if (InterruptSignal() != 0) {
-      return fault("interrupted", "the " + role_ +
-                                      "'s answer was cut short by a signal");
+      return fault("interrupted",
+                   "the " + role_ + "'s answer was cut short by a signal");
     }
     if (ready < 0 && errno == EINTR) continue;
     if (ready <= 0) continue;
@@ -258,17 +258,17 @@ bool LineProcess::Exchange(const std::string& request_line,
       const bool exited = WaitFor(pid_, 0.5, &exit_status);
       reaped_ = exited;  // Stop then ends only what is left of its group
       closed_cleanly_ =
-          partial.empty() &&
-          (!exited || (WIFEXITED(exit_status) && WEXITSTATUS(exit_status) == 0));
+          partial.empty() && (!exited || (WIFEXITED(exit_status) &&
+                                          WEXITSTATUS(exit_status) == 0));
       Stop(true);
       *status = "exited";
       const std::string what =
           exited ? "the " + role_ + " exited (" + ExitText(exit_status) + ")"
                  : "the " + role_ +
                        " closed its output and kept running (stopped)";
-      *message = what + (partial.empty()
-                             ? " before answering"
-                             : " after half a line: " + Shorten(partial));
+      *message =
+          what + (partial.empty() ? " before answering"
+                                  : " after half a line: " + Shorten(partial));
       return false;
     }
     buffer_.append(chunk, static_cast<size_t>(n));

@@ -9,9 +9,9 @@
 // its output, answers half a line or a line over the size limit, answers
 // something that is not a JSON object with three finite numbers >= 0 (and a
 // finite PI), or takes longer than the timeout makes that experiment failed
-// with the reason. After any fault but an {"error"} reply the process is killed and
-// a fresh one is started for the next experiment, so a stale or partial reply
-// can never be taken for the next answer.
+// with the reason. After any fault but an {"error"} reply the process is killed
+// and a fresh one is started for the next experiment, so a stale or partial
+// reply can never be taken for the next answer.
 
 #include <sys/types.h>
 

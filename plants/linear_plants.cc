@@ -42,7 +42,8 @@ LinearModel RealiseTransferFunction(const std::vector<double>& num,
   // Monic denominator s^n + a1 s^{n-1} + ... + an; numerator padded to n + 1.
   std::vector<double> a(d.size()), b(d.size(), 0.0);
   for (size_t i = 0; i < d.size(); ++i) a[i] = d[i] / d[0];
-  for (size_t i = 0; i < n.size(); ++i) b[d.size() - n.size() + i] = n[i] / d[0];
+  for (size_t i = 0; i < n.size(); ++i)
+    b[d.size() - n.size() + i] = n[i] / d[0];
   LinearModel m;
   m.A = Eigen::MatrixXd::Zero(order, order);
   m.B = Eigen::MatrixXd::Zero(order, 1);

@@ -546,9 +546,9 @@ SimulatorSummary Simulate(const Diagram& diagram,
     // The sum of the continuous states' magnitudes, when the step gives it.
     double continuous = -1.0;
     if (method == SimulationMethod::kExactZoh) {
-      continuous = exact.Step(k + 1 == intervals,
-                              context->continuous_state.data(),
-                              context->signals.data());
+      continuous =
+          exact.Step(k + 1 == intervals, context->continuous_state.data(),
+                     context->signals.data());
       ++summary.steps;
     } else if (cvode) {
       x = context->continuous_state;
@@ -579,11 +579,14 @@ SimulatorSummary Simulate(const Diagram& diagram,
       summary.t_end = t_next;
       char at[32];
       std::snprintf(at, sizeof(at), "%g s", t_next);
-      summary.message = finite
-                            ? std::string("a state exceeded the divergence "
-                                          "limit at t = ") + at
-                            : std::string("a state became NaN or infinite at "
-                                          "t = ") + at;
+      summary.message = finite ? std::string(
+                                     "a state exceeded the divergence "
+                                     "limit at t = ") +
+                                     at
+                               : std::string(
+                                     "a state became NaN or infinite at "
+                                     "t = ") +
+                                     at;
       break;
     }
   }

@@ -306,8 +306,8 @@ TEST_F(Cli, LearnImprovesTheBuiltInRegionAndStoresTheFrame) {
   EXPECT_EQ(frame[0]["optimal"]["params"], doc["optimal"]["params"]);
   const auto trials =
       nlohmann::json::parse(Run("query trials 1 --db k.sqlite --json").out);
-  EXPECT_EQ(trials.size(), doc["evaluations"].get<size_t>() +
-                               doc["cached"].get<size_t>());
+  EXPECT_EQ(trials.size(),
+            doc["evaluations"].get<size_t>() + doc["cached"].get<size_t>());
   const Result human = Run("learn --db k.sqlite --max-evals 20 --plot pi.svg");
   ASSERT_EQ(human.status, 0) << human.err;
   EXPECT_THAT(human.out, HasSubstr("closed loop with learning"));
@@ -581,9 +581,9 @@ TEST_F(Cli, EachLearnersKindHasItsOwnCurrentFrame) {
   // uses), and the bounds are the current frame of their own kind.
   ASSERT_EQ(Run("learn --strategy parabolic").status, 0);
   std::ofstream(dir_ / "data.json") << Run("mnmv --example closed-loop").out;
-  const Result bounds = Run(
-      "mnmv --frequency-data data.json --region antenna-initial-deflection "
-      "--json");
+  const Result bounds =
+      Run("mnmv --frequency-data data.json --region antenna-initial-deflection "
+          "--json");
   ASSERT_EQ(bounds.status, 0) << bounds.err;
   const auto mnmv_frame = nlohmann::json::parse(bounds.out)["frame"];
   const auto regions = nlohmann::json::parse(Run("query regions --json").out);

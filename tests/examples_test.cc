@@ -33,7 +33,7 @@ TEST_F(Examples, LearningImprovesEveryPlantAndControllerExample) {
   struct Case {
     const char* file;
     double at_most;  // the learned PI over the starting one
-  } cases[] = {{"fopdt-pid.toml", 0.99},         // SIMC start
+  } cases[] = {{"fopdt-pid.toml", 0.99},          // SIMC start
                {"high-order-lag-pid.toml", 0.9},  // Ziegler-Nichols start
                {"wood-berry-pi.toml", 0.8},       // BLT start
                {"dc-motor-mrac.toml", 0.95},

@@ -4,8 +4,6 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-
-#include <nlohmann/json.hpp>
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/wait.h>
@@ -13,6 +11,7 @@
 
 #include <algorithm>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "adaptive/closed_loop.h"
@@ -109,8 +108,8 @@ TEST_F(Learn, JournalsEveryTrialAndStoresTheFrame) {
                 1e-12 * std::abs((*trials_)[0].params[k].second));
     }
     EXPECT_EQ(original.objective, t.objective);
-    EXPECT_FALSE(nlohmann::json::parse(original.detail_json)
-                     .contains("cached_from"));
+    EXPECT_FALSE(
+        nlohmann::json::parse(original.detail_json).contains("cached_from"));
   }
   EXPECT_EQ(cached, s.cached);
   EXPECT_DOUBLE_EQ(*(*trials_)[s.best_id - 1].objective, s.best.pi);
@@ -204,7 +203,8 @@ void KillAndResume(const std::string& db,
   // runs).
   int experiments_before_kill = 0;
   for (int i = 0; i < kill_after; ++i)
-    experiments_before_kill += reference.summary.history[i].second.cached ? 0 : 1;
+    experiments_before_kill +=
+        reference.summary.history[i].second.cached ? 0 : 1;
   EXPECT_EQ(run_again, reference.summary.evaluations - experiments_before_kill);
   EXPECT_EQ(resumed.summary.best_values, reference.summary.best_values);
   EXPECT_DOUBLE_EQ(resumed.summary.best.pi, reference.summary.best.pi);
@@ -260,9 +260,9 @@ TEST_F(Learn, AResumedSessionWhoseEndWasLostKeepsOneFrame) {
   int64_t session = 0;
   {
     auto kb = database::KnowledgeBase::Open(db);
-    session = RunLearningSession(&kb, region, RegionExperimenter(region),
-                                 options)
-                  .session_id;
+    session =
+        RunLearningSession(&kb, region, RegionExperimenter(region), options)
+            .session_id;
   }
   sqlite3* raw = nullptr;
   ASSERT_EQ(sqlite3_open(db.c_str(), &raw), SQLITE_OK);
@@ -274,8 +274,8 @@ TEST_F(Learn, AResumedSessionWhoseEndWasLostKeepsOneFrame) {
   sqlite3_close(raw);
   auto kb = database::KnowledgeBase::Open(db);
   options.resume_session = session;
-  const auto resumed = RunLearningSession(&kb, region,
-                                          RegionExperimenter(region), options);
+  const auto resumed =
+      RunLearningSession(&kb, region, RegionExperimenter(region), options);
   int frames = 0;
   for (const auto& f : kb.ListFrames(region.name))
     frames += f.session_id == session ? 1 : 0;

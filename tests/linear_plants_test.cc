@@ -6,8 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <Eigen/Dense>
+#include <cmath>
 
 #include "adaptive/mrac.h"
 #include "adaptive/pid.h"
@@ -117,9 +117,9 @@ TEST(DelayBank, ShiftsEachLineByItsWholeSamplesWithZeroBefore) {
   const auto out = DelayedRamp({0, 1, 0}, {3, 1, 0}, 8);
   ASSERT_EQ(out.size(), 9u);
   for (int k = 0; k <= 8; ++k) {
-    EXPECT_EQ(out[k][0], k >= 3 ? k - 3 + 1.0 : 0.0) << k;        // 3 late
+    EXPECT_EQ(out[k][0], k >= 3 ? k - 3 + 1.0 : 0.0) << k;           // 3 late
     EXPECT_EQ(out[k][1], k >= 1 ? 10.0 * (k - 1 + 1.0) : 0.0) << k;  // 1 late
-    EXPECT_EQ(out[k][2], k + 1.0) << k;                             // now
+    EXPECT_EQ(out[k][2], k + 1.0) << k;                              // now
   }
 }
 
@@ -154,13 +154,13 @@ TEST(Pid, AFirstOrderLoopFollowsTheClosedFormRecursion) {
   // exact ZOH recursion x_{k+1} = phi x_k + gamma u_k with u_k the PI law.
   const double a = 0.8, b = 2.0, h = 0.1, kp = 0.6, ki = 0.9, r = 1.5;
   plants::DiagramBuilder builder;
-  plants::LinearModel m{Eigen::MatrixXd::Constant(1, 1, -a),
-                        Eigen::MatrixXd::Constant(1, 1, b),
-                        Eigen::MatrixXd::Constant(1, 1, 1.0),
-                        Eigen::MatrixXd::Zero(1, 1)};
+  plants::LinearModel m{
+      Eigen::MatrixXd::Constant(1, 1, -a), Eigen::MatrixXd::Constant(1, 1, b),
+      Eigen::MatrixXd::Constant(1, 1, 1.0), Eigen::MatrixXd::Zero(1, 1)};
   builder.AddBlock<plants::LinearSystem>("plant", m, Eigen::VectorXd::Zero(1));
   builder.AddBlock<plants::Constant>("setpoint", r);
-  builder.AddBlock<Pid>("pid", 1, h, PidSettings{}, std::vector<double>{kp, ki, 0.0});
+  builder.AddBlock<Pid>("pid", 1, h, PidSettings{},
+                        std::vector<double>{kp, ki, 0.0});
   builder.Connect("plant", "y", "pid", "y_p");
   builder.Connect("setpoint", "y", "pid", "y_m");
   builder.Connect("pid", "u_p", "plant", "u");
@@ -170,10 +170,11 @@ TEST(Pid, AFirstOrderLoopFollowsTheClosedFormRecursion) {
   auto context = d->CreateDefaultContext();
   plants::SimulatorOptions o;
   o.t_final = 5.0;
-  plants::Simulate(*d, o, &context, [&](const plants::Diagram& diagram,
-                                        const plants::Context& c) {
-    sim.push_back(diagram.Value(c, y)[0]);
-  });
+  plants::Simulate(
+      *d, o, &context,
+      [&](const plants::Diagram& diagram, const plants::Context& c) {
+        sim.push_back(diagram.Value(c, y)[0]);
+      });
   const double phi = std::exp(-a * h), gamma = b * (1 - phi) / a;
   double x = 0.0, I = 0.0;
   for (size_t k = 0; k < sim.size(); ++k) {
@@ -214,25 +215,26 @@ TEST(Pid, SaturationFilterAndPairingMatchAnIndependentImplementation) {
   auto context = d->CreateDefaultContext();
   plants::SimulatorOptions o;
   o.t_final = 4.0;
-  plants::Simulate(*d, o, &context, [&](const plants::Diagram& diagram,
-                                        const plants::Context& c) {
-    const double t = k++ * h;
-    const double e0 = 0.5 - 0.3 * std::sin(7 * t);
-    const double e1 = 0.5 - (-0.2 * std::cos(3 * t) + 0.1 * t);
-    const double u0 = loop[0].Step(e0), u1 = loop[1].Step(e1);
-    const auto got = diagram.Value(c, u);
-    EXPECT_NEAR(got[1], u0, 1e-12) << t;  // loop 1 drives input 2
-    EXPECT_NEAR(got[0], u1, 1e-12) << t;
-    saturated += (u0 == s.u_max || u0 == s.u_min) ? 1 : 0;
-  });
+  plants::Simulate(
+      *d, o, &context,
+      [&](const plants::Diagram& diagram, const plants::Context& c) {
+        const double t = k++ * h;
+        const double e0 = 0.5 - 0.3 * std::sin(7 * t);
+        const double e1 = 0.5 - (-0.2 * std::cos(3 * t) + 0.1 * t);
+        const double u0 = loop[0].Step(e0), u1 = loop[1].Step(e1);
+        const auto got = diagram.Value(c, u);
+        EXPECT_NEAR(got[1], u0, 1e-12) << t;  // loop 1 drives input 2
+        EXPECT_NEAR(got[0], u1, 1e-12) << t;
+        saturated += (u0 == s.u_max || u0 == s.u_min) ? 1 : 0;
+      });
   EXPECT_GT(saturated, 10);  // the limits and the conditional integration act
 }
 
 TEST(Pid, ParameterNamesAreNumberedForMoreThanOneLoop) {
   EXPECT_THAT(PidParameterNames(1), ::testing::ElementsAre("kp", "ki", "kd"));
-  EXPECT_THAT(PidParameterNames(2),
-              ::testing::ElementsAre("kp_1", "ki_1", "kd_1", "kp_2", "ki_2",
-                                     "kd_2"));
+  EXPECT_THAT(
+      PidParameterNames(2),
+      ::testing::ElementsAre("kp_1", "ki_1", "kd_1", "kp_2", "ki_2", "kd_2"));
   EXPECT_THROW(Pid("p", 2, 0.1, PidSettings{{}, -1, 1, {0, 0}},
                    std::vector<double>(6, 1.0)),
                std::invalid_argument);  // not a permutation
@@ -258,10 +260,9 @@ TEST(Mrac, TheTwoByTwoLawMatchesTheMatrixFormOfGaoEquationsThreeAndFour) {
   builder.AddBlock<plants::LinearSystem>("plant", plant,
                                          Eigen::Vector2d(0.1, -0.05));
   builder.AddBlock<plants::Constant>("command", 0.0, 2);
-  builder.AddBlock<ReferenceModel>("reference", std::vector<double>{2.0, 3.0},
-                                   std::vector<double>{1.0, 0.8},
-                                   std::vector<double>{0.1, -0.05},
-                                   std::vector<double>{0.0, 0.0});
+  builder.AddBlock<ReferenceModel>(
+      "reference", std::vector<double>{2.0, 3.0}, std::vector<double>{1.0, 0.8},
+      std::vector<double>{0.1, -0.05}, std::vector<double>{0.0, 0.0});
   builder.AddBlock<DirectMrac>("controller", q, 2, h, MracWeights{T, Tb}, s1,
                                s2, L, Lt);
   builder.Connect("command", "y", "reference", "u_m");
@@ -272,7 +273,8 @@ TEST(Mrac, TheTwoByTwoLawMatchesTheMatrixFormOfGaoEquationsThreeAndFour) {
   builder.Connect("controller", "u_p", "plant", "u");
   auto d = builder.Build();
   const auto yp = d->Signal("plant", "y"), ym = d->Signal("reference", "y_m"),
-             xm = d->Signal("reference", "x_m"), up = d->Signal("controller", "u_p");
+             xm = d->Signal("reference", "x_m"),
+             up = d->Signal("controller", "u_p");
   Eigen::MatrixXd KI = Eigen::MatrixXd::Zero(q, N), KP = KI;
   const Eigen::VectorXd Tv = Eigen::Map<const Eigen::VectorXd>(T.data(), N),
                         Tbv = Eigen::Map<const Eigen::VectorXd>(Tb.data(), N);
@@ -280,19 +282,21 @@ TEST(Mrac, TheTwoByTwoLawMatchesTheMatrixFormOfGaoEquationsThreeAndFour) {
   auto context = d->CreateDefaultContext();
   plants::SimulatorOptions o;
   o.t_final = 3.0;
-  plants::Simulate(*d, o, &context, [&](const plants::Diagram& diagram,
-                                        const plants::Context& c) {
-    Eigen::VectorXd r(N);
-    const Eigen::VectorXd e = diagram.Value(c, ym) - diagram.Value(c, yp);
-    r << e, diagram.Value(c, xm), Eigen::VectorXd::Zero(q);
-    KI = (KI + h * L * e * (r.cwiseProduct(Tv)).transpose()) / (1 + h * s1);
-    KP = (KP + h * Lt * e * (r.cwiseProduct(Tbv)).transpose()) / (1 + h * s2);
-    const Eigen::VectorXd u = (KI + KP) * r;
-    const Eigen::VectorXd got = diagram.Value(c, up);
-    EXPECT_NEAR(got[0], u[0], 1e-12 * (1 + std::abs(u[0])));
-    EXPECT_NEAR(got[1], u[1], 1e-12 * (1 + std::abs(u[1])));
-    largest = std::max(largest, u.cwiseAbs().maxCoeff());
-  });
+  plants::Simulate(
+      *d, o, &context,
+      [&](const plants::Diagram& diagram, const plants::Context& c) {
+        Eigen::VectorXd r(N);
+        const Eigen::VectorXd e = diagram.Value(c, ym) - diagram.Value(c, yp);
+        r << e, diagram.Value(c, xm), Eigen::VectorXd::Zero(q);
+        KI = (KI + h * L * e * (r.cwiseProduct(Tv)).transpose()) / (1 + h * s1);
+        KP = (KP + h * Lt * e * (r.cwiseProduct(Tbv)).transpose()) /
+             (1 + h * s2);
+        const Eigen::VectorXd u = (KI + KP) * r;
+        const Eigen::VectorXd got = diagram.Value(c, up);
+        EXPECT_NEAR(got[0], u[0], 1e-12 * (1 + std::abs(u[0])));
+        EXPECT_NEAR(got[1], u[1], 1e-12 * (1 + std::abs(u[1])));
+        largest = std::max(largest, u.cwiseAbs().maxCoeff());
+      });
   EXPECT_GT(largest, 1e-3);  // the law acts
 }
 

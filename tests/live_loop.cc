@@ -60,7 +60,8 @@ int main(int argc, char** argv) {
         return 0;
       }
       if (fault == "notjson") std::cout << "window 3 done\n" << std::flush;
-      if (fault == "nan") std::cout << "{\"t\": 18.0, \"rms\": NaN}\n" << std::flush;
+      if (fault == "nan")
+        std::cout << "{\"t\": 18.0, \"rms\": NaN}\n" << std::flush;
       if (fault == "missing") report.erase("st");
       if (fault == "older") report["t"] = 1.0;
       if (fault == "timeout") sleep(30);
@@ -76,9 +77,8 @@ int main(int argc, char** argv) {
     apply(line);
   }
   if (!pi_file.empty()) {
-    std::ofstream(pi_file) << Json(*MeanPi(windows, 0, scenario.num_windows()))
-                                  .dump()
-                           << "\n";
+    std::ofstream(pi_file)
+        << Json(*MeanPi(windows, 0, scenario.num_windows())).dump() << "\n";
   }
   return 0;  // closing the output ends the supervision
 }

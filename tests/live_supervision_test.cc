@@ -45,8 +45,10 @@ TEST_F(LiveSupervision, ALoopElsewhereIsSupervisedAsTheInProcessOne) {
   // The same decisions, at the same windows ...
   ASSERT_EQ(doc["decisions"].size(), expected["decisions"].size());
   for (size_t i = 0; i < doc["decisions"].size(); ++i) {
-    EXPECT_EQ(doc["decisions"][i]["window"], expected["decisions"][i]["window"]);
-    EXPECT_EQ(doc["decisions"][i]["region"], expected["decisions"][i]["region"]);
+    EXPECT_EQ(doc["decisions"][i]["window"],
+              expected["decisions"][i]["window"]);
+    EXPECT_EQ(doc["decisions"][i]["region"],
+              expected["decisions"][i]["region"]);
     EXPECT_EQ(doc["decisions"][i]["how"], expected["decisions"][i]["how"]);
   }
   // ... so the loop's own PI is the in-process supervised one, below fixed S.
@@ -55,10 +57,10 @@ TEST_F(LiveSupervision, ALoopElsewhereIsSupervisedAsTheInProcessOne) {
   EXPECT_LT(pi, expected["pi_fixed"].get<double>());
   // The supervision is a session; every window a journaled trial with its
   // answer.
-  const Json trials = Json::parse(
-      Run("query trials " + std::to_string(doc["session"].get<int>()) +
-          " --json")
-          .out);
+  const Json trials =
+      Json::parse(Run("query trials " +
+                      std::to_string(doc["session"].get<int>()) + " --json")
+                      .out);
   ASSERT_EQ(trials.size(), 48u);
   EXPECT_TRUE(trials[0]["detail"]["answer"]["params"].contains("sigma1"));
   const Json sessions = Json::parse(Run("query sessions --json").out);
@@ -78,17 +80,18 @@ TEST_F(LiveSupervision, EveryProtocolFaultEndsTheSupervisionWithItsReason) {
   };
   for (const auto& [fault, reason] : faults) {
     SCOPED_TRACE(fault);
-    const Result r = Live(std::string("--fault ") + fault, "--timeout 1 --json");
+    const Result r =
+        Live(std::string("--fault ") + fault, "--timeout 1 --json");
     EXPECT_EQ(r.status, 1) << r.err;
     const Json doc = Json::parse(r.out);
     EXPECT_EQ(doc["status"], "failed");
     EXPECT_THAT(doc["message"].get<std::string>(), HasSubstr(reason));
     EXPECT_THAT(r.err, HasSubstr(reason));
     EXPECT_EQ(doc["windows"], 2);  // the windows answered before it stay
-    const Json trials = Json::parse(
-        Run("query trials " + std::to_string(doc["session"].get<int>()) +
-            " --json")
-            .out);
+    const Json trials =
+        Json::parse(Run("query trials " +
+                        std::to_string(doc["session"].get<int>()) + " --json")
+                        .out);
     EXPECT_EQ(trials.size(), 2u);
   }
   const Json sessions = Json::parse(Run("query sessions --json").out);

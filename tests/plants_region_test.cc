@@ -126,9 +126,10 @@ TEST(PlantRegion, BadFilesNameTheFileLineAndKey) {
       AllOf(HasSubstr("plant.toml:8:"), HasSubstr("controller.pairing"),
             HasSubstr("permutation")));
   // Keys of another kind are unknown keys, listed with the known ones.
-  EXPECT_THAT(ErrorOf("[plant]\nkind = \"modal\"\nA = [[1.0]]\n"),
-              AllOf(HasSubstr("plant.toml:3:"), HasSubstr("unknown key 'plant.A'"),
-                    HasSubstr("rate_blend")));
+  EXPECT_THAT(
+      ErrorOf("[plant]\nkind = \"modal\"\nA = [[1.0]]\n"),
+      AllOf(HasSubstr("plant.toml:3:"), HasSubstr("unknown key 'plant.A'"),
+            HasSubstr("rate_blend")));
   // Gains of a PID under [parameters]: the MRAC's names are unknown there.
   EXPECT_THAT(
       ErrorOf("[plant]\nkind = \"transfer-function\"\nnum = [1.0]\nden = "
@@ -190,7 +191,8 @@ command = [{t = 0.0, value = [1.0, 0.0]}, {t = 60.0, value = [1.0, 1.0]}]
 horizon = 150.0
 )";
 
-TEST(PlantRegion, TheWoodBerryColumnUnderBltLoopsMatchesAnIndependentSimulation) {
+TEST(PlantRegion,
+     TheWoodBerryColumnUnderBltLoopsMatchesAnIndependentSimulation) {
   const Region r = ParseRegion(kWoodBerry, "wood-berry.toml");
   ASSERT_EQ(r.outputs(), 2);
   const auto run = ClosedLoop(r).Run(r.parameters, /*record_trace=*/true);

@@ -13,8 +13,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <set>
+#include <sstream>
 #include <thread>
 #include <vector>
 
@@ -30,10 +30,8 @@ using ::testing::Not;
 using Json = nlohmann::json;
 namespace fs = std::filesystem;
 
-const std::string kQuadratic =
-    std::string(EVALUATORS) + "/logged_quadratic.sh";
-const std::string kMisbehaving =
-    std::string(EVALUATORS) + "/misbehaving.sh";
+const std::string kQuadratic = std::string(EVALUATORS) + "/logged_quadratic.sh";
+const std::string kMisbehaving = std::string(EVALUATORS) + "/misbehaving.sh";
 
 class Reliability : public Cli {
  protected:
@@ -49,8 +47,9 @@ class Reliability : public Cli {
     std::ostringstream s;
     s << "name = \"" << fs::path(file).stem().string()
       << "\"\n[parameters]\nkp = 1.0\n[evaluator]\ncommand = \"" << command
-      << "\"\ntimeout_s = " << timeout_s << "\n" << extra
-      << "[performance.weights]\n" << weights;
+      << "\"\ntimeout_s = " << timeout_s << "\n"
+      << extra << "[performance.weights]\n"
+      << weights;
     Write(file, s.str());
   }
   std::string FileType(const std::string& name) {
@@ -165,7 +164,8 @@ TEST_F(Reliability, ImportingWhatIsAlreadyThereAddsNothing) {
 
 // ---- Crashes and wrong outcomes --------------------------------------------
 
-TEST_F(Reliability, AnOverflowingOrNegativeMetricIsAFailedTrialAndTheSearchGoesOn) {
+TEST_F(Reliability,
+       AnOverflowingOrNegativeMetricIsAFailedTrialAndTheSearchGoesOn) {
   // rms = 1e307 beyond kp = 1.05, rms = -1 between kp = 0.85 and 0.95.
   // Gao et al.'s weights: PI = 100 x 1e307 overflows.
   Rig("wild.toml", "MODE=wild sh " + kMisbehaving, 5.0, "",
@@ -175,10 +175,12 @@ TEST_F(Reliability, AnOverflowingOrNegativeMetricIsAFailedTrialAndTheSearchGoesO
   const auto doc = Json::parse(r.out);
   EXPECT_EQ(doc["termination"], "converged");
   EXPECT_LT(doc["optimal"]["pi"].get<double>(), 100 * 0.2 * 0.2);
-  const auto trials = Json::parse(Run("query trials 1 --db k.sqlite --json").out);
+  const auto trials =
+      Json::parse(Run("query trials 1 --db k.sqlite --json").out);
   std::set<std::string> statuses;
   for (const auto& t : trials) statuses.insert(t["status"].get<std::string>());
-  EXPECT_EQ(statuses.count("overflow"), 1u) << Run("query trials 1 --db k.sqlite").out;
+  EXPECT_EQ(statuses.count("overflow"), 1u)
+      << Run("query trials 1 --db k.sqlite").out;
   EXPECT_EQ(statuses.count("bad_reply"), 1u);
   EXPECT_THAT(r.err, HasSubstr("overflows"));
   EXPECT_THAT(r.err, HasSubstr("below 0"));
@@ -225,15 +227,15 @@ TEST_F(Reliability, WritersMeetingOnANewDatabaseAndRegionTakeTurns) {
   // succeed (schema and region created under BEGIN IMMEDIATE).
   for (int round = 0; round < 10; ++round) {
     const std::string db = "race" + std::to_string(round) + ".sqlite";
-    const Result r =
-        Shell("for i in 1 2 3 4; do \"$ADAPTUNE\" --db " + db +
-              " simulate --record >/dev/null & done; wait");
+    const Result r = Shell("for i in 1 2 3 4; do \"$ADAPTUNE\" --db " + db +
+                           " simulate --record >/dev/null & done; wait");
     EXPECT_EQ(r.err, "") << "round " << round;
     const auto sessions =
         Json::parse(Run("query sessions --db " + db + " --json").out);
     EXPECT_EQ(sessions.size(), 4u) << "round " << round;
-    EXPECT_EQ(Json::parse(Run("query regions --db " + db + " --json").out).size(),
-              1u);
+    EXPECT_EQ(
+        Json::parse(Run("query regions --db " + db + " --json").out).size(),
+        1u);
   }
 }
 
@@ -244,7 +246,8 @@ TEST_F(Reliability, AKnowledgeBaseInAReadOnlyFolderCanBeQueried) {
   std::string as_reader;
   if (getuid() == 0) {
     // Root writes anywhere: read as an unprivileged user instead.
-    if (std::system("command -v runuser >/dev/null && id nobody >/dev/null") != 0)
+    if (std::system("command -v runuser >/dev/null && id nobody >/dev/null") !=
+        0)
       GTEST_SKIP() << "runuser or the user nobody is missing";
     fs::permissions(dir_, fs::perms::owner_all | fs::perms::group_read |
                               fs::perms::group_exec | fs::perms::others_read |
@@ -266,16 +269,15 @@ TEST_F(Reliability, AProcessThatClosesItsOutputDoesNotOutwaitTheTimeout) {
   Rig("closes.toml", "MODE=closes exec sh " + kMisbehaving, 2.0);
   const auto start = std::chrono::steady_clock::now();
   const Result r = Run("simulate --region closes.toml");
-  const double seconds = std::chrono::duration<double>(
-                             std::chrono::steady_clock::now() - start)
-                             .count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
   EXPECT_EQ(r.status, 1);
   EXPECT_THAT(r.err, HasSubstr("closed its output"));
   EXPECT_LT(seconds, 20.0);  // a hang (25 s before the fix), not a timing
   // The same through the learning-control protocol.
-  const Result ilc =
-      Run("ilc --process 'MODE=closes exec sh " + kMisbehaving +
-          "' --timeout 2");
+  const Result ilc = Run("ilc --process 'MODE=closes exec sh " + kMisbehaving +
+                         "' --timeout 2");
   EXPECT_EQ(ilc.status, 1);
   EXPECT_THAT(ilc.err, HasSubstr("closed its output"));
 }
@@ -292,7 +294,8 @@ bool Alive(pid_t pid) {
 
 TEST_F(Reliability, AnEvaluatorsBackgroundChildEndsWithTheSession) {
   Rig("bg.toml", "MODE=background PIDFILE=bg.pid sh " + kMisbehaving);
-  ASSERT_EQ(Run("learn --region bg.toml --max-evals 5 --db k.sqlite").status, 0);
+  ASSERT_EQ(Run("learn --region bg.toml --max-evals 5 --db k.sqlite").status,
+            0);
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   const pid_t child = std::stoi(Slurp(dir_ / "bg.pid"));
   EXPECT_FALSE(Alive(child)) << "the background sleep " << child << " survived";
@@ -327,12 +330,15 @@ TEST_F(Reliability, ANonRegularDatabasePathIsRefused) {
 TEST_F(Reliability, ControlCharactersInNamesAreEscapedInTables) {
   Rig("esc.toml", "CENTER=kp=2 sh " + kQuadratic);
   std::string text = Slurp(dir_ / "esc.toml");
-  text.replace(text.find("name = \"esc\""), std::string("name = \"esc\"").size(),
+  text.replace(text.find("name = \"esc\""),
+               std::string("name = \"esc\"").size(),
                "name = \"red\\u001b[31mtext\"");
   Write("esc.toml", text);
-  ASSERT_EQ(Run("learn --region esc.toml --max-evals 3 --db k.sqlite").status, 0);
+  ASSERT_EQ(Run("learn --region esc.toml --max-evals 3 --db k.sqlite").status,
+            0);
   for (const char* table : {"regions", "sessions", "frames"}) {
-    const std::string out = Run(std::string("query ") + table + " --db k.sqlite").out;
+    const std::string out =
+        Run(std::string("query ") + table + " --db k.sqlite").out;
     EXPECT_EQ(out.find('\x1b'), std::string::npos) << table;
     EXPECT_THAT(out, HasSubstr("red\\x1b[31mtext")) << table;
   }

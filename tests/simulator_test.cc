@@ -162,7 +162,8 @@ struct CoupledPlant {
     A(4, 4) = -0.2, A(2, 2) = -0.05;
     Eigen::MatrixXd B = Eigen::MatrixXd::Zero(5, 3);
     B(0, 0) = 1.0, B(3, 0) = 0.5, B(4, 1) = 2.0, B(1, 0) = -0.3;
-    model = {A, B, Eigen::MatrixXd::Identity(5, 5), Eigen::MatrixXd::Zero(5, 3)};
+    model = {A, B, Eigen::MatrixXd::Identity(5, 5),
+             Eigen::MatrixXd::Zero(5, 3)};
     x0 = (Eigen::VectorXd(5) << 0.1, -0.2, 0.3, 0.05, 0.0).finished();
   }
 };
@@ -205,7 +206,8 @@ TEST(Simulate, TheExactPathStepsCoupledStateGroupsAsTheWholeDiscretisation) {
   }
   const Eigen::VectorXd simulated = SimulateCoupled(p, h, t_final);
   EXPECT_LT((simulated - x).lpNorm<Eigen::Infinity>(), 1e-13)
-      << simulated.transpose() << "\n" << x.transpose();
+      << simulated.transpose() << "\n"
+      << x.transpose();
 }
 
 TEST(Simulate, ADifferentPlantIsNeverServedFromTheDiscretisationsKept) {
@@ -241,7 +243,8 @@ TEST(Simulate, ANanStateEndsTheRunAsDivergedWithItsOwnMessage) {
   o.t_final = 2.0;
   const auto summary = Simulate(*d, o, &c);
   EXPECT_EQ(summary.termination, Termination::kDiverged);
-  EXPECT_THAT(summary.message, ::testing::HasSubstr("NaN or infinite at t = 0.6 s"));
+  EXPECT_THAT(summary.message,
+              ::testing::HasSubstr("NaN or infinite at t = 0.6 s"));
 }
 
 TEST(SimulatorOptions, IsValidSaysWhatIsWrong) {

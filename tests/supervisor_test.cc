@@ -250,9 +250,9 @@ TEST(Distances, SameTaskSeparatesTheTaskFromTheOperatingCondition) {
 
 // The frame of the antenna's initial-deflection region, learned for real.
 std::vector<KnownRegion> AntennaRegulationFrame() {
-  const auto path = std::filesystem::temp_directory_path() /
-                    ("adaptune_regulation_" + std::to_string(::getpid()) +
-                     ".sqlite");
+  const auto path =
+      std::filesystem::temp_directory_path() /
+      ("adaptune_regulation_" + std::to_string(::getpid()) + ".sqlite");
   std::filesystem::remove(path);
   std::vector<KnownRegion> known;
   {
@@ -302,10 +302,11 @@ TEST(Supervisor, WithOnlyAnotherTasksFrameItKeepsTheStartingSAndSaysWhy) {
     EXPECT_EQ(d.frame, 0);
   }
   ASSERT_FALSE(r.notes.empty());
-  EXPECT_THAT(r.notes[0],
-              HasSubstr("region 'slew-nominal' has no frame and no known region "
-                        "poses its task ('antenna-initial-deflection': "
-                        "reference.command 0, not 0.1)"));
+  EXPECT_THAT(
+      r.notes[0],
+      HasSubstr("region 'slew-nominal' has no frame and no known region "
+                "poses its task ('antenna-initial-deflection': "
+                "reference.command 0, not 0.1)"));
 }
 
 TEST_F(SupervisedScenario, OfTwoRegionsAsNearTheOneStoredFirstIsTaken) {
@@ -357,8 +358,8 @@ TEST_F(SupervisedScenario, StepInAProgramsOwnLoopDecidesAsTheScenarioRun) {
       // Exactly the in-process run's window, so the same decisions came.
       EXPECT_EQ(w.metrics->pi, result_->supervised[w.index].metrics->pi)
           << "window " << w.index;
-      WindowInput in{w.t1, w.metrics->rms, w.metrics->me, w.metrics->st, "",
-                     w.observed};
+      WindowInput in{w.t1, w.metrics->rms, w.metrics->me, w.metrics->st,
+                     "",   w.observed};
       const int next = w.index + 1;
       if (next < scenario_->num_windows()) {
         const auto& seg = scenario_->segments[scenario_->SegmentOfWindow(next)];
