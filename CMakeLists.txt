@@ -13,6 +13,18 @@ option(ADAPTUNE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(ADAPTUNE_BUILD_TESTS "Build the tests" ON)
 option(ADAPTUNE_BUILD_BENCH "Build the benchmarks" ON)
 option(ADAPTUNE_FUZZ "Build the libFuzzer targets (clang; scripts/fuzz.sh)" OFF)
+option(ADAPTUNE_PYTHON "Build the Python module (pybind11) into build/python/adaptune" ON)
+if(ADAPTUNE_SANITIZE OR ADAPTUNE_FUZZ)
+  # The checking build tests the C++; an instrumented extension would need the sanitizer runtime preloaded
+  # into the interpreter.
+  set(ADAPTUNE_PYTHON OFF)
+endif()
+if(ADAPTUNE_PYTHON)
+  # The libraries go into the Python extension (a shared object) as well as the programs. No semantic
+  # interposition: calls inside the libraries still inline as in a non-PIC build.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  add_compile_options(-fno-semantic-interposition)
+endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(ADAPTUNE_SANITIZE)
@@ -60,6 +72,9 @@ add_subdirectory(ilc)
 add_subdirectory(engine)
 add_subdirectory(report)
 add_subdirectory(cli)
+if(ADAPTUNE_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(ADAPTUNE_FUZZ)
   add_subdirectory(fuzz)

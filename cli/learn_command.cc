@@ -5,7 +5,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -69,20 +68,6 @@ const double kPaperTable2[4][3] = {{0.03, 0.04, 0.00},
                                    {0.01, 0.08, 0.00},
                                    {0.10, 0.26, 0.01},
                                    {0.17, 0.25, 0.05}};
-
-Json MetricsJson(const engine::ExperimentOutcome& o,
-                 const std::vector<double>& values,
-                 const std::vector<std::string>& names) {
-  Json params = Json::object();
-  for (size_t i = 0; i < names.size() && i < values.size(); ++i)
-    params[names[i]] = values[i];
-  auto v = [&o](double x) { return o.ok ? Json(x) : Json(nullptr); };
-  return {{"params", params},
-          {"rms", v(o.rms)},
-          {"me", v(o.me)},
-          {"st", v(o.st)},
-          {"pi", v(o.pi)}};
-}
 
 std::string PiPlot(const engine::HookeJeevesSummary& s,
                    const std::string& title) {
@@ -179,47 +164,6 @@ bool IsPaperExperiment(const engine::LearningProblem& problem) {
          SameParameters(problem.parameters, paper.parameters);
 }
 
-// The kind of a failure: its status and its reason with the numbers left
-// out, so that "diverged at t = 0.74" and "at t = 3.92" are one kind and
-// distinct texts of a rig's are not.
-std::string FailureKind(const engine::ExperimentOutcome& o) {
-  std::string kind = o.status + ":";
-  bool digits = false;
-  for (char c : o.message) {
-    const bool digit =
-        std::isdigit(static_cast<unsigned char>(c)) != 0 ||
-        (digits && (c == '.' || c == 'e' || c == '-' || c == '+'));
-    if (digit && !digits) kind += '#';
-    if (!digit) kind += c;
-    digits = digit;
-  }
-  return kind;
-}
-
-// Failed experiments grouped by kind (the first one's reason stands for
-// them), most frequent first.
-std::vector<std::pair<std::string, int>> FailureReasons(
-    const engine::HookeJeevesSummary& s) {
-  std::vector<std::pair<std::string, int>> reasons;
-  std::vector<std::string> kinds;
-  for (const auto& [e, o] : s.history) {
-    if (o.ok || o.cached) continue;
-    const std::string why = o.message.empty() ? o.status : o.message;
-    const std::string kind = FailureKind(o);
-    auto it = std::find(kinds.begin(), kinds.end(), kind);
-    if (it == kinds.end()) {
-      kinds.push_back(kind);
-      reasons.emplace_back(why, 1);
-    } else {
-      ++reasons[static_cast<size_t>(it - kinds.begin())].second;
-    }
-  }
-  std::stable_sort(
-      reasons.begin(), reasons.end(),
-      [](const auto& a, const auto& b) { return a.second > b.second; });
-  return reasons;
-}
-
 std::string BoundText(double x) { return FormatNumber(x, 6); }
 
 int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
@@ -239,6 +183,13 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   if (by_id) {
     kb.emplace(database::KnowledgeBase::Open(g.db));
     const auto stored = engine::LoadStoredSession(*kb, o.resume);
+    if (stored.evaluator &&
+        stored.evaluator->command == engine::kPythonCallableCommand) {
+      throw UsageError("learn --resume " + std::to_string(o.resume) +
+                       ": the session was learned with a Python callable; "
+                       "continue it from Python: adaptune.learn(resume=" +
+                       std::to_string(o.resume) + ", evaluator=f)");
+    }
     target.problem = stored.problem;
     target.antenna = stored.antenna;
     target.evaluator = stored.evaluator;
@@ -309,7 +260,7 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     // kind (the closing summary counts them all).
     if (!out.ok && !out.cached && !o.quiet) {
       const std::string why = out.message.empty() ? out.status : out.message;
-      if (terminal || reported.insert(FailureKind(out)).second) {
+      if (terminal || reported.insert(engine::FailureKind(out)).second) {
         std::fprintf(stderr, "%strial %lld failed: %s\n", terminal ? "\n" : "",
                      static_cast<long long>(e.id),
                      report::OneLine(why).c_str());
@@ -343,7 +294,7 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     report::WriteFileAtomically(
         o.plot_file, PiPlot(s, problem.region.name + ": PI against trial"));
   }
-  const auto reasons = FailureReasons(s);
+  const auto reasons = engine::FailureReasons(s);
   int failed = 0;
   for (const auto& [why, n] : reasons) failed += n;
   const bool start_failed =
@@ -359,46 +310,17 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   const engine::ExperimentOutcome open_outcome =
       open ? engine::OutcomeOf(*open) : engine::ExperimentOutcome{};
   if (g.json) {
-    Json sensitivity = Json::object(), signed_mean = Json::object();
-    for (const auto& name : names) {
-      for (const char* metric : {"rms", "me", "st"}) {
-        sensitivity[name][metric] = nullptr;
-        signed_mean[name][metric] = nullptr;
-      }
+    Json doc = Json::parse(engine::LearnResultJson(problem, r));
+    doc["open_loop"] = nullptr;
+    if (open) {
+      doc["open_loop"] = {{"rms", open_outcome.rms},
+                          {"me", open_outcome.me},
+                          {"st", open_outcome.st},
+                          {"pi", open_outcome.pi}};
+      if (!open_outcome.ok)
+        for (const char* k : {"rms", "me", "st", "pi"})
+          doc["open_loop"][k] = nullptr;
     }
-    for (const auto& c : s.sensitivity) {
-      if (c.samples == 0) continue;  // no step sampled this cell
-      sensitivity[c.parameter][c.metric] = c.magnitude;
-      signed_mean[c.parameter][c.metric] = c.signed_mean;
-    }
-    Json at_bound = Json::object();
-    for (const auto& [name, side] : r.at_bound) at_bound[name] = side;
-    Json failures = Json::array();
-    for (const auto& [why, n] : reasons)
-      failures.push_back({{"reason", why}, {"count", n}});
-    Json doc = {
-        {"session", r.session_id},
-        {"region", problem.region.name},
-        {"frame", r.frame_id != 0 ? Json(r.frame_id) : Json(nullptr)},
-        {"evaluations", s.evaluations},
-        {"cached", s.cached},
-        {"initial",
-         MetricsJson(s.initial, s.history.front().first.values, names)},
-        {"optimal", start_failed ? Json(nullptr)
-                                 : MetricsJson(s.best, s.best_values, names)},
-        {"sensitivity", sensitivity},
-        {"signed_mean", signed_mean},
-        {"at_bound", at_bound},
-        {"failed", failed},
-        {"failures", failures},
-        {"open_loop",
-         open ? MetricsJson(open_outcome, {}, names) : Json(nullptr)},
-        {"termination", engine::ToString(s.termination)},
-        {"message", s.message},
-        {"replayed", r.replayed},
-        {"rules_seconds", s.rules_seconds},
-        {"experiment_seconds", s.experiment_seconds}};
-    if (open) doc["open_loop"].erase("params");
     std::cout << doc.dump(2) + "\n";
     return start_failed ? 1 : 0;
   }

@@ -26,6 +26,11 @@
 
 namespace adaptune::engine {
 
+/// The command a region learned through the Python module's evaluator
+/// callable is stored with: no process runs it, and `learn --resume` of such a
+/// session belongs to Python (adaptune.learn(resume=N, evaluator=f)).
+inline constexpr char kPythonCallableCommand[] = "python:callable";
+
 struct EvaluatorRegion {
   std::string name;
   std::string description;
@@ -34,7 +39,7 @@ struct EvaluatorRegion {
   std::vector<config::TunedParameter> parameters;
   std::string
       command;  // run once through /bin/sh -c, in the region file's folder
-  double timeout_s = 30.0;  // per experiment
+  double timeout_s = 30.0;      // per experiment
   double max_reply_mib = 64.0;  // the longest answer line, MiB
   adaptive::PerformanceWeights weights;
   config::SearchSettings search;  // [search]: how `learn` searches

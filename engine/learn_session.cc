@@ -1,6 +1,7 @@
 #include "engine/learn_session.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -535,6 +536,117 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
     throw;
   }
   return result;
+}
+
+namespace {
+
+using OrderedJson = nlohmann::ordered_json;
+
+OrderedJson MetricsJson(const ExperimentOutcome& o,
+                        const std::vector<double>& values,
+                        const std::vector<std::string>& names) {
+  OrderedJson params = OrderedJson::object();
+  for (size_t i = 0; i < names.size() && i < values.size(); ++i)
+    params[names[i]] = values[i];
+  auto v = [&o](double x) {
+    return o.ok ? OrderedJson(x) : OrderedJson(nullptr);
+  };
+  return {{"params", params},
+          {"rms", v(o.rms)},
+          {"me", v(o.me)},
+          {"st", v(o.st)},
+          {"pi", v(o.pi)}};
+}
+
+}  // namespace
+
+std::string FailureKind(const ExperimentOutcome& o) {
+  std::string kind = o.status + ":";
+  bool digits = false;
+  for (char c : o.message) {
+    const bool digit =
+        std::isdigit(static_cast<unsigned char>(c)) != 0 ||
+        (digits && (c == '.' || c == 'e' || c == '-' || c == '+'));
+    if (digit && !digits) kind += '#';
+    if (!digit) kind += c;
+    digits = digit;
+  }
+  return kind;
+}
+
+std::vector<std::pair<std::string, int>> FailureReasons(
+    const HookeJeevesSummary& s) {
+  std::vector<std::pair<std::string, int>> reasons;
+  std::vector<std::string> kinds;
+  for (const auto& [e, o] : s.history) {
+    if (o.ok || o.cached) continue;
+    const std::string why = o.message.empty() ? o.status : o.message;
+    const std::string kind = FailureKind(o);
+    auto it = std::find(kinds.begin(), kinds.end(), kind);
+    if (it == kinds.end()) {
+      kinds.push_back(kind);
+      reasons.emplace_back(why, 1);
+    } else {
+      ++reasons[static_cast<size_t>(it - kinds.begin())].second;
+    }
+  }
+  std::stable_sort(
+      reasons.begin(), reasons.end(),
+      [](const auto& a, const auto& b) { return a.second > b.second; });
+  return reasons;
+}
+
+std::string LearnResultJson(const LearningProblem& problem,
+                            const LearnResult& r) {
+  const auto& s = r.summary;
+  std::vector<std::string> names;
+  for (const auto& p : problem.parameters) names.push_back(p.name);
+  OrderedJson sensitivity = OrderedJson::object(),
+              signed_mean = OrderedJson::object();
+  for (const auto& name : names) {
+    for (const char* metric : {"rms", "me", "st"}) {
+      sensitivity[name][metric] = nullptr;
+      signed_mean[name][metric] = nullptr;
+    }
+  }
+  for (const auto& c : s.sensitivity) {
+    if (c.samples == 0) continue;  // no step sampled this cell
+    sensitivity[c.parameter][c.metric] = c.magnitude;
+    signed_mean[c.parameter][c.metric] = c.signed_mean;
+  }
+  OrderedJson at_bound = OrderedJson::object();
+  for (const auto& [name, side] : r.at_bound) at_bound[name] = side;
+  OrderedJson failures = OrderedJson::array();
+  int failed = 0;
+  for (const auto& [why, n] : FailureReasons(s)) {
+    failures.push_back({{"reason", why}, {"count", n}});
+    failed += n;
+  }
+  const bool start_failed = s.termination == SearchTermination::kStartFailed;
+  const std::vector<double> start = s.history.empty()
+                                        ? std::vector<double>{}
+                                        : s.history.front().first.values;
+  const OrderedJson doc = {
+      {"session", r.session_id},
+      {"region", problem.region.name},
+      {"frame",
+       r.frame_id != 0 ? OrderedJson(r.frame_id) : OrderedJson(nullptr)},
+      {"evaluations", s.evaluations},
+      {"cached", s.cached},
+      {"initial", MetricsJson(s.initial, start, names)},
+      {"optimal", start_failed ? OrderedJson(nullptr)
+                               : MetricsJson(s.best, s.best_values, names)},
+      {"sensitivity", sensitivity},
+      {"signed_mean", signed_mean},
+      {"at_bound", at_bound},
+      {"failed", failed},
+      {"failures", failures},
+      {"termination", ToString(s.termination)},
+      {"message", s.message},
+      {"replayed", r.replayed},
+      {"rules_seconds", s.rules_seconds},
+      {"experiment_seconds", s.experiment_seconds}};
+  return doc.dump();
 }
 
 }  // namespace adaptune::engine

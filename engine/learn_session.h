@@ -123,4 +123,21 @@ LearnResult RunLearningSession(database::KnowledgeBase* kb,
                                const Experimenter& experimenter,
                                const LearnOptions& options);
 
+/// The kind of a failed experiment: its status and its reason with the
+/// numbers left out, so that "diverged at t = 0.74" and "at t = 3.92" are one
+/// kind and distinct texts of a rig's are not.
+std::string FailureKind(const ExperimentOutcome& outcome);
+
+/// The failed experiments of a search grouped by kind (the first one's reason
+/// stands for them), most frequent first.
+std::vector<std::pair<std::string, int>> FailureReasons(
+    const HookeJeevesSummary& summary);
+
+/// The `learn --json` document of a session (INTERFACE.md): session, region,
+/// frame, evaluations, initial, optimal, sensitivity, at_bound, failures,
+/// termination, ... (the open loop is the caller's to add). `adaptune learn`
+/// prints it; the Python module returns it as a dict.
+std::string LearnResultJson(const LearningProblem& problem,
+                            const LearnResult& result);
+
 }  // namespace adaptune::engine

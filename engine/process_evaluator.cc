@@ -323,18 +323,37 @@ ExperimentOutcome ParseEvaluatorReply(
     if (!std::isfinite(*fields[i]))
       return Failed("bad_reply",
                     std::string("\"") + keys[i] + "\" is not finite");
-    // A complete line with a value out of range: the stream is still in step,
-    // the process is kept.
-    if (*fields[i] < 0.0) {
-      *fault = false;
-      return Failed("bad_reply", std::string("\"") + keys[i] + "\" is " +
-                                     Shorten(reply[keys[i]].dump()) +
-                                     ", below 0 (a metric is >= 0)");
+  }
+  // A complete line with values out of range: the stream is still in step,
+  // the process is kept.
+  *fault = false;
+  return MetricsOutcome(o.rms, o.me, o.st, weights);
+}
+
+ExperimentOutcome MetricsOutcome(double rms,
+                                 double me,
+                                 double st,
+                                 const adaptive::PerformanceWeights& weights) {
+  const double values[] = {rms, me, st};
+  const char* keys[] = {"rms", "me", "st"};
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(values[i]))
+      return Failed("bad_reply",
+                    std::string("\"") + keys[i] + "\" is not finite");
+    if (values[i] < 0.0) {
+      char text[120];
+      std::snprintf(text, sizeof(text),
+                    "\"%s\" is %g, below 0 (a metric is >= 0)", keys[i],
+                    values[i]);
+      return Failed("bad_reply", text);
     }
   }
+  ExperimentOutcome o;
+  o.rms = rms;
+  o.me = me;
+  o.st = st;
   o.pi = adaptive::PerformanceIndex(o.rms, o.me, o.st, weights);
   if (!std::isfinite(o.pi)) {
-    *fault = false;
     char text[160];
     std::snprintf(text, sizeof(text),
                   "PI = %g x %g + %g x %g + %g x %g overflows", weights.rms,
@@ -343,7 +362,6 @@ ExperimentOutcome ParseEvaluatorReply(
   }
   o.ok = true;
   o.status = "ok";
-  *fault = false;
   return o;
 }
 

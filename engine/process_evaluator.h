@@ -32,6 +32,15 @@ ExperimentOutcome ParseEvaluatorReply(
     const adaptive::PerformanceWeights& weights,
     bool* fault);
 
+/// The outcome of an experiment that measured `rms`, `me` and `st`: failed
+/// ("bad_reply") when one is not finite or below 0, ("overflow") when the PI
+/// is not finite; else ok with the PI of `weights`. Every evaluator's answer
+/// (a process's reply line, a Python callable's dict) passes through it.
+ExperimentOutcome MetricsOutcome(double rms,
+                                 double me,
+                                 double st,
+                                 const adaptive::PerformanceWeights& weights);
+
 /// A command run once through /bin/sh -c that answers one JSON line per
 /// request line, with the fault handling above: the transport under both
 /// external-process protocols (parameter tuning and learning control).

@@ -34,7 +34,11 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libnlopt-cxx-dev         # bench/optimizer_comparison: NLopt's derivative-free methods
   clang libclang-rt-14-dev # scripts/fuzz.sh: libFuzzer targets
-  python3-numpy            # bench/numpy_loop.py: the same loop in numpy, side by side
+  python3-numpy            # the Python module's arrays; bench/numpy_loop.py
+  pybind11-dev python3-dev # the Python module (python/, docs/python.md)
+  python3-pytest           # its tests (tests/python)
+  python3-scipy            # examples/python/tune_pid_scipy.py: a plant simulated by scipy.signal
+  python3-matplotlib       # examples/python/learning_curve.py (optional there: skipped when absent)
 )
 
 if [ "$install" = 1 ]; then

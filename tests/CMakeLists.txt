@@ -86,3 +86,10 @@ target_compile_definitions(supervisor_test PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SO
 adaptune_test(mnmv_test adaptune_uncertainty)
 target_compile_definitions(mnmv_test PRIVATE EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
 adaptune_test(ilc_test adaptune_ilc)
+# The Python module (tests/python, pytest): its functions against the command line on the same problems.
+if(ADAPTUNE_PYTHON)
+  add_test(NAME python COMMAND ${ADAPTUNE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+    ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python PROPERTIES TIMEOUT 900 COST 100 ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;ADAPTUNE_EXE=$<TARGET_FILE:adaptune>;ADAPTUNE_SOURCE=${PROJECT_SOURCE_DIR}")
+endif()

@@ -3,7 +3,9 @@
 # - the installed program, run from another folder, finds its rules beside itself and learns;
 # - a program of its own (examples/embed) configured with find_package(adaptune) against the moved prefix,
 #   built, and run: the online supervisor in C++ on a knowledge base the installed program made, which
-#   must beat fixed S.
+#   must beat fixed S;
+# - the installed Python package (when the build has one) imports from the moved prefix, reads the rules
+#   installed beside it, and learns.
 # Usage: tests/install_test.sh BUILD_DIR SOURCE_DIR
 set -euo pipefail
 build="$(realpath "${1:?usage: install_test.sh BUILD_DIR SOURCE_DIR}")"
@@ -34,4 +36,17 @@ cmake -S "$source/examples/embed" -B embed -DCMAKE_PREFIX_PATH="$work/moved" >em
 cmake --build embed >embed-build.log 2>&1 || { cat embed-build.log; fail "examples/embed does not build"; }
 ./embed/supervised_loop k.sqlite | tee loop.txt || fail "the embedded supervisor did not beat fixed S"
 grep -q "PI supervised" loop.txt || fail "the embedded supervisor printed nothing"
+# The Python package, where the install rules put it, reads the rules installed beside it.
+if ls "$build"/python/adaptune/_core*.so >/dev/null 2>&1; then
+  site="$work/moved/lib/python3/dist-packages"
+  [ -e "$site/adaptune/__init__.py" ] || fail "the Python package was not installed under $site"
+  PYTHONPATH="$site" /usr/bin/python3 - "$work/moved/share/adaptune/kb" <<'PY' || fail "the installed Python package failed"
+import sys
+import adaptune
+assert adaptune.rules_directory() == sys.argv[1], adaptune.rules_directory()
+r = adaptune.learn(db="py.sqlite", strategy="parabolic")
+assert r["termination"] == "converged", r["termination"]
+print("installed Python package: learned, PI", r["initial"]["pi"], "->", r["optimal"]["pi"])
+PY
+fi
 echo "install test: passed"
