@@ -344,7 +344,7 @@ def ilc(
     return r
 
 
-def _complex_matrix(value: Any, name: str, f: int) -> dict:
+def _complex_matrix(value: Any) -> dict:
     a = np.asarray(value, dtype=complex)
     if a.ndim == 0:
         a = a.reshape(1, 1)
@@ -383,8 +383,9 @@ def mnmv(
     INTERFACE.md), or arrays: ``blocks`` [(m_j, n_j), ...]; ``omega`` (F,) in
     rad/s; per frequency the complex matrices ``P11`` (F, n_eta, n_xi),
     ``P12`` (F, n_eta, n_u), ``P21`` (F, n_y, n_xi), ``P22`` (F, n_y, n_u),
-    ``K`` (F, n_u, n_y), and the complex vectors ``r``, ``y``, ``u`` and
-    optionally ``n`` (F, length) of one experiment. A frequency whose data break one of the
+    and the complex vectors ``r`` and ``y`` (F, length) of one experiment;
+    in closed loop (u = K y + r) also ``K`` (F, n_u, n_y) and ``u``;
+    ``n``, the measurement noise, when known (absent: zero). A frequency whose data break one of the
     bound's assumptions is listed in ``failures``; the others are solved.
     optimise_phi: also minimise over the free phase. order: the overbound's.
     region: store the bounds as a frame of that region of ``db``.
@@ -404,23 +405,21 @@ def mnmv(
         if blocks is None or omega is None:
             raise ValueError("mnmv: give frequency_data, or blocks, omega and the arrays")
         w = np.asarray(omega, dtype=float).reshape(-1)
-        arrays = {"P11": P11, "P12": P12, "P21": P21, "P22": P22, "K": K,
-                  "r": r, "n": n, "y": y, "u": u}
-        if n is None:
-            del arrays["n"]  # no measurement noise given: n = 0
-        for key, value in arrays.items():
-            if value is None:
+        given = {"P11": P11, "P12": P12, "P21": P21, "P22": P22, "K": K,
+                 "r": r, "n": n, "y": y, "u": u}
+        for key in ("P11", "P12", "P21", "P22", "r", "y"):
+            if given[key] is None:
                 raise ValueError(f"mnmv: '{key}' is missing")
+        arrays = {k: v for k, v in given.items() if v is not None}
+        for key, value in arrays.items():
             if len(value) != len(w):
                 raise ValueError(f"mnmv: '{key}' has {len(value)} frequencies, omega has {len(w)}")
         freqs = []
         for i, wi in enumerate(w):
             entry: dict = {"omega": float(wi)}
-            for key in ("P11", "P12", "P21", "P22", "K"):
-                entry[key] = _complex_matrix(arrays[key][i], key, i)
-            for key in ("r", "n", "y", "u"):
-                if key in arrays:
-                    entry[key] = _complex_vector(arrays[key][i])
+            for key, value in arrays.items():
+                entry[key] = (_complex_matrix(value[i]) if key[0] in "PK"
+                              else _complex_vector(value[i]))
             freqs.append(entry)
         text = json.dumps({"blocks": [list(map(int, b)) for b in blocks], "frequencies": freqs})
         source = "arrays"
