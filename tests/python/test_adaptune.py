@@ -418,3 +418,28 @@ def test_help_documents_the_functions():
     for f in (adaptune.simulate, adaptune.learn, adaptune.ilc, adaptune.mnmv):
         assert f.__doc__ and len(f.__doc__) > 200
     assert "evaluator" in adaptune.learn.__doc__
+
+
+def test_the_gil_is_released_while_adaptune_works():
+    """Another Python thread runs while a long simulation is in C++."""
+    import threading
+
+    started = threading.Event()
+    result = {}
+
+    def work():
+        started.set()
+        result["r"] = adaptune.simulate(horizon=20000.0)
+
+    worker = threading.Thread(target=work)
+    worker.start()
+    started.wait()
+    count = 0
+    while worker.is_alive():
+        count += 1
+    worker.join()
+    assert result["r"]["status"] in ("finished", "ok") or result["r"]["pi"] is not None
+    # Held for the whole run, the GIL would leave this loop a few switch
+    # intervals at most; released, it counts for the whole run (about 1e6
+    # samples, tens of ms).
+    assert count > 100000, count
