@@ -226,10 +226,9 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
   } else {
     repeat = ilc::PlantRepetition(o.plant, steps, horizon);
   }
-  const Eigen::MatrixXd P0 =
-      o.p0 == "model" ? ilc::LinearMsdModel(steps, horizon)
-                      : Eigen::MatrixXd(o.p0_scale * Eigen::MatrixXd::Identity(
-                                                         q * steps, m * steps));
+  const Eigen::MatrixXd P0 = o.p0 == "model"
+                                 ? ilc::LinearMsdModel(steps, horizon)
+                                 : ilc::IdentityModel(steps, q, m, o.p0_scale);
   const auto r =
       ilc::RunIlc(repeat, yd, Eigen::MatrixXd::Zero(steps, m), P0, options);
   const std::string task = external ? "process" : o.plant;
@@ -247,7 +246,8 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
                                          ", p = " + std::to_string(steps)));
   }
   process.reset();  // the session is over: close the process's input
-  if (r.failed) std::fprintf(stderr, "ilc: %s\n", r.message.c_str());
+  if (r.failed || r.diverged)
+    std::fprintf(stderr, "ilc: %s\n", r.message.c_str());
   Json doc = {{"method", o.options.method},
               {"plant", external ? Json(nullptr) : Json(o.plant)},
               {"process", external ? Json(o.process) : Json(nullptr)},
@@ -262,11 +262,12 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
                r.converged_at >= 0 ? Json(r.converged_at) : Json(nullptr)},
               {"u", Rows(r.u)},
               {"message", r.message},
-              {"failed", r.failed}};
+              {"failed", r.failed},
+              {"diverged", r.diverged}};
   if (o.store) Store(g, task, o, steps, horizon, r, &doc);
   if (g.json) {
     std::cout << doc.dump(2) << "\n";
-    return r.failed ? 1 : 0;
+    return r.failed || r.diverged ? 1 : 0;
   }
   report::Table t({{"repetition", Align::kRight},
                    {"SSE", Align::kRight},
@@ -284,7 +285,7 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
     std::printf("stored as frame %lld of region %s\n",
                 static_cast<long long>(doc["frame"].get<int64_t>()),
                 doc["region"].get<std::string>().c_str());
-  return r.failed ? 1 : 0;
+  return r.failed || r.diverged ? 1 : 0;
 }
 
 }  // namespace
@@ -320,8 +321,7 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
       [o](std::int64_t) { o->options.reorthogonalise = false; },
       "Gram-Schmidt once instead of twice for z (shows the stall with --rho "
       "0 --cond-limit 0)");
-  app->add_option("--gain", o->options.gain,
-                  "p-type learning gain");
+  app->add_option("--gain", o->options.gain, "p-type learning gain");
   app->add_option("--p0", o->p0,
                   "initial model: identity (scaled by --p0-scale), model "
                   "(the exact linear-msd lifted model) or identified (from "
@@ -340,8 +340,7 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
   app->add_option("--trajectory", o->trajectory,
                   "desired outputs (CSV: t = h .. p h, then q columns)")
       ->check(CLI::ExistingFile);
-  app->add_option("--timeout", o->timeout_s,
-                  "s per repetition of a process")
+  app->add_option("--timeout", o->timeout_s, "s per repetition of a process")
       ->check(CLI::PositiveNumber);
   app->add_flag("--store", o->store,
                 "store the repetitions, the learned input and P as a frame");

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <numbers>
@@ -377,6 +378,18 @@ Eigen::MatrixXd EraModel(const std::vector<Eigen::MatrixXd>& markov,
   return P;
 }
 
+// A run whose last repetition tracks worse than the initial input says so.
+void NoteDivergence(IlcResult* r) {
+  if (r->sse.size() < 2 || !(r->sse.back() > r->sse.front())) return;
+  r->diverged = true;
+  char text[160];
+  std::snprintf(text, sizeof(text),
+                "diverged: the last repetition's SSE is %.3g times the "
+                "initial input's; ",
+                r->sse.back() / r->sse.front());
+  r->message = text + r->message;
+}
+
 }  // namespace
 
 IlcResult RunIlc(const Repetition& repeat,
@@ -405,6 +418,7 @@ IlcResult RunIlc(const Repetition& repeat,
                                             std::to_string(r.converged_at)
                                       : "the repetition limit was reached";
     }
+    NoteDivergence(&r);
     return r;
   }
   if (options.method == "era") {
@@ -462,6 +476,7 @@ IlcResult RunIlc(const Repetition& repeat,
          : r.converged_at >= 0
              ? "converged at repetition " + std::to_string(r.converged_at)
              : std::string("the repetition limit was reached"));
+    r.diverged = rest.diverged;  // rest's message says so
     return r;
   }
   Eigen::VectorXd e = Lift(repeat(r.u)) - yd;
@@ -566,6 +581,7 @@ IlcResult RunIlc(const Repetition& repeat,
       r.message =
           "repetition " + std::to_string(k + 1) + " failed: " + failure.what();
       r.failed = true;
+      NoteDivergence(&r);
       return r;
     }
     bool identified = false;
@@ -610,7 +626,19 @@ IlcResult RunIlc(const Repetition& repeat,
   r.message = note + (r.converged_at >= 0 ? "converged at repetition " +
                                                 std::to_string(r.converged_at)
                                           : "the repetition limit was reached");
+  NoteDivergence(&r);
   return r;
+}
+
+Eigen::MatrixXd IdentityModel(int steps,
+                              int outputs,
+                              int inputs,
+                              double scale) {
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(outputs * steps, inputs * steps);
+  for (int t = 0; t < steps; ++t)
+    for (int j = 0; j < std::min(outputs, inputs); ++j)
+      P(t * outputs + j, t * inputs + j) = scale;
+  return P;
 }
 
 Repetition PlantRepetition(const std::string& plant,

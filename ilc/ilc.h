@@ -95,7 +95,19 @@ struct IlcResult {
   Eigen::MatrixXd P;            // the learned (or fixed) lifted model
   std::string message;          // why it stopped
   bool failed = false;          // a repetition failed (message says why)
+  /// The last repetition's SSE is above the initial input's: the learning
+  /// made the tracking worse (the message says by how much). `adaptune ilc`
+  /// exits 1, as for a failed repetition.
+  bool diverged = false;
 };
+
+/// The default initial model of the secant learner for q outputs and m
+/// inputs over p steps: scale x I_p (x) E, E the q x m matrix with ones on its
+/// diagonal, so that input j at step t moves output j at step t + 1 (the
+/// scaled identity when m = q). A wide model (m > q) lets inputs beyond the
+/// q-th start with no effect, so the first steps are the minimum-norm ones
+/// along the first q inputs, which the secant updates then correct.
+Eigen::MatrixXd IdentityModel(int steps, int outputs, int inputs, double scale);
 
 /// Runs the learner from u^0 with the initial model P0 (qp x mp).
 IlcResult RunIlc(const Repetition& repeat,

@@ -627,7 +627,7 @@ py::dict Ilc(py::object process,
   std::string p0_text =
       py::isinstance<py::str>(p0) ? p0.cast<std::string>() : "";
   if (p0_text == "identity" || p0_text == "identified") {
-    P0 = p0_scale * Eigen::MatrixXd::Identity(q * p, m * p);
+    P0 = ilc::IdentityModel(p, q, m, p0_scale);
     o.identify_p0 = p0_text == "identified";
     if (o.identify_p0 && (m != 1 || o.method != "secant"))
       throw BadInput(
@@ -706,6 +706,7 @@ py::dict Ilc(py::object process,
   d["P"] = r.P;
   d["message"] = r.message;
   d["failed"] = r.failed;
+  d["diverged"] = r.diverged;
   return d;
 }
 

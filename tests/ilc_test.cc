@@ -365,5 +365,68 @@ TEST(Ilc, RivalsAndFailures) {
   EXPECT_THROW(PlantRepetition("crane", 9, 2.0), std::invalid_argument);
 }
 
+// A plant with more inputs than outputs (m = 2, q = 1: x(k+1) = 0.5 x(k) +
+// u1(k) + 0.3 u2(k), y = x), once a silent divergence (SSE 1e13 times the
+// start): from the time-structured identity model the secant learner reaches
+// zero error (by mp + 1 = 13 repetitions here), and its minimum-norm input
+// tracks exactly.
+TEST(Ilc, MoreInputsThanOutputsConverges) {
+  const int p = 6;
+  const Repetition wide = [](const Eigen::MatrixXd& u) {
+    Eigen::MatrixXd y(u.rows(), 1);
+    double x = 0.0;
+    for (Eigen::Index k = 0; k < u.rows(); ++k) {
+      x = 0.5 * x + u(k, 0) + 0.3 * u(k, 1);
+      y(k, 0) = x;
+    }
+    return y;
+  };
+  const Eigen::MatrixXd yd = Eigen::VectorXd::LinSpaced(p, 0.2, 1.0);
+  const auto r = RunIlc(wide, yd, Eigen::MatrixXd::Zero(p, 2),
+                        IdentityModel(p, 1, 2, 0.05), IlcOptions{});
+  EXPECT_FALSE(r.failed);
+  EXPECT_FALSE(r.diverged);
+  ASSERT_GE(r.converged_at, 0) << r.message;
+  EXPECT_LE(r.converged_at, 2 * p + 1);
+  EXPECT_LE((wide(r.u) - yd).squaredNorm(), 1e-20 * r.sse[0]);
+}
+
+TEST(Ilc, IdentityModelIsTimeStructured) {
+  EXPECT_TRUE(IdentityModel(4, 1, 1, 0.05)
+                  .isApprox(0.05 * Eigen::MatrixXd::Identity(4, 4)));
+  const Eigen::MatrixXd P = IdentityModel(3, 1, 2, 2.0);  // q = 1, m = 2
+  ASSERT_EQ(P.rows(), 3);
+  ASSERT_EQ(P.cols(), 6);
+  for (int t = 0; t < 3; ++t) {
+    for (int c = 0; c < 6; ++c)
+      EXPECT_EQ(P(t, c), c == 2 * t ? 2.0 : 0.0) << t << ", " << c;
+  }
+}
+
+// A run that ends tracking worse than it started says so: the model-inverse
+// law with a crude identity model (in effect p-type with gain 100) on the
+// nonlinear spring (SSE 15.5 -> 841 when measured); and on the linear one,
+// where the state runs away at repetition 8, the failure and the growth both.
+TEST(Ilc, ARunThatEndsWorseSaysSo) {
+  IlcOptions inverse;
+  inverse.method = "inverse";
+  const auto r =
+      Learn("nonlinear-msd", IdentityModel(kSteps, 1, 1, 0.01), inverse);
+  ASSERT_GT(r.sse.back(), r.sse.front());
+  EXPECT_FALSE(r.failed);
+  EXPECT_TRUE(r.diverged);
+  EXPECT_EQ(r.message.rfind("diverged: the last repetition's SSE is", 0), 0u)
+      << r.message;
+  const auto away =
+      Learn("linear-msd", IdentityModel(kSteps, 1, 1, 0.01), inverse);
+  EXPECT_TRUE(away.failed);
+  EXPECT_TRUE(away.diverged);
+  EXPECT_NE(away.message.find("failed"), std::string::npos) << away.message;
+  // One that ends better is not flagged.
+  const auto ok =
+      Learn("linear-msd", LinearMsdModel(kSteps, kHorizon), inverse);
+  EXPECT_FALSE(ok.diverged);
+}
+
 }  // namespace
 }  // namespace adaptune::ilc

@@ -302,7 +302,8 @@ def ilc(
     trajectory: the desired outputs, (p, q) or (p,); None: the built-in swing
         of ``steps`` samples over ``horizon`` (built-in plants).
     inputs: m, the process's inputs.
-    p0: the initial model of the secant learner: "identity" (x p0_scale),
+    p0: the initial model of the secant learner: "identity" (x p0_scale;
+        input j at step t moves output j at step t + 1, ilc.h IdentityModel),
         "model" (the linear-msd lifted model), "identified" (from the first
         repetition), or a (q p, m p) array.
     method: secant, p-type, inverse, direct-search, bfgs-fd, powell,
@@ -317,7 +318,9 @@ def ilc(
 
     Returns a dict: method, steps, inputs, outputs, sse (numpy; repetition 0
     is the initial input), rejected, step (how each step was chosen),
-    converged_at, u (p, m), P (the learned lifted model), message, failed.
+    converged_at, u (p, m), P (the learned lifted model), message, failed,
+    diverged (the last repetition tracks worse than the initial input; the
+    message says by how much).
     """
     if trajectory is None:
         if not isinstance(process, str):

@@ -443,3 +443,26 @@ def test_the_gil_is_released_while_adaptune_works():
     # intervals at most; released, it counts for the whole run (about 1e6
     # samples, tens of ms).
     assert count > 100000, count
+
+
+def test_ilc_more_inputs_than_outputs_converges_and_a_worse_end_is_reported():
+    def wide(u):  # two inputs, one output
+        y = np.zeros((u.shape[0], 1))
+        x = 0.0
+        for k in range(u.shape[0]):
+            x = 0.5 * x + u[k, 0] + 0.3 * u[k, 1]
+            y[k, 0] = x
+        return y
+
+    yd = np.linspace(0.2, 1.0, 6)
+    r = adaptune.ilc(wide, yd, inputs=2)
+    assert not r["diverged"] and r["converged_at"] is not None and r["converged_at"] <= 13
+    assert np.sum((wide(r["u"])[:, 0] - yd) ** 2) <= 1e-20 * r["sse"][0]
+    # The model-inverse law with a crude model on the nonlinear spring ends
+    # worse than it started: flagged, and the command line exits 1 saying so.
+    r = adaptune.ilc("nonlinear-msd", method="inverse", p0_scale=0.01)
+    assert r["diverged"] and r["sse"][-1] > r["sse"][0]
+    status, out, err = run_cli("ilc", "--plant", "nonlinear-msd", "--method", "inverse",
+                               "--p0-scale", "0.01", "--json", check=False)
+    assert status == 1 and "diverged" in err
+    assert json.loads(out)["diverged"] is True
