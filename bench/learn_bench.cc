@@ -9,10 +9,12 @@
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 
 #include "adaptive/region.h"
 #include "database/knowledge_base.h"
+#include "engine/clips.h"
 #include "engine/learn_session.h"
 
 namespace {
@@ -64,7 +66,40 @@ void BM_LearnBuiltInRegionJournaled(benchmark::State& state) {
   Report(state, r.summary);
 }
 
+// The rules' load with the crash-safe check every session (arg 0: the
+// verdicts forgotten before each, none on disk: the cost before issue 19) or
+// with the verdict kept (arg 1: what every session after a process's first,
+// and every process after the first, pays). Wall time per session, load
+// included; the counters as above.
+void BM_LearnRuleLoadChecked(benchmark::State& state) {
+  const bool keep = state.range(0) != 0;
+  setenv("ADAPTUNE_CACHE_DIR", "off", 1);
+  const auto region = adaptive::DefaultAntennaRegion();
+  const auto experimenter = engine::RegionExperimenter(region);
+  std::vector<engine::ParameterSpec> specs;
+  for (const auto& name : adaptive::ControllerParameters::MracNames()) {
+    specs.push_back(
+        {name, region.parameters.Get(name), region.parameters.Limits(name)});
+  }
+  engine::HookeJeevesSummary s;
+  const long checks = engine::ClipsEnvironment::parser_checks();
+  for (auto _ : state) {
+    if (!keep) engine::ClipsEnvironment::ForgetVerdicts();
+    s = engine::RunHookeJeeves(specs, engine::HookeJeevesOptions{},
+                               experimenter);
+  }
+  Report(state, s);
+  state.counters["checks_per_session"] =
+      static_cast<double>(engine::ClipsEnvironment::parser_checks() - checks) /
+      static_cast<double>(state.iterations());
+  unsetenv("ADAPTUNE_CACHE_DIR");
+}
+
 BENCHMARK(BM_LearnBuiltInRegionRulesOnly)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LearnRuleLoadChecked)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LearnBuiltInRegionJournaled)->Unit(benchmark::kMillisecond);
 
 }  // namespace

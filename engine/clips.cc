@@ -1,16 +1,24 @@
 #include "engine/clips.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <sstream>
+#include <unordered_set>
 
 extern "C" {
 #include <clips/clips.h>
@@ -68,8 +76,106 @@ std::string ClipsString(const std::string& text) {
   return out + "\"";
 }
 
+namespace {
+
+// ---- The verdicts of the crash-safe check, kept (issue 19, item 6).
+//
+// A text that loaded cleanly in the child of one environment loads cleanly
+// in any environment holding the same constructs and functions, so the
+// verdict is kept under a digest of what the environment held and the text:
+// in this process for every text, and as an empty file in a cache folder for
+// rule files (a session's kb/*.clp), so the next process skips the fork and
+// the second parse too. Only clean verdicts are kept; a text that failed or
+// crashed is checked again every time.
+
+// 128 bits from two FNV-1a passes with different bases, each finished by
+// SplitMix64: no collision between the few texts a user has is credible.
+std::string Digest(const std::string& data) {
+  auto pass = [&data](uint64_t h) {
+    for (unsigned char c : data) {
+      h ^= c;
+      h *= 0x100000001b3ULL;
+    }
+    h ^= data.size();
+    h += 0x9e3779b97f4a7c15ULL;
+    h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    h = (h ^ (h >> 27)) * 0x94d049bb133111ebULL;
+    return h ^ (h >> 31);
+  };
+  char out[33];
+  std::snprintf(out, sizeof(out), "%016llx%016llx",
+                static_cast<unsigned long long>(pass(0xcbf29ce484222325ULL)),
+                static_cast<unsigned long long>(pass(0x84222325cbf29ce4ULL)));
+  return out;
+}
+
+std::mutex verdicts_mutex;
+std::unordered_set<std::string>& Verdicts() {
+  static auto* verdicts = new std::unordered_set<std::string>();
+  return *verdicts;
+}
+std::atomic<long> checks_run{0};
+
+bool KnownClean(const std::string& key) {
+  std::lock_guard<std::mutex> lock(verdicts_mutex);
+  return Verdicts().count(key) != 0;
+}
+
+void RememberClean(const std::string& key) {
+  std::lock_guard<std::mutex> lock(verdicts_mutex);
+  if (Verdicts().size() >= 4096) Verdicts().clear();  // a fuzzer's millions
+  Verdicts().insert(key);
+}
+
+// $ADAPTUNE_CACHE_DIR, else $XDG_CACHE_HOME/adaptune, else
+// $HOME/.cache/adaptune, with /clips-verified; "" when ADAPTUNE_CACHE_DIR is
+// "off" or no folder can be named.
+std::string VerdictFolder() {
+  std::string base;
+  if (const char* dir = std::getenv("ADAPTUNE_CACHE_DIR")) {
+    if (std::string(dir) == "off") return "";
+    base = dir;
+  } else if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg && *xdg) {
+    base = std::string(xdg) + "/adaptune";
+  } else if (const char* home = std::getenv("HOME"); home && *home) {
+    base = std::string(home) + "/.cache/adaptune";
+  }
+  return base.empty() ? "" : base + "/clips-verified";
+}
+
+bool OnDisk(const std::string& key) {
+  const std::string folder = VerdictFolder();
+  struct stat st {};
+  return !folder.empty() && stat((folder + "/" + key).c_str(), &st) == 0 &&
+         S_ISREG(st.st_mode);
+}
+
+// Best effort: a folder that cannot be written only costs the next process
+// the check.
+void StoreOnDisk(const std::string& key) {
+  const std::string folder = VerdictFolder();
+  if (folder.empty()) return;
+  std::error_code ec;
+  std::filesystem::create_directories(folder, ec);
+  const int fd =
+      open((folder + "/" + key).c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+  if (fd >= 0) close(fd);
+}
+
+}  // namespace
+
+long ClipsEnvironment::parser_checks() { return checks_run.load(); }
+
+void ClipsEnvironment::ForgetVerdicts() {
+  std::lock_guard<std::mutex> lock(verdicts_mutex);
+  Verdicts().clear();
+}
+
 struct ClipsEnvironment::Impl {
   void* env = nullptr;
+  // What the environment holds, as a digest of the texts loaded and the
+  // functions defined in order ("" once something else may have changed it).
+  std::string contents = "clips-6.30";
   std::string errors;      // werror + wwarning since the last check
   std::string transcript;  // wtrace (watch output)
   std::string display;     // wdisplay / t
@@ -166,11 +272,39 @@ void ClipsEnvironment::LoadFile(const std::string& path,
   if (!in) throw RuleError(path + ": cannot open the rule file");
   std::ostringstream text;
   text << in.rdbuf();
-  LoadString(text.str(), display_name.empty() ? path : display_name);
+  Load(text.str(), display_name.empty() ? path : display_name, true);
 }
 
 void ClipsEnvironment::LoadString(const std::string& text,
                                   const std::string& name) {
+  Load(text, name, false);
+}
+
+void ClipsEnvironment::Load(const std::string& text,
+                            const std::string& name,
+                            bool keep_on_disk) {
+  const std::string key = impl_->contents.empty()
+                              ? std::string()
+                              : Digest(impl_->contents + "\ntext\n" + text);
+  if (!key.empty() && (KnownClean(key) || (keep_on_disk && OnDisk(key)))) {
+    impl_->contents.clear();  // unknown, should the load throw
+    LoadUnchecked(text, name);
+    RememberClean(key);
+    impl_->contents = key;
+    return;
+  }
+  Check(text, name);
+  if (!key.empty()) {
+    RememberClean(key);
+    if (keep_on_disk) StoreOnDisk(key);
+  }
+  impl_->contents.clear();
+  LoadUnchecked(text, name);
+  impl_->contents = key;
+}
+
+void ClipsEnvironment::Check(const std::string& text, const std::string& name) {
+  ++checks_run;
   // CLIPS 6.30's parser crashes (SIGSEGV) on some malformed text (found by
   // fuzz/rule_file_fuzz; kept as
   // fuzz/corpus/rule_file/regression-clips-parser-segv.clp). So the text is
@@ -226,7 +360,6 @@ void ClipsEnvironment::LoadString(const std::string& text,
     throw RuleError(message.empty() ? name + ": the rules did not load"
                                     : message);
   }
-  LoadUnchecked(text, name);
 }
 
 void ClipsEnvironment::LoadUnchecked(const std::string& text,
@@ -491,6 +624,7 @@ std::vector<ClipsFact> ClipsEnvironment::FactsOf(
 }
 
 bool ClipsEnvironment::EvalTrue(const std::string& expression) {
+  impl_->contents.clear();  // an expression may build constructs
   DATA_OBJECT result;
   const int ok = EnvEval(impl_->env, expression.c_str(), &result);
   impl_->ThrowIfErrors("evaluating " + expression);
@@ -520,6 +654,8 @@ void ClipsEnvironment::DefineFunction(
       impl_->env, name.c_str(), 'd', PTIEF & Impl::CallDouble,
       "adaptune_user_function", "0*n", impl_->functions.back().get());
   if (!ok) throw RuleError("cannot define the CLIPS function " + name);
+  if (!impl_->contents.empty())
+    impl_->contents = Digest(impl_->contents + "\nfunction " + name);
 }
 
 }  // namespace adaptune::engine

@@ -72,8 +72,18 @@ class ClipsEnvironment {
   void LoadFile(const std::string& path, const std::string& display_name = "");
   /// Loads constructs from text, named `name` in errors. The text is parsed
   /// first in a child process (a copy of this environment), because
-  /// CLIPS 6.30's parser can crash on malformed input.
+  /// CLIPS 6.30's parser can crash on malformed input. A clean verdict is
+  /// kept under a digest of the environment's constructs and functions and
+  /// the text, so the same text on the same constructs is not checked again
+  /// in this process; a rule file's (LoadFile) is also kept as an empty file
+  /// in $ADAPTUNE_CACHE_DIR (else $XDG_CACHE_HOME/adaptune, else
+  /// ~/.cache/adaptune) under clips-verified/, for the next process
+  /// (ADAPTUNE_CACHE_DIR=off: none on disk).
   void LoadString(const std::string& text, const std::string& name);
+  /// Child-process checks run by this process so far (tests, benchmarks).
+  static long parser_checks();
+  /// Forgets the verdicts kept in this process (tests).
+  static void ForgetVerdicts();
   void Reset();
   /// Fires up to `limit` rules (-1: until the agenda is empty). Returns the
   /// number fired.
@@ -141,6 +151,10 @@ class ClipsEnvironment {
 
  private:
   void LoadUnchecked(const std::string& text, const std::string& name);
+  void Load(const std::string& text,
+            const std::string& name,
+            bool keep_on_disk);
+  void Check(const std::string& text, const std::string& name);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -6,6 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -47,6 +49,64 @@ TEST(ClipsEnvironment, TextThatCrashesTheClipsParserIsARuleErrorNotACrash) {
   env.Reset();
   env.AssertString("(before (x 1))");
   EXPECT_EQ(env.FactsOf("before").size(), 1u);
+}
+
+// The crash-safe check's clean verdicts are kept: the same text on the same
+// constructs is checked once per process, and a rule file once per cache
+// folder; other constructs before it, another text, a text that failed: checked
+// again.
+TEST(ClipsEnvironment, ACleanVerdictIsCheckedOnce) {
+  const std::string folder = ::testing::TempDir() + "adaptune-verdicts";
+  std::filesystem::remove_all(folder);
+  ASSERT_EQ(setenv("ADAPTUNE_CACHE_DIR", folder.c_str(), 1), 0);
+  ClipsEnvironment::ForgetVerdicts();
+  const std::string text = "(deftemplate cached (slot x))";
+  const long before = ClipsEnvironment::parser_checks();
+  {
+    ClipsEnvironment a, b;
+    a.LoadString(text, "a.clp");
+    b.LoadString(text, "b.clp");
+    b.Reset();
+    b.AssertString("(cached (x 2))");
+    EXPECT_EQ(b.FactsOf("cached").size(), 1u);  // loaded, not just skipped
+  }
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 1);
+  {
+    ClipsEnvironment c;  // other constructs first: another verdict
+    c.LoadString("(deftemplate first (slot y))", "c0.clp");
+    c.LoadString(text, "c.clp");
+  }
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 3);
+  const std::string broken = "(defrule r (cached (x ?x) => )";
+  for (int i = 0; i < 2; ++i) {
+    ClipsEnvironment d;
+    d.LoadString(text, "d.clp");
+    EXPECT_THROW(d.LoadString(broken, "broken.clp"), RuleError);
+  }
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 5);
+
+  // A rule file's verdict outlives the process (an empty file in the folder).
+  const std::string path = folder + "-rules.clp";
+  std::ofstream(path) << "(deftemplate on-disk (slot z))\n";
+  ClipsEnvironment().LoadFile(path);
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 6);
+  ClipsEnvironment::ForgetVerdicts();  // as a new process would start
+  ClipsEnvironment().LoadFile(path);
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 6);
+  EXPECT_FALSE(std::filesystem::is_empty(folder + "/clips-verified"));
+  std::ofstream(path) << "(deftemplate on-disk (slot z) (slot w))\n";  // edited
+  ClipsEnvironment().LoadFile(path);
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 7);
+  // Off: nothing on disk.
+  ASSERT_EQ(setenv("ADAPTUNE_CACHE_DIR", "off", 1), 0);
+  ClipsEnvironment::ForgetVerdicts();
+  ClipsEnvironment().LoadFile(path);
+  ClipsEnvironment::ForgetVerdicts();
+  ClipsEnvironment().LoadFile(path);
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 9);
+  unsetenv("ADAPTUNE_CACHE_DIR");
+  std::filesystem::remove_all(folder);
+  std::filesystem::remove(path);
 }
 
 TEST(ClipsEnvironment, ALaterFileMayUseTheTemplatesOfAnEarlierOne) {
