@@ -29,14 +29,20 @@ void Report(benchmark::State& state, const engine::HookeJeevesSummary& s) {
       100.0 * s.rules_seconds / (s.rules_seconds + s.experiment_seconds);
 }
 
-void BM_LearnBuiltInRegionRulesOnly(benchmark::State& state) {
-  const auto region = adaptive::DefaultAntennaRegion();
-  const auto experimenter = engine::RegionExperimenter(region);
+// S of the built-in region as the rules' coordinates.
+std::vector<engine::ParameterSpec> Specs(const adaptive::Region& region) {
   std::vector<engine::ParameterSpec> specs;
   for (const auto& name : adaptive::ControllerParameters::MracNames()) {
     specs.push_back(
         {name, region.parameters.Get(name), region.parameters.Limits(name)});
   }
+  return specs;
+}
+
+void BM_LearnBuiltInRegionRulesOnly(benchmark::State& state) {
+  const auto region = adaptive::DefaultAntennaRegion();
+  const auto experimenter = engine::RegionExperimenter(region);
+  const auto specs = Specs(region);
   engine::HookeJeevesSummary s;
   for (auto _ : state)
     s = engine::RunHookeJeeves(specs, engine::HookeJeevesOptions{},
@@ -76,11 +82,7 @@ void BM_LearnRuleLoadChecked(benchmark::State& state) {
   setenv("ADAPTUNE_CACHE_DIR", "off", 1);
   const auto region = adaptive::DefaultAntennaRegion();
   const auto experimenter = engine::RegionExperimenter(region);
-  std::vector<engine::ParameterSpec> specs;
-  for (const auto& name : adaptive::ControllerParameters::MracNames()) {
-    specs.push_back(
-        {name, region.parameters.Get(name), region.parameters.Limits(name)});
-  }
+  const auto specs = Specs(region);
   engine::HookeJeevesSummary s;
   const long checks = engine::ClipsEnvironment::parser_checks();
   for (auto _ : state) {
