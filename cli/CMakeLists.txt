@@ -1,5 +1,5 @@
 # cli/: the adaptune program, on top of every module.
-add_executable(adaptune learn_command.cc ilc_command.cc main.cc mnmv_command.cc query_command.cc simulate_command.cc supervise_command.cc test_rules_command.cc)
+add_executable(adaptune campaign_command.cc learn_command.cc ilc_command.cc main.cc mnmv_command.cc query_command.cc simulate_command.cc supervise_command.cc test_rules_command.cc)
 target_include_directories(adaptune PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(adaptune PRIVATE adaptune_engine adaptune_ilc adaptune_report CLI11::CLI11 nlohmann_json::nlohmann_json)
 set_target_properties(adaptune PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

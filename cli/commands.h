@@ -30,5 +30,6 @@ Action RegisterTestRules(CLI::App* app, GlobalOptions* global);
 Action RegisterSupervise(CLI::App* app, GlobalOptions* global);
 Action RegisterMnmv(CLI::App* app, GlobalOptions* global);
 Action RegisterIlc(CLI::App* app, GlobalOptions* global);
+Action RegisterCampaign(CLI::App* app, GlobalOptions* global);
 
 }  // namespace adaptune::cli

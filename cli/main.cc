@@ -95,6 +95,14 @@ int Run(int argc, char** argv) {
   Action ilc_action = RegisterIlc(ilc, &global);
   ilc->callback([&] { action = ilc_action; });
 
+  CLI::App* campaign = app.add_subcommand(
+      "campaign",
+      "learn many operating regions, variations of one base region "
+      "(list, grid, Monte Carlo)");
+  campaign->fallthrough();
+  Action campaign_action = RegisterCampaign(campaign, &global);
+  campaign->callback([&] { action = campaign_action; });
+
   CLI::App* test_rules =
       app.add_subcommand("test-rules",
                          "run rule unit tests: scripted experiment results in, "

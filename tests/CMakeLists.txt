@@ -65,6 +65,10 @@ adaptune_test(examples_test nlohmann_json::nlohmann_json)
 target_compile_definitions(examples_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>"
   EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
 add_dependencies(examples_test adaptune)
+adaptune_test(campaign_test nlohmann_json::nlohmann_json)
+target_compile_definitions(campaign_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>"
+  EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
+add_dependencies(campaign_test adaptune)
 # The reliability drill: faults thrown at the binary, about a minute (tests/drill.sh, TESTING.md).
 add_test(NAME drill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/drill.sh $<TARGET_FILE:adaptune>)
 set_tests_properties(drill PROPERTIES TIMEOUT 600 COST 200)
