@@ -87,6 +87,17 @@ set(adaptune_libraries adaptune_config adaptune_plants adaptune_adaptive adaptun
   adaptune_uncertainty adaptune_ilc adaptune_engine adaptune_report)
 add_library(adaptune_all INTERFACE)
 target_link_libraries(adaptune_all INTERFACE ${adaptune_libraries})
+# One include prefix: <adaptune/adaptune.h> (the whole API, versioned) and <adaptune/MODULE/NAME.h>; in the
+# build tree through build/include/adaptune, whose module folders link to the sources.
+set(adaptune_modules config plants adaptive database uncertainty ilc engine report)
+configure_file(cmake/adaptune.h.in ${PROJECT_BINARY_DIR}/include/adaptune/adaptune.h @ONLY)
+foreach(folder ${adaptune_modules})
+  if(NOT EXISTS ${PROJECT_BINARY_DIR}/include/adaptune/${folder})
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${folder} ${PROJECT_BINARY_DIR}/include/adaptune/${folder} SYMBOLIC)
+  endif()
+endforeach()
+target_include_directories(adaptune_all INTERFACE $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 set_target_properties(adaptune_all PROPERTIES EXPORT_NAME adaptune)
 foreach(library ${adaptune_libraries})
   string(REPLACE "adaptune_" "" short ${library})
@@ -96,10 +107,11 @@ install(TARGETS adaptune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS ${adaptune_libraries} adaptune_all EXPORT adaptuneTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/adaptune)
-foreach(folder config plants adaptive database uncertainty ilc engine report)
+foreach(folder ${adaptune_modules})
   install(DIRECTORY ${folder}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/adaptune/${folder}
     FILES_MATCHING PATTERN "*.h")
 endforeach()
+install(FILES ${PROJECT_BINARY_DIR}/include/adaptune/adaptune.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/adaptune)
 install(DIRECTORY kb/ DESTINATION ${CMAKE_INSTALL_DATADIR}/adaptune/kb
   FILES_MATCHING PATTERN "*.clp" PATTERN "*.toml")
 set(adaptune_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/adaptune)

@@ -184,11 +184,17 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     kb.emplace(database::KnowledgeBase::Open(g.db));
     const auto stored = engine::LoadStoredSession(*kb, o.resume);
     if (stored.evaluator &&
-        stored.evaluator->command == engine::kPythonCallableCommand) {
-      throw UsageError("learn --resume " + std::to_string(o.resume) +
-                       ": the session was learned with a Python callable; "
-                       "continue it from Python: adaptune.learn(resume=" +
-                       std::to_string(o.resume) + ", evaluator=f)");
+        engine::IsCallableCommand(stored.evaluator->command)) {
+      const bool python =
+          stored.evaluator->command == engine::kPythonCallableCommand;
+      throw UsageError(
+          "learn --resume " + std::to_string(o.resume) +
+          ": the session was learned with a callable of a program; continue "
+          "it from there: " +
+          (python ? "adaptune.learn(resume=" + std::to_string(o.resume) +
+                        ", evaluator=f)"
+                  : std::string("LearnOptions::resume_session = ") +
+                        std::to_string(o.resume)));
     }
     target.problem = stored.problem;
     target.antenna = stored.antenna;

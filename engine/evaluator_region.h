@@ -30,6 +30,12 @@ namespace adaptune::engine {
 /// callable is stored with: no process runs it, and `learn --resume` of such a
 /// session belongs to Python (adaptune.learn(resume=N, evaluator=f)).
 inline constexpr char kPythonCallableCommand[] = "python:callable";
+/// The same for a C++ program's own callable (docs/library.md).
+inline constexpr char kProgramCallableCommand[] = "program:callable";
+/// True for either: no process runs the command.
+inline bool IsCallableCommand(const std::string& command) {
+  return command.rfind("python:", 0) == 0 || command.rfind("program:", 0) == 0;
+}
 
 struct EvaluatorRegion {
   std::string name;

@@ -7,15 +7,15 @@
 // Exit 0 when supervision helped, 1 when not, 2 on bad input.
 //   supervised_loop KNOWLEDGE_BASE
 
+#include <adaptune/adaptive/scenario.h>
+#include <adaptune/database/knowledge_base.h>
+#include <adaptune/engine/live_supervision.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <string>
 #include <vector>
-
-#include "adaptive/scenario.h"
-#include "database/knowledge_base.h"
-#include "engine/live_supervision.h"
 
 int main(int argc, char** argv) {
   if (argc != 2) {

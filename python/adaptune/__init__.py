@@ -15,12 +15,18 @@ import json
 import math
 import os
 import re
+import sys
 import tomllib
 from typing import Any, Callable, Mapping, Optional, Union
 
-import numpy as np
+try:
+    import numpy as np
 
-from . import _core
+    from . import _core
+except ImportError as error:  # another interpreter than the one built for
+    raise ImportError(
+        f"adaptune: {error}; the module is built for Debian's /usr/bin/python3 with python3-numpy "
+        f"(scripts/setup.sh), and this interpreter is {sys.executable}") from error
 
 __all__ = [
     "simulate",
