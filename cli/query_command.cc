@@ -418,6 +418,68 @@ int Trials(const GlobalOptions& g, const QueryOptions& o) {
   return 0;
 }
 
+// A supervision's decisions, window by window: the region of the frame in
+// use, how it was chosen, and each change with the rule that made it and why
+// (the trials' detail, as the supervisor journaled them).
+int Decisions(const GlobalOptions& g, const QueryOptions& o) {
+  auto kb = OpenForReading(g);
+  const auto session = kb.GetSession(o.id);
+  if (!session)
+    throw UsageError("no session " + std::to_string(o.id) + " in " + g.db);
+  if (session->learner != "supervisor")
+    throw UsageError("session " + std::to_string(o.id) + " is a " +
+                     session->learner +
+                     " session; query decisions shows a supervision's "
+                     "(query trials shows any session's)");
+  Json out = Json::array();
+  Table t({{"window", Align::kRight},
+           {"t (s)", Align::kRight},
+           {"region", Align::kLeft},
+           {"how", Align::kLeft},
+           {"changes", Align::kLeft}});
+  for (const auto& tr : kb.ListTrials(o.id)) {
+    const Json detail = ParsedOrNull(tr.detail_json);
+    const Json answer = detail.is_object() && detail.contains("answer")
+                            ? detail["answer"]
+                            : Json::object();
+    const auto text = [](const Json& j, const char* key) {
+      return j.contains(key) && j[key].is_string() ? j[key].get<std::string>()
+                                                   : std::string();
+    };
+    const Json changes =
+        answer.contains("changes") ? answer["changes"] : Json::array();
+    out.push_back(
+        {{"id", tr.id},
+         {"window", tr.seq},
+         {"t", detail.is_object() && detail.contains("t") ? detail["t"]
+                                                          : Json(nullptr)},
+         {"announced", text(detail, "announced")},
+         {"region",
+          answer.contains("region") ? answer["region"] : Json(nullptr)},
+         {"how", text(answer, "how")},
+         {"changes", changes},
+         {"params",
+          answer.contains("params") ? answer["params"] : Json(nullptr)}});
+    std::string said;
+    for (const auto& c : changes) {
+      if (!said.empty()) said += "; ";
+      said += text(c, "rule") + ": " + text(c, "param") + " " +
+              FormatNumber(c.value("from", 0.0), 4) + " -> " +
+              FormatNumber(c.value("to", 0.0), 4);
+      if (!text(c, "reason").empty()) said += " (" + text(c, "reason") + ")";
+    }
+    t.AddRow(
+        {std::to_string(tr.seq),
+         detail.is_object() && detail.contains("t") && detail["t"].is_number()
+             ? FormatNumber(detail["t"].get<double>())
+             : "-",
+         text(answer, "region"), text(answer, "how"),
+         said.empty() ? "-" : said});
+  }
+  Print(g, out, t.Render());
+  return 0;
+}
+
 // PRAGMA integrity_check, read-only: "ok", or what SQLite found (exit 1).
 int Check(const GlobalOptions& g) {
   auto kb = OpenForReading(g);
@@ -512,6 +574,11 @@ Action RegisterQuery(CLI::App* app, GlobalOptions* global) {
   sub("trials", "the trials of one session")
       ->add_option("SESSION", o->id, "session id")
       ->required();
+  sub("decisions",
+      "a supervision's decisions per window: frame, how, changes and their "
+      "rules")
+      ->add_option("SESSION", o->id, "session id (learner supervisor)")
+      ->required();
   CLI::App* exp =
       sub("export",
           "write regions and frames as JSON (all, one region, or one frame)");
@@ -531,12 +598,13 @@ Action RegisterQuery(CLI::App* app, GlobalOptions* global) {
     if (o->what == "rules") return Rules(g, *o);
     if (o->what == "sessions") return Sessions(g);
     if (o->what == "trials") return Trials(g, *o);
+    if (o->what == "decisions") return Decisions(g, *o);
     if (o->what == "export") return Export(g, *o);
     if (o->what == "check") return Check(g);
     if (o->what == "import") return Import(g, *o);
     throw UsageError(
         "query: name what to show (regions, frames, frame, sensitivity, rules, "
-        "sessions, trials, check, export, import)");
+        "sessions, trials, decisions, check, export, import)");
   };
 }
 

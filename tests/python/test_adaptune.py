@@ -398,6 +398,17 @@ def test_supervisor_steps_decide_as_supervise_process(tmp_path, db):
     assert kb.session(session)["learner"] == "supervisor"
     assert kb.session(session)["status"] == "finished"
     assert len(kb.trials(session)) == 3
+    # `query decisions` reads back what was decided, window by window.
+    told = json.loads(run_cli("query", "decisions", str(session), "--db", db, "--json")[1])
+    assert [d["window"] for d in told] == [1, 2, 3]
+    assert [d["t"] for d in told] == [w["t"] for w in windows]
+    for d, back in zip(decisions, told):
+        assert back["how"] == d["how"] and back["region"] == d["region"]
+        assert back["params"] == d["params"]
+        assert [(c["rule"], c["param"], c["from"], c["to"]) for c in back["changes"]] == \
+            [(c["rule"], c["param"], c["from"], c["to"]) for c in d["changes"]]
+    status, _, err = run_cli("query", "decisions", "1", "--db", db, check=False)
+    assert status == 2 and "hooke-jeeves session" in err
 
 
 def test_supervisor_refuses_a_late_window_and_fails_on_an_exception(db):
