@@ -387,7 +387,8 @@ py::tuple Learn(const std::optional<RegionInput>& in,
                 py::object evaluator,
                 const std::string& db,
                 const py::dict& search,
-                int64_t resume) {
+                int64_t resume,
+                py::object progress) {
   engine::LearningProblem problem;
   engine::LearnOptions options;
   std::optional<adaptive::Region> antenna;
@@ -465,6 +466,23 @@ py::tuple Learn(const std::optional<RegionInput>& in,
   } else {
     experimenter = Interruptible(engine::RegionExperimenter(*antenna));
   }
+  // progress(trial) after every request, replayed ones too; whatever it
+  // raises stops the session (interrupted, resumable) and is raised again.
+  std::optional<py::error_already_set> progress_error;
+  if (!progress.is_none()) {
+    options.progress = [&](const engine::Experiment& e,
+                           const engine::ExperimentOutcome& o, bool replayed) {
+      py::gil_scoped_acquire gil;
+      try {
+        py::dict trial = OutcomeDict(e, o, names);
+        trial["replayed"] = replayed;
+        progress(trial);
+      } catch (py::error_already_set& error) {
+        progress_error.emplace(std::move(error));
+        throw engine::Interrupted(SIGINT);
+      }
+    };
+  }
   engine::LearnResult r;
   int64_t interrupted = -1;
   {
@@ -477,6 +495,17 @@ py::tuple Learn(const std::optional<RegionInput>& in,
     process.reset();
   }
   python.reset();
+  if (progress_error) {
+    py::object value = progress_error->value();
+    if (py::hasattr(value, "add_note"))
+      value.attr("add_note")(
+          "adaptune: this exception in progress interrupted "
+          "learning session " +
+          std::to_string(interrupted) +
+          "; continue it with adaptune.learn(resume=" +
+          std::to_string(interrupted) + ", ...)");
+    throw *progress_error;
+  }
   if (interrupted >= 0)
     return py::make_tuple(py::none(), interrupted, py::none());
   py::list trials;
@@ -1082,7 +1111,7 @@ PYBIND11_MODULE(_core, m) {
         py::arg("method"), py::arg("horizon"), py::arg("open_loop"),
         py::arg("histories"));
   m.def("learn", &Learn, py::arg("region"), py::arg("evaluator"), py::arg("db"),
-        py::arg("search"), py::arg("resume"));
+        py::arg("search"), py::arg("resume"), py::arg("progress"));
   m.def("ilc", &Ilc, py::arg("process"), py::arg("trajectory"),
         py::arg("inputs"), py::arg("horizon"), py::arg("p0"),
         py::arg("p0_scale"), py::arg("u0"), py::arg("options"));

@@ -55,7 +55,7 @@ const char* kFopdtGrid =
 
 TEST_F(Campaign, TheFramesAreThoseOfOneLearnPerRegionWithOneOrTwoWorkers) {
   Write("c.toml", kFopdtGrid);
-  const Json one = RunJson("campaign c.toml --db one.sqlite");
+  const Json one = RunJson("campaign c.toml --db one.sqlite --plot s.svg");
   const Json two = RunJson("campaign c.toml --db two.sqlite --jobs 2");
   ASSERT_EQ(one["regions"].size(), 4u);
   const auto a = Frames(one), b = Frames(two);
@@ -74,6 +74,14 @@ TEST_F(Campaign, TheFramesAreThoseOfOneLearnPerRegionWithOneOrTwoWorkers) {
   EXPECT_NEAR(alone["optimal"]["pi"].get<double>(), a.at("fam-g1-0").second,
               1e-12);
   for (const auto& r : one["regions"]) EXPECT_EQ(r["status"], "learned");
+  // The gain schedule: a panel per tuned gain and one for the PI, against the
+  // first varied key.
+  std::ifstream svg(dir_ / "s.svg");
+  const std::string plot((std::istreambuf_iterator<char>(svg)), {});
+  EXPECT_THAT(plot, HasSubstr("<svg"));
+  EXPECT_THAT(plot, HasSubstr(">kp<"));
+  EXPECT_THAT(plot, HasSubstr(">ki<"));
+  EXPECT_THAT(plot, HasSubstr(">plant.delay<"));
   EXPECT_EQ(one["regions"][2]["keys"]["plant.delay"], 2.0);
   EXPECT_EQ(one["regions"][2]["keys"]["plant.den[0]"], 8.0);
 }

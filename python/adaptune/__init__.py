@@ -223,6 +223,7 @@ def learn(
     step_tolerance: Optional[float] = None,
     rules: Optional[str] = None,
     resume: Optional[int] = None,
+    progress: Optional[Callable[[dict], None]] = None,
 ) -> dict:
     """An offline learning session (as ``adaptune learn --json``), journaled into ``db``.
 
@@ -241,6 +242,10 @@ def learn(
     resume: continue session N from its journal: no region (the session has
         its own), the same evaluator again for a callable's session; only
         max_evals may change.
+    progress: ``progress(trial)`` after every request, with the trial's dict
+        (as in ``trials``) and ``replayed`` (answered from the journal). An
+        exception it raises stops the session (interrupted, resumable) and
+        is raised again, with a note naming the session.
 
     Returns a dict: session, region, frame, evaluations, initial and optimal
     ({params, rms, me, st, pi}), sensitivity ({param: {rms, me, st}}),
@@ -249,6 +254,8 @@ def learn(
     cached_from), ``pi`` (numpy, NaN where a trial failed) and ``values``
     (numpy, one row per trial, columns in ``names``).
     """
+    if progress is not None and not callable(progress):
+        raise TypeError("progress: a callable progress(trial)")
     if evaluator is not None and not callable(evaluator):
         raise TypeError("evaluator: a callable f(params) -> {'rms', 'me', 'st'}")
     if resume is not None and region is not None:
@@ -269,7 +276,8 @@ def learn(
                         ("step_tolerance", step_tolerance), ("rules", rules)):
         if value is not None:
             search[name] = value
-    text, trials, names = _core.learn(ri, evaluator, os.fspath(db), search, int(resume or 0))
+    text, trials, names = _core.learn(ri, evaluator, os.fspath(db), search, int(resume or 0),
+                                      progress)
     if text is None:
         session = trials
         raise Interrupted(

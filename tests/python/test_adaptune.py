@@ -477,3 +477,30 @@ def test_ilc_more_inputs_than_outputs_converges_and_a_worse_end_is_reported():
                                "--p0-scale", "0.01", "--json", check=False)
     assert status == 1 and "diverged" in err
     assert json.loads(out)["diverged"] is True
+
+
+def test_progress_sees_every_request_and_an_exception_in_it_interrupts(db, tmp_path):
+    seen = []
+    r = adaptune.learn(QUAD, quad_rig.rig, db=db, progress=seen.append)
+    assert [t["id"] for t in seen] == [t["id"] for t in r["trials"]]
+    assert [t["pi"] for t in seen] == [t["pi"] for t in r["trials"]]
+    assert not any(t["replayed"] for t in seen)
+
+    class Enough(Exception):
+        pass
+
+    def stop_at_7(trial):
+        if trial["id"] == 7:
+            raise Enough("seen enough")
+
+    other = str(tmp_path / "other.sqlite")
+    with pytest.raises(Enough) as info:
+        adaptune.learn(QUAD, quad_rig.rig, db=other, progress=stop_at_7)
+    assert any("adaptune.learn(resume=" in note for note in info.value.__notes__)
+    session = adaptune.KnowledgeBase(other).sessions()[-1]
+    assert session["status"] == "interrupted"
+    replayed = []
+    resumed = adaptune.learn(resume=session["id"], evaluator=quad_rig.rig, db=other,
+                             progress=lambda t: replayed.append(t["replayed"]))
+    assert resumed["optimal"] == r["optimal"]
+    assert replayed[:7] == [True] * 7 and not any(replayed[7:])
