@@ -229,8 +229,7 @@ Campaign ParseCampaign(const std::string& text,
   adaptive::ValidateRegion(base_region);
   const std::string base_text = adaptive::RegionToToml(base_region);
 
-  // The campaign's [search] over each region's.
-  std::vector<std::pair<std::string, toml::node_view<const toml::node>>> search;
+  // The campaign's [search] over each region's (set into each below).
   if (const auto* s = doc["search"].as_table()) {
     OnlyKeys(*s,
              {"strategy", "max_evals", "initial_step", "pi_tolerance",

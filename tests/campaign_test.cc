@@ -217,8 +217,9 @@ TEST_F(Campaign, AKilledWorkerLosesNothing) {
                 r["status"] == "resumed" || r["status"] == "partial")
         << r.dump();
     // An interrupted region goes on in its own session, from its journal.
-    if (interrupted.count(r["region"]))
+    if (interrupted.count(r["region"])) {
       EXPECT_EQ(r["session"].get<int>(), interrupted[r["region"]]) << r.dump();
+    }
     const Json trials = Json::parse(
         Run("query trials " + std::to_string(r["session"].get<int>()) +
             " --db k.sqlite --json")
