@@ -41,13 +41,6 @@ struct Row {
   std::optional<database::FrameRecord> frame;
 };
 
-std::optional<double> Find(const database::NamedOptionals& v,
-                           const std::string& k) {
-  for (const auto& [name, x] : v)
-    if (name == k) return x;
-  return std::nullopt;
-}
-
 // S_opt against the first varied key, one panel per tuned parameter and one
 // for the PI: the gain schedule the frames make.
 std::string Plot(const engine::Campaign& c, const std::vector<Row>& rows) {
@@ -71,7 +64,7 @@ std::string Plot(const engine::Campaign& c, const std::vector<Row>& rows) {
       params[name].x.push_back(x);
       params[name].y.push_back(value);
     }
-    if (const auto p = Find(r.frame->optimal_metrics, "pi")) {
+    if (const auto p = database::ValueOf(r.frame->optimal_metrics, "pi")) {
       pi.x.push_back(x);
       pi.y.push_back(*p);
     }
@@ -142,8 +135,8 @@ int RunCampaignCommand(const CampaignCliOptions& o, const GlobalOptions& g) {
       if (r.frame) {
         Json params = Json::object();
         for (const auto& [k, v] : r.frame->optimal_params) params[k] = v;
-        const auto pi0 = Find(r.frame->initial_metrics, "pi");
-        const auto pi = Find(r.frame->optimal_metrics, "pi");
+        const auto pi0 = database::ValueOf(r.frame->initial_metrics, "pi");
+        const auto pi = database::ValueOf(r.frame->optimal_metrics, "pi");
         entry["optimal"] = {{"params", params},
                             {"pi", pi ? Json(*pi) : Json()}};
         entry["initial_pi"] = pi0 ? Json(*pi0) : Json();
@@ -192,10 +185,10 @@ int RunCampaignCommand(const CampaignCliOptions& o, const GlobalOptions& g) {
           if (k == p) cell = FormatNumber(v, 4);
       cells.push_back(cell);
     }
-    const auto pi0 =
-        r.frame ? Find(r.frame->initial_metrics, "pi") : std::nullopt;
-    const auto pi =
-        r.frame ? Find(r.frame->optimal_metrics, "pi") : std::nullopt;
+    const auto pi0 = r.frame ? database::ValueOf(r.frame->initial_metrics, "pi")
+                             : std::nullopt;
+    const auto pi = r.frame ? database::ValueOf(r.frame->optimal_metrics, "pi")
+                            : std::nullopt;
     cells.push_back(pi0 ? FormatNumber(*pi0, 4) : "-");
     cells.push_back(pi ? FormatNumber(*pi, 4) : "-");
     cells.push_back(r.frame ? std::to_string(r.frame->evaluations) : "-");

@@ -47,14 +47,6 @@ Json Values(const database::NamedOptionals& v) {
   return j;
 }
 
-std::optional<double> Find(const database::NamedOptionals& v,
-                           const std::string& key) {
-  for (const auto& [k, x] : v) {
-    if (k == key) return x;
-  }
-  return std::nullopt;
-}
-
 std::string ParamsText(const database::NamedValues& v) {
   std::string out;
   for (const auto& [k, x] : v)
@@ -136,11 +128,11 @@ Json FrameSummary(const database::FrameRecord& f) {
           {"created", f.created},
           {"session", f.session_id ? Json(*f.session_id) : Json(nullptr)},
           {"evaluations", f.evaluations},
-          {"initial_pi", Find(f.initial_metrics, "pi")
-                             ? Json(*Find(f.initial_metrics, "pi"))
+          {"initial_pi", database::ValueOf(f.initial_metrics, "pi")
+                             ? Json(*database::ValueOf(f.initial_metrics, "pi"))
                              : Json(nullptr)},
-          {"optimal_pi", Find(f.optimal_metrics, "pi")
-                             ? Json(*Find(f.optimal_metrics, "pi"))
+          {"optimal_pi", database::ValueOf(f.optimal_metrics, "pi")
+                             ? Json(*database::ValueOf(f.optimal_metrics, "pi"))
                              : Json(nullptr)},
           {"optimal", Values(f.optimal_params)}};
 }
@@ -166,8 +158,8 @@ int Frames(const GlobalOptions& g, const QueryOptions& o) {
     out.push_back(FrameSummary(f));
     t.AddRow({std::to_string(f.id), f.region, f.learner,
               database::ToString(f.status), std::to_string(f.evaluations),
-              FormatNumber(Find(f.initial_metrics, "pi")),
-              FormatNumber(Find(f.optimal_metrics, "pi")),
+              FormatNumber(database::ValueOf(f.initial_metrics, "pi")),
+              FormatNumber(database::ValueOf(f.optimal_metrics, "pi")),
               ParamsText(f.optimal_params), f.created});
   }
   Print(g, out, t.Render());
@@ -250,10 +242,11 @@ int Frame(const GlobalOptions& g, const QueryOptions& o) {
   for (const auto& [label, params, metrics] :
        {std::tuple{"start", &f.initial_params, &f.initial_metrics},
         std::tuple{"S_opt", &f.optimal_params, &f.optimal_metrics}}) {
-    t.AddRow({label, ParamsText(*params), FormatNumber(Find(*metrics, "rms")),
-              FormatNumber(Find(*metrics, "me")),
-              FormatNumber(Find(*metrics, "st")),
-              FormatNumber(Find(*metrics, "pi"))});
+    t.AddRow({label, ParamsText(*params),
+              FormatNumber(database::ValueOf(*metrics, "rms")),
+              FormatNumber(database::ValueOf(*metrics, "me")),
+              FormatNumber(database::ValueOf(*metrics, "st")),
+              FormatNumber(database::ValueOf(*metrics, "pi"))});
   }
   if (f.optimal_params.empty() && f.sensitivity.empty() &&
       !f.bounds_json.empty()) {
@@ -408,10 +401,10 @@ int Trials(const GlobalOptions& g, const QueryOptions& o) {
          {"wall_seconds", tr.wall_seconds},
          {"detail", ParsedOrNull(tr.detail_json)}});
     t.AddRow({std::to_string(tr.seq), ParamsText(tr.params),
-              FormatNumber(Find(tr.metrics, "rms")),
-              FormatNumber(Find(tr.metrics, "me")),
-              FormatNumber(Find(tr.metrics, "st")),
-              FormatNumber(Find(tr.metrics, "pi")), tr.status,
+              FormatNumber(database::ValueOf(tr.metrics, "rms")),
+              FormatNumber(database::ValueOf(tr.metrics, "me")),
+              FormatNumber(database::ValueOf(tr.metrics, "st")),
+              FormatNumber(database::ValueOf(tr.metrics, "pi")), tr.status,
               FormatNumber(tr.wall_seconds * 1e3, 4), TrialReason(tr)});
   }
   Print(g, out, t.Render());

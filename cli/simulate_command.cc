@@ -59,20 +59,13 @@ std::vector<std::pair<std::string, double>> ParseSet(const std::string& text) {
   return out;
 }
 
-// A value --set gives must lie within the parameter's declared bounds: no
-// experiment outside them is ever run.
+// A value --set gives must lie within the parameter's declared bounds.
 void CheckWithinBounds(const std::string& name,
                        double value,
                        const config::ParameterLimits& limits) {
-  auto text = [](double x) { return report::FormatNumber(x, 6); };
-  if (value < limits.lower)
-    throw UsageError("--set: " + name + " = " + text(value) +
-                     " is below its lower bound " + text(limits.lower) +
-                     " (declared in the region's [parameters])");
-  if (value > limits.upper)
-    throw UsageError("--set: " + name + " = " + text(value) +
-                     " is above its upper bound " + text(limits.upper) +
-                     " (declared in the region's [parameters])");
+  if (const std::string why = config::OutOfBounds(name, value, limits);
+      !why.empty())
+    throw UsageError("--set: " + why);
 }
 
 void ApplySet(const std::string& text, adaptive::ControllerParameters* S) {

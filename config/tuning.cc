@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "config/archive.h"
 
@@ -15,6 +16,21 @@ double StepScale(double initial, const ParameterLimits& limits) {
   return 1.0;
 }
 
+std::string OutOfBounds(const std::string& name,
+                        double value,
+                        const ParameterLimits& limits) {
+  const bool below = value < limits.lower;
+  if (!below && !(value > limits.upper)) return "";
+  char text[200];
+  std::snprintf(text, sizeof(text),
+                "%s = %.6g is %s bound %.6g (declared in the region's "
+                "[parameters])",
+                name.c_str(), value,
+                below ? "below its lower" : "above its upper",
+                below ? limits.lower : limits.upper);
+  return text;
+}
+
 std::string CheckParameter(double initial, const ParameterLimits& limits) {
   if (!std::isfinite(initial)) return "the starting value must be finite";
   if (std::isnan(limits.lower) || std::isnan(limits.upper))
@@ -23,8 +39,7 @@ std::string CheckParameter(double initial, const ParameterLimits& limits) {
     return "lower must not be +inf";
   if (limits.upper == -std::numeric_limits<double>::infinity())
     return "upper must not be -inf";
-  if (!(limits.lower < limits.upper))
-    return "lower must be below upper";
+  if (!(limits.lower < limits.upper)) return "lower must be below upper";
   if (initial < limits.lower || initial > limits.upper)
     return "the starting value must lie within [lower, upper]";
   if (!(limits.scale >= 0.0) || !std::isfinite(limits.scale))
@@ -44,14 +59,15 @@ void SearchSettings::Serialize(Archive* a) {
            "experiment budget, the starting point included");
   a->Visit("initial_step", &initial_step,
            "first step of every line search, x the parameter's scale");
-  a->Visit("pi_tolerance", &pi_tolerance,
-           "a line ends when PI improves by less than this x |PI at the start|");
+  a->Visit(
+      "pi_tolerance", &pi_tolerance,
+      "a line ends when PI improves by less than this x |PI at the start|");
   a->Visit("step_tolerance", &step_tolerance,
            "... over a step below this x the parameter's scale");
   const auto& names = SearchStrategies();
   if (std::find(names.begin(), names.end(), strategy) == names.end())
-    a->Fail("strategy", "must be \"gao\" or \"parabolic\", got \"" + strategy +
-                            "\"");
+    a->Fail("strategy",
+            "must be \"gao\" or \"parabolic\", got \"" + strategy + "\"");
   if (max_evals < 1) a->Fail("max_evals", "must be at least 1");
   for (const auto& [key, value] :
        {std::pair<const char*, double>{"initial_step", initial_step},

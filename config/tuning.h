@@ -56,6 +56,13 @@ double StepScale(double initial, const ParameterLimits& limits);
 /// order, a start outside them, a scale that is not positive.
 std::string CheckParameter(double initial, const ParameterLimits& limits);
 
+/// Why `value` may not be run for the parameter `name` ("" when it may): below
+/// its lower or above its upper declared bound. No experiment outside the
+/// bounds is ever run; `simulate --set` and the Python module's params say so.
+std::string OutOfBounds(const std::string& name,
+                        double value,
+                        const ParameterLimits& limits);
+
 // The defaults of the [search] table, shared with the learner's options.
 inline constexpr const char* kDefaultStrategy = "gao";
 inline constexpr int kDefaultMaxEvaluations = 500;
@@ -66,8 +73,8 @@ inline constexpr double kDefaultStepTolerance = 1e-3;
 /// The [search] table of a region file: how a learning session on it runs
 /// unless the command line says otherwise.
 struct SearchSettings {
-  std::string strategy = kDefaultStrategy;  // gao | parabolic
-  int max_evals = kDefaultMaxEvaluations;   // experiments, the start included
+  std::string strategy = kDefaultStrategy;    // gao | parabolic
+  int max_evals = kDefaultMaxEvaluations;     // experiments, the start included
   double initial_step = kDefaultInitialStep;  // first step, x scale
   // A line search ends when PI improves by less than this x |PI at the start|
   // over a step smaller than step_tolerance x scale.

@@ -53,6 +53,13 @@ using NamedValues = std::vector<std::pair<std::string, double>>;
 /// Metric values; absent (null) when a run diverged or a metric does not exist.
 using NamedOptionals =
     std::vector<std::pair<std::string, std::optional<double>>>;
+/// The value of `name` in `values` (absent: none, or the name is not there).
+inline std::optional<double> ValueOf(const NamedOptionals& values,
+                                     const std::string& name) {
+  for (const auto& [k, x] : values)
+    if (k == name) return x;
+  return std::nullopt;
+}
 
 struct RegionRecord {
   int64_t id = 0;

@@ -443,17 +443,20 @@ Campaign LoadCampaign(const std::string& path) {
 
 namespace {
 
-// The newest Hooke-Jeeves session of `region`, if any.
-std::optional<database::SessionRecord> LastSession(
-    const database::KnowledgeBase& kb, const std::string& region) {
-  std::optional<database::SessionRecord> last;
+// The newest Hooke-Jeeves session of each region (sessions come oldest first).
+std::map<std::string, database::SessionRecord> LastSessions(
+    const database::KnowledgeBase& kb) {
+  std::map<std::string, database::SessionRecord> last;
   for (auto& s : kb.ListSessions())
-    if (s.region == region && s.learner == "hooke-jeeves") last = std::move(s);
+    if (s.learner == "hooke-jeeves") last[s.region] = std::move(s);
   return last;
 }
 
-CampaignOutcome StateOf(const database::KnowledgeBase& kb,
-                        const CampaignRegion& r) {
+// `last`: LastSessions(kb), read once for a whole campaign.
+CampaignOutcome StateOf(
+    const database::KnowledgeBase& kb,
+    const CampaignRegion& r,
+    const std::map<std::string, database::SessionRecord>& last) {
   CampaignOutcome o{r.name, "waiting", 0, 0, ""};
   if (const auto f = kb.CurrentFrame(r.name, std::string("hooke-jeeves"))) {
     o.status = "done";
@@ -461,7 +464,8 @@ CampaignOutcome StateOf(const database::KnowledgeBase& kb,
     o.session = f->session_id.value_or(0);
     return o;
   }
-  if (const auto s = LastSession(kb, r.name)) {
+  if (const auto it = last.find(r.name); it != last.end()) {
+    const database::SessionRecord* s = &it->second;
     o.session = s->id;
     o.message = s->message;
     switch (s->status) {
@@ -492,7 +496,7 @@ CampaignOutcome StateOf(const database::KnowledgeBase& kb,
 CampaignOutcome LearnOne(database::KnowledgeBase* kb,
                          const CampaignRegion& r,
                          const CampaignOptions& options) {
-  CampaignOutcome o = StateOf(*kb, r);
+  CampaignOutcome o = StateOf(*kb, r, LastSessions(*kb));
   if ((o.status == "done" || o.status == "partial") && !options.force) {
     if (o.status == "done") o.status = "skipped";
     return o;
@@ -565,7 +569,8 @@ std::vector<CampaignOutcome> CampaignStatus(const std::string& kb_path,
     return out;
   }
   auto kb = database::KnowledgeBase::Open(kb_path, read);
-  for (const auto& r : campaign.regions) out.push_back(StateOf(kb, r));
+  const auto last = LastSessions(kb);
+  for (const auto& r : campaign.regions) out.push_back(StateOf(kb, r, last));
   return out;
 }
 

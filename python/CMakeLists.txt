@@ -14,8 +14,7 @@ set(adaptune_python_dir ${PROJECT_BINARY_DIR}/python/adaptune)
 pybind11_add_module(adaptune_python MODULE NO_EXTRAS adaptune_module.cc)
 set_target_properties(adaptune_python PROPERTIES OUTPUT_NAME _core
   LIBRARY_OUTPUT_DIRECTORY ${adaptune_python_dir})
-target_link_libraries(adaptune_python PRIVATE adaptune_all nlohmann_json::nlohmann_json
-  tomlplusplus::tomlplusplus)
+target_link_libraries(adaptune_python PRIVATE adaptune_all nlohmann_json::nlohmann_json)
 configure_file(adaptune/__init__.py ${adaptune_python_dir}/__init__.py COPYONLY)
 set(ADAPTUNE_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} PARENT_SCOPE)
 

@@ -9,7 +9,6 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
-#include <toml++/toml.h>  // which kind of region a text is
 
 #include <chrono>
 #include <cmath>
@@ -94,25 +93,14 @@ T Cast(py::handle value, const std::string& what) {
 // ---------------------------------------------------------------- regions
 
 // A region as the Python layer hands it over: a file, or TOML text (written
-// by the user or from a dict) named by `source` in errors.
+// by the user or from a dict) named by `source` in errors; the Python layer
+// has read its keys and says whether it has an [evaluator] table.
 struct RegionInput {
   bool is_path = false;
   std::string value;   // the path or the text
   std::string source;  // how errors name it
+  bool evaluator = false;
 };
-
-bool IsEvaluatorText(const std::string& text) {
-  try {
-    return toml::parse(text).contains("evaluator");
-  } catch (const toml::parse_error&) {
-    return false;  // the strict reader reports the error
-  }
-}
-
-bool IsEvaluator(const RegionInput& in) {
-  return in.is_path ? engine::IsEvaluatorRegionFile(in.value)
-                    : IsEvaluatorText(in.value);
-}
 
 adaptive::Region PlantRegion(const RegionInput& in) {
   if (in.value.empty() && !in.is_path) return adaptive::DefaultAntennaRegion();
@@ -158,16 +146,9 @@ double CheckedValue(const std::string& name,
   }
   if (!std::isfinite(v))
     throw BadInput("params: '" + name + "' is not a finite number");
-  if (v < limits.lower || v > limits.upper) {
-    std::ostringstream text;
-    text.precision(6);
-    text << "params: " << name << " = " << v << " is "
-         << (v < limits.lower ? "below its lower bound "
-                              : "above its upper bound ")
-         << (v < limits.lower ? limits.lower : limits.upper)
-         << " (declared in the region's [parameters])";
-    throw BadInput(text.str());
-  }
+  if (const std::string why = config::OutOfBounds(name, v, limits);
+      !why.empty())
+    throw BadInput("params: " + why);
   return v;
 }
 
@@ -179,7 +160,7 @@ py::dict Simulate(const RegionInput& in,
                   double horizon,
                   bool open_loop,
                   bool histories) {
-  if (IsEvaluator(in))
+  if (in.evaluator)
     throw BadInput(in.source +
                    ": an [evaluator] region is measured by its process, not "
                    "simulated (adaptune.learn runs it)");
@@ -319,16 +300,19 @@ class PythonEvaluator {
   adaptive::PerformanceWeights weights_;
 };
 
+// A look for Ctrl-C (a signal Python has received but not yet acted on), from
+// C++ working with the GIL released: true when work is to stop.
+bool StopRequested() {
+  py::gil_scoped_acquire gil;
+  if (PyErr_CheckSignals() == 0) return false;
+  PyErr_Clear();
+  return true;
+}
+
 // The built-in plant's experiments, with a look for Ctrl-C before each.
 engine::Experimenter Interruptible(engine::Experimenter inner) {
   return [inner = std::move(inner)](const engine::Experiment& e) {
-    {
-      py::gil_scoped_acquire gil;
-      if (PyErr_CheckSignals() != 0) {
-        PyErr_Clear();
-        throw engine::Interrupted(SIGINT);
-      }
-    }
+    if (StopRequested()) throw engine::Interrupted(SIGINT);
     return inner(e);
   };
 }
@@ -426,7 +410,7 @@ py::tuple Learn(const std::optional<RegionInput>& in,
       options.budget = Cast<int>(search["max_evals"], "learn: max_evals");
   } else {
     config::SearchSettings file_search;
-    if (callable || (in && IsEvaluator(*in))) {
+    if (callable || (in && in->evaluator)) {
       rig = EvaluatorRegionOf(*in);
       if (callable) rig->command = engine::kPythonCallableCommand;
       problem = engine::EvaluatorProblem(
@@ -693,13 +677,9 @@ py::dict Ilc(py::object process,
           plant + "'");
     auto inner = ilc::PlantRepetition(plant, p, horizon);
     repeat = [inner, &stop](const Eigen::MatrixXd& u) {
-      {
-        py::gil_scoped_acquire gil;
-        if (PyErr_CheckSignals() != 0) {
-          PyErr_Clear();
-          stop = true;
-          throw std::runtime_error("interrupted");
-        }
+      if (StopRequested()) {
+        stop = true;
+        throw std::runtime_error("interrupted");
       }
       return inner(u);
     };
@@ -1103,10 +1083,13 @@ PYBIND11_MODULE(_core, m) {
     }
   });
   py::class_<RegionInput>(m, "RegionInput")
-      .def(py::init([](bool is_path, std::string value, std::string source) {
-             return RegionInput{is_path, std::move(value), std::move(source)};
+      .def(py::init([](bool is_path, std::string value, std::string source,
+                       bool evaluator) {
+             return RegionInput{is_path, std::move(value), std::move(source),
+                                evaluator};
            }),
-           py::arg("is_path"), py::arg("value"), py::arg("source"));
+           py::arg("is_path"), py::arg("value"), py::arg("source"),
+           py::arg("evaluator"));
   m.def("simulate", &Simulate, py::arg("region"), py::arg("params"),
         py::arg("method"), py::arg("horizon"), py::arg("open_loop"),
         py::arg("histories"));

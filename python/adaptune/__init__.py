@@ -147,37 +147,35 @@ def _region_input(region: Region, evaluator: bool = False):
     """
     if region is None:
         return None, {}
+    marker = {"command": _core.python_callable_command}
     if isinstance(region, Mapping):
-        d = dict(region)
-        if evaluator and "evaluator" not in d:
-            d["evaluator"] = {"command": _core.python_callable_command}
-        text = region_toml(d)
-        return _core.RegionInput(False, text, "region dict"), d
-    if isinstance(region, os.PathLike) or (isinstance(region, str) and not _looks_like_toml(region)):
-        path = os.fspath(region)
-        if not os.path.isfile(path):
-            raise ValueError(f"{path}: no such region file")
-        with open(path, "rb") as f:
-            raw = f.read()
-        try:
-            keys = tomllib.loads(raw.decode("utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError):
-            keys = {}  # the strict reader names the line
+        keys = dict(region)
         if evaluator and "evaluator" not in keys:
-            text = raw.decode("utf-8", errors="replace")
-            text += f'\n[evaluator]\ncommand = "{_core.python_callable_command}"\n'
-            return _core.RegionInput(False, text, path), keys
-        return _core.RegionInput(True, path, path), keys
-    if isinstance(region, str):
-        try:
-            keys = tomllib.loads(region)
-        except tomllib.TOMLDecodeError:
-            keys = {}
-        text = region
-        if evaluator and "evaluator" not in keys:
-            text += f'\n[evaluator]\ncommand = "{_core.python_callable_command}"\n'
-        return _core.RegionInput(False, text, "region text"), keys
-    raise TypeError(f"region: a path, TOML text or a dict, not {type(region).__name__}")
+            keys["evaluator"] = marker
+        return _core.RegionInput(False, region_toml(keys), "region dict", "evaluator" in keys), keys
+    is_path = isinstance(region, os.PathLike) or (isinstance(region, str) and not _looks_like_toml(region))
+    if is_path:
+        source = os.fspath(region)
+        if not os.path.isfile(source):
+            raise ValueError(f"{source}: no such region file")
+        with open(source, "rb") as f:
+            text = f.read().decode("utf-8", errors="replace")
+    elif isinstance(region, str):
+        source, text = "region text", region
+    else:
+        raise TypeError(f"region: a path, TOML text or a dict, not {type(region).__name__}")
+    try:
+        keys = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        keys = {}  # not an evaluator region; the strict reader names the line
+    if evaluator and "evaluator" not in keys:
+        # Appended, so that error lines still match the user's text.
+        text += f'\n[evaluator]\ncommand = "{_core.python_callable_command}"\n'
+        return _core.RegionInput(False, text, source, True), keys
+    if is_path:
+        return _core.RegionInput(True, source, source, "evaluator" in keys), keys
+    return _core.RegionInput(False, text, source, "evaluator" in keys), keys
+
 
 
 def simulate(
@@ -206,7 +204,7 @@ def simulate(
     """
     ri, _ = _region_input(region)
     if ri is None:
-        ri = _core.RegionInput(False, "", "built-in region")
+        ri = _core.RegionInput(False, "", "built-in region", False)
     return _core.simulate(ri, dict(params or {}), method or "", float(horizon or 0.0),
                           bool(open_loop), bool(histories))
 
