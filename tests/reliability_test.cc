@@ -252,11 +252,15 @@ TEST_F(Reliability, AKnowledgeBaseInAReadOnlyFolderCanBeQueried) {
     fs::permissions(dir_, fs::perms::owner_all | fs::perms::group_read |
                               fs::perms::group_exec | fs::perms::others_read |
                               fs::perms::others_exec);
-    as_reader = "runuser -u nobody -- ";
+    // The build tree may sit where that user cannot reach (a clone in a
+    // mktemp -d folder, mode 0700): it runs a copy of the program from here.
+    fs::copy_file(ADAPTUNE_BINARY, dir_ / "adaptune-copy");
+    as_reader = "runuser -u nobody -- ./adaptune-copy";
   } else {
     fs::permissions(dir_ / "ro", fs::perms::owner_read | fs::perms::owner_exec);
+    as_reader = "\"$ADAPTUNE\"";
   }
-  const Result r = Shell(as_reader + "\"$ADAPTUNE\" query sessions --db '" +
+  const Result r = Shell(as_reader + " query sessions --db '" +
                          (dir_ / "ro" / "k.sqlite").string() + "' --json");
   fs::permissions(dir_ / "ro", fs::perms::owner_all);
   ASSERT_EQ(r.status, 0) << r.err;
