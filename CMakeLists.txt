@@ -50,6 +50,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SUNDIALS REQUIRED COMPONENTS cvode)
 find_package(Boost 1.71 REQUIRED)
 find_package(SQLite3 REQUIRED)
+# libpq (libpq-dev): PostgreSQL knowledge bases; without it adaptune is built for SQLite alone.
+find_package(PostgreSQL QUIET)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)

@@ -29,6 +29,7 @@ struct CampaignCliOptions {
   std::string file;
   int jobs = 1;
   bool force = false;
+  bool worker = false;
   bool status = false;
   std::string strategy;
   int max_evals = 0;
@@ -85,6 +86,7 @@ int RunCampaignCommand(const CampaignCliOptions& o, const GlobalOptions& g) {
     engine::CampaignOptions options;
     options.jobs = o.jobs;
     options.force = o.force;
+    options.worker = o.worker;
     if (!o.strategy.empty()) options.strategy = o.strategy;
     if (o.max_evals > 0) options.max_evals = o.max_evals;
     options.progress = [](const engine::CampaignOutcome& r) {
@@ -100,7 +102,7 @@ int RunCampaignCommand(const CampaignCliOptions& o, const GlobalOptions& g) {
   }
   std::vector<Row> rows;
   std::optional<database::KnowledgeBase> kb;
-  if (std::filesystem::exists(g.db)) {
+  if (database::IsServerAddress(g.db) || std::filesystem::exists(g.db)) {
     database::OpenOptions read;
     read.read_only = true;
     kb.emplace(database::KnowledgeBase::Open(g.db, read));
@@ -217,6 +219,9 @@ Action RegisterCampaign(CLI::App* app, GlobalOptions* global) {
   app->add_option("--jobs", o->jobs,
                   "worker processes, each learning whole regions");
   app->add_flag("--force", o->force, "relearn the regions that have a frame");
+  app->add_flag("--worker", o->worker,
+                "one of many workers on a PostgreSQL --db: take unclaimed "
+                "regions until all are learned");
   app->add_flag("--status", o->status,
                 "show each region's state; learn nothing");
   app->add_option("--strategy", o->strategy,

@@ -45,9 +45,11 @@ int Run(int argc, char** argv) {
   GlobalOptions global;
   const char* env_db = std::getenv("ADAPTUNE_DB");
   global.db = env_db != nullptr && *env_db != '\0' ? env_db : "adaptune.sqlite";
-  app.add_option("--db", global.db,
-                 "knowledge database (SQLite file); default $ADAPTUNE_DB or "
-                 "adaptune.sqlite");
+  app.add_option(
+      "--db", global.db,
+      "knowledge base: an SQLite file, or postgresql://USER@HOST:PORT/DB; "
+      "default $ADAPTUNE_DB or "
+      "adaptune.sqlite");
   app.add_flag(
       "--version",
       [](int64_t) {

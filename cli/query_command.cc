@@ -348,6 +348,7 @@ int Sessions(const GlobalOptions& g) {
          {"finished", s.finished.empty() ? Json(nullptr) : Json(s.finished)},
          {"trials", s.trials},
          {"message", s.message},
+         {"owner", s.owner},
          {"options", ParsedOrNull(s.options_json)}});
     t.AddRow({std::to_string(s.id), s.region, s.learner,
               database::ToString(s.status), std::to_string(s.trials), s.started,

@@ -211,7 +211,7 @@ int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
 
   std::vector<std::string> notes;
   std::vector<engine::KnownRegion> known;
-  if (!std::filesystem::exists(g.db)) {
+  if (!database::IsServerAddress(g.db) && !std::filesystem::exists(g.db)) {
     notes.push_back("no knowledge base at " + g.db + " (--db)");
   } else {
     database::OpenOptions ro;

@@ -1,5 +1,15 @@
-# database/: the knowledge base in SQLite (regions, sessions, trials, frames). Depends on SQLite, and on
-# the header-only nlohmann-json for its JSON columns and export / import.
-add_library(adaptune_database knowledge_base.cc sqlite.cc)
+# database/: the knowledge base (regions, sessions, trials, frames) in SQLite, or in a PostgreSQL database
+# shared by many machines (through libpq, when found). Depends on SQLite, libpq (libpq-dev), and on the
+# header-only nlohmann-json for its JSON columns and export / import.
+if(PostgreSQL_FOUND)
+  set(adaptune_postgres_source postgres.cc)
+else()
+  message(STATUS "libpq not found: adaptune is built without PostgreSQL knowledge bases")
+  set(adaptune_postgres_source postgres_none.cc)
+endif()
+add_library(adaptune_database knowledge_base.cc sqlite.cc ${adaptune_postgres_source})
 target_include_directories(adaptune_database PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/adaptune>)
 target_link_libraries(adaptune_database PUBLIC SQLite::SQLite3 PRIVATE nlohmann_json::nlohmann_json)
+if(PostgreSQL_FOUND)
+  target_link_libraries(adaptune_database PRIVATE PostgreSQL::PostgreSQL)
+endif()

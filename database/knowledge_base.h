@@ -1,5 +1,6 @@
 #pragma once
-// adaptune's knowledge base: one SQLite file holding operating regions,
+// adaptune's knowledge base: one SQLite file (or one PostgreSQL database that
+// many machines share, the same schema) holding operating regions,
 // learning sessions, the trials (experiments) of each session journaled one by
 // one, and the frames learned per region (Gao et al. section 6: S_opt, its
 // metrics and the sensitivity table, plus the generated rules and room for the
@@ -83,6 +84,8 @@ struct SessionRecord {
   std::string message;
   std::string started, finished;  // finished empty while running
   int64_t trials = 0;             // number of trials journaled
+  std::string owner;  // the process that began or last resumed it, as
+                      // HOST:PID
 };
 
 struct TrialRecord {
@@ -156,7 +159,10 @@ class KnowledgeBase {
   /// DatabaseError: kBadInput for a missing file (read-only), a directory, a
   /// file that is not an adaptune database, a corrupt one, a read-only one
   /// opened for writing, or one from a newer schema; never rewrites such a
-  /// file.
+  /// file. A `path` that IsServerAddress names a PostgreSQL database instead
+  /// (the schema in the connection's current schema, made there by the first
+  /// writer): kBadInput for an address libpq cannot parse or a schema that
+  /// holds other tables, kFailure when the server cannot be reached.
   static KnowledgeBase Open(const std::string& path,
                             const OpenOptions& options = {});
   ~KnowledgeBase();
@@ -214,6 +220,15 @@ class KnowledgeBase {
       const std::string& region,
       const std::optional<std::string>& learner = std::nullopt) const;
 
+  /// A claim on a piece of shared work (a campaign's region, by name) that
+  /// every process using this PostgreSQL knowledge base respects, wherever it
+  /// runs: false when another process holds it. Held until ReleaseClaim or
+  /// until this connection ends (a killed process loses it at once). Throws
+  /// kBadInput on SQLite, whose processes share out work on one machine
+  /// instead (campaign --jobs).
+  bool TryClaim(const std::string& name);
+  void ReleaseClaim(const std::string& name);
+
   /// Groups writes in one transaction (BEGIN IMMEDIATE): faster, but a kill
   /// loses the whole batch.
   class Batch {
@@ -247,8 +262,15 @@ class KnowledgeBase {
  private:
   struct Impl;
   explicit KnowledgeBase(std::unique_ptr<Impl> impl);
+  static KnowledgeBase OpenServer(const std::string& address,
+                                  const OpenOptions& options);
   std::unique_ptr<Impl> impl_;
 };
+
+/// True when `path` is a PostgreSQL address rather than a file: a
+/// postgresql:// or postgres:// URI, or a libpq keyword=value string
+/// ("host=db1 dbname=adaptune").
+bool IsServerAddress(const std::string& path);
 
 /// True when two region definitions (TOML) have the same keys and values;
 /// comments and blank lines do not count.

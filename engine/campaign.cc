@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -15,7 +16,9 @@
 #include <map>
 #include <optional>
 #include <random>
+#include <set>
 #include <sstream>
+#include <thread>
 
 #include "config/archive.h"
 #include "engine/interrupt.h"
@@ -563,7 +566,8 @@ std::vector<CampaignOutcome> CampaignStatus(const std::string& kb_path,
   database::OpenOptions read;
   read.read_only = true;
   std::vector<CampaignOutcome> out;
-  if (!std::filesystem::exists(kb_path)) {
+  if (!database::IsServerAddress(kb_path) &&
+      !std::filesystem::exists(kb_path)) {
     for (const auto& r : campaign.regions)
       out.push_back({r.name, "waiting", 0, 0, ""});
     return out;
@@ -574,9 +578,85 @@ std::vector<CampaignOutcome> CampaignStatus(const std::string& kb_path,
   return out;
 }
 
+namespace {
+
+std::vector<CampaignOutcome> RunWorker(const std::string& kb_path,
+                                       const Campaign& campaign,
+                                       const CampaignOptions& options) {
+  if (!database::IsServerAddress(kb_path))
+    throw database::DatabaseError(
+        database::ErrorKind::kBadInput,
+        "--worker needs a PostgreSQL knowledge base (--db "
+        "postgresql://USER@HOST:PORT/DB); on one machine use --jobs N");
+  if (options.force || options.jobs > 1)
+    throw database::DatabaseError(
+        database::ErrorKind::kBadInput,
+        "--worker learns what is not yet learned: not with --force or --jobs");
+  CheckCampaignRegions(kb_path, campaign);
+  auto kb = database::KnowledgeBase::Open(kb_path);
+  std::map<std::string, CampaignOutcome> mine;  // what this worker did
+  std::set<std::string> failed_before;
+  {
+    const auto last = LastSessions(kb);
+    for (const auto& r : campaign.regions)
+      if (StateOf(kb, r, last).status == "failed") failed_before.insert(r.name);
+  }
+  for (;;) {
+    if (InterruptSignal() != 0) throw Interrupted(InterruptSignal());
+    bool learned = false, others = false;
+    const auto last = LastSessions(kb);
+    for (const auto& r : campaign.regions) {
+      const std::string state = StateOf(kb, r, last).status;
+      if (state == "done" || state == "partial") continue;
+      if (mine.count(r.name) != 0) continue;  // tried here: it failed
+      if (state == "failed" && failed_before.count(r.name) == 0) continue;
+      if (!kb.TryClaim(r.name)) {
+        others = true;
+        continue;
+      }
+      CampaignOutcome o;
+      try {
+        o = LearnOne(&kb, r, options);  // reads the region's state again
+      } catch (...) {
+        kb.ReleaseClaim(r.name);
+        throw;
+      }
+      kb.ReleaseClaim(r.name);
+      if (o.status == "running") {  // a session outside the campaign's workers
+        others = true;
+        continue;
+      }
+      if (o.status != "skipped") {
+        if (options.progress) options.progress(o);
+        mine[r.name] = o;
+      }
+      learned = true;
+      break;  // the knowledge base has moved on: look again from the start
+    }
+    if (learned) continue;
+    if (!others) break;
+    // Regions held by other workers: wait, to take over any whose worker dies.
+    for (int i = 0; i < 10 && InterruptSignal() == 0; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  std::vector<CampaignOutcome> out = CampaignStatus(kb_path, campaign);
+  for (auto& o : out) {
+    if (const auto it = mine.find(o.region); it != mine.end()) {
+      o = it->second;
+    } else if (o.status == "done") {
+      o.status = "skipped";
+      o.message = "learned by another worker or before";
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 std::vector<CampaignOutcome> RunCampaign(const std::string& kb_path,
                                          const Campaign& campaign,
                                          const CampaignOptions& options) {
+  if (options.worker) return RunWorker(kb_path, campaign, options);
   CheckCampaignRegions(kb_path, campaign);
   const int n = static_cast<int>(campaign.regions.size());
   const std::vector<CampaignOutcome> before = CampaignStatus(kb_path, campaign);

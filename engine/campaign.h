@@ -74,6 +74,9 @@ struct CampaignOutcome {
 struct CampaignOptions {
   int jobs = 1;        // worker processes, each running whole sessions
   bool force = false;  // relearn regions that have a current frame
+  /// One of many workers on a shared PostgreSQL knowledge base, anywhere:
+  /// see RunCampaign.
+  bool worker = false;
   std::optional<std::string> strategy;  // over the regions' [search]
   std::optional<int> max_evals;
   /// Told of each region as a worker finishes it (in the worker's process).
@@ -93,6 +96,16 @@ void CheckCampaignRegions(const std::string& kb_path, const Campaign& c);
 /// one outcome per region, in the campaign's order. Throws Interrupted after
 /// SIGINT / SIGTERM, once every worker has stopped (their sessions
 /// interrupted and resumable).
+///
+/// With `worker` (a PostgreSQL knowledge base; not with `force` or jobs > 1)
+/// this process is one of any number of workers started anywhere on the same
+/// campaign: it takes the first region no one has claimed
+/// (KnowledgeBase::TryClaim), learns or resumes it, and goes on until every
+/// region is done; while other workers still hold regions it waits for them,
+/// so that the region of a worker that dies (its claim and its session's
+/// lease end with its connection) is resumed from its journal by one that
+/// lives. A region that fails is tried once by each worker that meets it
+/// failed when it starts, and not again.
 std::vector<CampaignOutcome> RunCampaign(const std::string& kb_path,
                                          const Campaign& campaign,
                                          const CampaignOptions& options);

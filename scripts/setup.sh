@@ -28,6 +28,8 @@ packages=(
   libboost-graph-dev       # topological sort, strong components of the block diagram
   libclips-dev             # the rule engine (6.30)
   libsqlite3-dev           # the knowledge database
+  libpq-dev                # PostgreSQL knowledge bases shared by many machines (--db postgresql://...)
+  postgresql               # the throwaway server the PostgreSQL tests start (tests/pg_server.sh)
   libtomlplusplus-dev      # region / scenario files
   nlohmann-json3-dev       # --json documents, process protocol
   libcli11-dev             # command line

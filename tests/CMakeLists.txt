@@ -69,6 +69,23 @@ adaptune_test(campaign_test nlohmann_json::nlohmann_json)
 target_compile_definitions(campaign_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>"
   EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
 add_dependencies(campaign_test adaptune)
+# The PostgreSQL knowledge base against a throwaway server (tests/pg_server.sh, the fixture "postgres",
+# started before these tests and stopped after them); without the server installed they skip and say so.
+if(PostgreSQL_FOUND)
+  add_executable(postgres_test postgres_test.cc)
+  target_include_directories(postgres_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(postgres_test PRIVATE adaptune_database PostgreSQL::PostgreSQL
+    nlohmann_json::nlohmann_json GTest::gtest_main GTest::gmock)
+  target_compile_definitions(postgres_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>")
+  add_dependencies(postgres_test adaptune)
+  set(adaptune_pg_dir ${CMAKE_CURRENT_BINARY_DIR}/postgres)
+  add_test(NAME postgres.start COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pg_server.sh start ${adaptune_pg_dir})
+  add_test(NAME postgres.stop COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pg_server.sh stop ${adaptune_pg_dir})
+  set_tests_properties(postgres.start PROPERTIES FIXTURES_SETUP postgres TIMEOUT 120)
+  set_tests_properties(postgres.stop PROPERTIES FIXTURES_CLEANUP postgres)
+  gtest_discover_tests(postgres_test DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED postgres
+    ENVIRONMENT "ADAPTUNE_TEST_PG_FILE=${adaptune_pg_dir}/url")
+endif()
 # The reliability drill: faults thrown at the binary, about a minute (tests/drill.sh, TESTING.md).
 add_test(NAME drill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/drill.sh $<TARGET_FILE:adaptune>)
 set_tests_properties(drill PROPERTIES TIMEOUT 600 COST 200)
