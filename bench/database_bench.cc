@@ -4,7 +4,10 @@
 //   --benchmark_report_aggregates_only=true
 // Trials: one commit per trial (what a learning session does) against batches
 // of 1000. Queries: on a database of 10,000 sessions with 5 trials each, in
-// process and through the CLI.
+// process and through the CLI. With $ADAPTUNE_BENCH_PG (a PostgreSQL address
+// whose schemas bench_commit and bench_batch exist and are empty;
+// bench/postgres_bench.sh makes them on a throwaway server) the two trial
+// benchmarks run on PostgreSQL too.
 
 #include <benchmark/benchmark.h>
 #include <unistd.h>
@@ -56,21 +59,18 @@ TrialRecord BenchTrial(int64_t session, int64_t seq) {
   return t;
 }
 
-void BM_TrialsOneCommitEach(benchmark::State& state) {
-  const std::string path = TempPath("commit_each.sqlite");
-  Remove(path);
+// Each repetition journals into a session of its own (a server's schema is
+// not emptied between them).
+void TrialsOneCommitEach(benchmark::State& state, const std::string& path) {
   auto kb = KnowledgeBase::Open(path);
   const int64_t session =
       kb.BeginSession(kb.EnsureRegion(BenchRegion()), "bench", "{}");
   int64_t seq = 0;
   for (auto _ : state) kb.AddTrial(BenchTrial(session, ++seq));
   state.SetItemsProcessed(state.iterations());
-  Remove(path);
 }
 
-void BM_TrialsBatchedByThousand(benchmark::State& state) {
-  const std::string path = TempPath("batched.sqlite");
-  Remove(path);
+void TrialsBatchedByThousand(benchmark::State& state, const std::string& path) {
   auto kb = KnowledgeBase::Open(path);
   const int64_t session =
       kb.BeginSession(kb.EnsureRegion(BenchRegion()), "bench", "{}");
@@ -81,6 +81,19 @@ void BM_TrialsBatchedByThousand(benchmark::State& state) {
     batch.Commit();
   }
   state.SetItemsProcessed(state.iterations() * 1000);
+}
+
+void BM_TrialsOneCommitEach(benchmark::State& state) {
+  const std::string path = TempPath("commit_each.sqlite");
+  Remove(path);
+  TrialsOneCommitEach(state, path);
+  Remove(path);
+}
+
+void BM_TrialsBatchedByThousand(benchmark::State& state) {
+  const std::string path = TempPath("batched.sqlite");
+  Remove(path);
+  TrialsBatchedByThousand(state, path);
   Remove(path);
 }
 
@@ -159,8 +172,10 @@ void BM_CliQuerySessionsOf10k(benchmark::State& state) {
   RunCli(state, "sessions");
 }
 
-BENCHMARK(BM_TrialsOneCommitEach)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_TrialsBatchedByThousand)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrialsOneCommitEach)->Unit(benchmark::kMicrosecond)->UseRealTime();
+BENCHMARK(BM_TrialsBatchedByThousand)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_QueryAllSessionsOf10k)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_QueryTrialsOfOneSessionOf10k)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_QueryCurrentFrameOf10k)->Unit(benchmark::kMicrosecond);
@@ -170,4 +185,29 @@ BENCHMARK(BM_CliQuerySessionsOf10k)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  if (const char* pg = std::getenv("ADAPTUNE_BENCH_PG"); pg && *pg) {
+    const std::string server = pg;
+    benchmark::RegisterBenchmark(
+        "BM_TrialsOneCommitEachPostgres",
+        [server](benchmark::State& s) {
+          TrialsOneCommitEach(s,
+                              server + "?options=-csearch_path%3Dbench_commit");
+        })
+        ->Unit(benchmark::kMicrosecond)
+        ->UseRealTime();
+    benchmark::RegisterBenchmark(
+        "BM_TrialsBatchedByThousandPostgres",
+        [server](benchmark::State& s) {
+          TrialsBatchedByThousand(
+              s, server + "?options=-csearch_path%3Dbench_batch");
+        })
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

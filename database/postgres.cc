@@ -12,10 +12,18 @@
 namespace adaptune::database::sql {
 namespace {
 
-// libpq's message without its trailing newline.
+// libpq's message on one line: its line breaks and indents as single spaces.
 std::string Trim(const char* text) {
-  std::string s = text != nullptr ? text : "";
-  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  std::string s;
+  for (const char* c = text != nullptr ? text : ""; *c != '\0'; ++c) {
+    const bool space = *c == '\n' || *c == '\t' || *c == ' ';
+    if (!space) {
+      s += *c;
+    } else if (!s.empty() && s.back() != ' ') {
+      s += ' ';
+    }
+  }
+  while (!s.empty() && s.back() == ' ') s.pop_back();
   return s;
 }
 
@@ -260,6 +268,15 @@ std::unique_ptr<Connection> ConnectPostgres(const std::string& address,
       "SET lock_timeout = " + std::to_string(lock_timeout_ms) +
           "; SET tcp_keepalives_idle = 10; SET tcp_keepalives_interval = 5; "
           "SET tcp_keepalives_count = 3; SET client_min_messages = warning",
+      "setting up the connection");
+  // The durability the SQLite back end has (WAL, synchronous = NORMAL): a
+  // crash of the server's machine may lose the last commits, never corrupts,
+  // and a commit does not wait for its disk flush. Unless the server, the
+  // database, the role or the address set synchronous_commit themselves.
+  connection->Exec(
+      "DO $$ BEGIN IF (SELECT source FROM pg_settings WHERE name = "
+      "'synchronous_commit') = 'default' THEN SET synchronous_commit = off; "
+      "END IF; END $$",
       "setting up the connection");
   return connection;
 }

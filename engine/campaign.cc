@@ -636,7 +636,7 @@ std::vector<CampaignOutcome> RunWorker(const std::string& kb_path,
     if (learned) continue;
     if (!others) break;
     // Regions held by other workers: wait, to take over any whose worker dies.
-    for (int i = 0; i < 10 && InterruptSignal() == 0; ++i)
+    for (int i = 0; i < 2 && InterruptSignal() == 0; ++i)
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   std::vector<CampaignOutcome> out = CampaignStatus(kb_path, campaign);

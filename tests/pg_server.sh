@@ -4,6 +4,8 @@
 #                            port, a database adaptune_test; writes its address to DIR/url
 #   pg_server.sh stop DIR    stops it and removes its folder
 # Without PostgreSQL installed, start writes no DIR/url and says so; the tests that need it then skip.
+# The tests' server does not fsync (it is thrown away); ADAPTUNE_PG_DURABLE=1 keeps PostgreSQL's default
+# durability (fsync, synchronous_commit on), as bench/postgres_bench.sh measures it.
 # The server refuses to run as root: as root, initdb and pg_ctl run as the postgres user, on a folder it
 # owns (the build tree may be in a folder postgres cannot enter, so the data folder is not there).
 set -euo pipefail
@@ -31,8 +33,10 @@ case "$cmd" in
     as_owner "$bin/initdb" -D "$data/db" -U "$user" --auth=trust --no-sync -E UTF8 >"$data/initdb.log" 2>&1 ||
       { cat "$data/initdb.log" >&2; exit 1; }
     port=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+    durability="-c fsync=off"
+    [ "${ADAPTUNE_PG_DURABLE:-0}" = 1 ] && durability=""
     as_owner "$bin/pg_ctl" -D "$data/db" -l "$data/server.log" -w -t 60 \
-      -o "-c listen_addresses=127.0.0.1 -p $port -k $data -c fsync=off -c max_connections=100" start >/dev/null ||
+      -o "-c listen_addresses=127.0.0.1 -p $port -k $data $durability -c max_connections=100" start >/dev/null ||
       { cat "$data/server.log" >&2; exit 1; }
     as_owner "$bin/createdb" -h 127.0.0.1 -p "$port" -U "$user" adaptune_test
     echo "postgresql://$user@127.0.0.1:$port/adaptune_test" >"$dir/url"

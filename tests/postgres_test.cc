@@ -437,6 +437,51 @@ TEST_F(Postgres, LearnOnTheServerGivesTheFrameItGivesOnSqlite) {
   EXPECT_EQ(a[0]["optimal"], b[0]["optimal"]);
 }
 
+// The server ends a learning session's connection (an administrator, a
+// restart, the network) when it has journaled 50 trials: `learn` exits 1 with
+// the reason, the session is interrupted, and `learn --resume` ends it as an
+// uninterrupted session ends, each trial journaled once.
+TEST_F(Postgres, ALearningSessionWhoseConnectionIsLostIsResumable) {
+  const Json whole = Parse(Run("learn --db whole.sqlite --json"));
+  const test::Result r =
+      Shell("db='" + Url("&application_name=cut_" + schema_) +
+            "'\n"
+            "\"$ADAPTUNE\" learn --db \"$db\" >/dev/null 2>learn.err &\n"
+            "l=$!\n"
+            "for i in $(seq 500); do\n"
+            "  kill -STOP $l\n"
+            "  n=$(\"$ADAPTUNE\" query trials 1 --db '" +
+            Url() +
+            "' --json 2>/dev/null | /usr/bin/python3 -c 'import json,sys; "
+            "print(len(json.load(sys.stdin)))' 2>/dev/null)\n"
+            "  [ \"${n:-0}\" -ge 50 ] && break\n"
+            "  kill -CONT $l; sleep 0.01\n"
+            "done\n"
+            "echo \"cut at $n\"\n");
+  ASSERT_THAT(r.out, HasSubstr("cut at ")) << r.err;
+  Admin(
+      "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE "
+      "application_name = 'cut_" +
+      schema_ + "'");
+  const test::Result ended = Shell(
+      "l=$(pgrep -f 'application_name=cut_" + schema_ +
+      "' | head -n 1); kill -CONT $l; while kill -0 $l 2>/dev/null; do sleep "
+      "0.01; done; echo done\n");
+  ASSERT_THAT(ended.out, HasSubstr("done"));
+  EXPECT_THAT(test::Slurp(dir_ / "learn.err"),
+              HasSubstr("the connection to the server was lost"));
+  const Json before = Parse(Run("query sessions --db '" + Url() + "' --json"));
+  ASSERT_EQ(before.size(), 1u);
+  EXPECT_EQ(before[0]["status"], "interrupted");
+  const Json resumed =
+      Parse(Run("learn --resume 1 --db '" + Url() + "' --json"));
+  EXPECT_EQ(resumed["optimal"], whole["optimal"]);
+  EXPECT_EQ(resumed["evaluations"], whole["evaluations"]);
+  const Json a = Parse(Run("query sessions --db whole.sqlite --json"));
+  const Json b = Parse(Run("query sessions --db '" + Url() + "' --json"));
+  EXPECT_EQ(b[0]["trials"], a[0]["trials"]);
+}
+
 // A campaign's frames: region -> (S_opt, PI at S_opt, evaluations).
 std::map<std::string, Json> Frames(const Json& doc) {
   std::map<std::string, Json> out;
