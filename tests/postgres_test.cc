@@ -496,6 +496,8 @@ const char* kGrid =
     "\"plant.modes[0].frequency\" = [1.1, 1.2, 1.3, 1.4]\n"
     "\"reference.omega\" = [1.3, 1.5, 1.7]\n";
 
+// The acceptance grid: --jobs 1 on SQLite, two --worker processes and
+// --jobs 2 on the server give the same frames.
 TEST_F(Postgres, TwoWorkersLearnACampaignAsOneLearnPerRegion) {
   std::ofstream(dir_ / "c.toml") << kGrid;
   const Json one = Parse(Run("campaign c.toml --db one.sqlite --json"));
@@ -524,6 +526,15 @@ TEST_F(Postgres, TwoWorkersLearnACampaignAsOneLearnPerRegion) {
   const Json sessions =
       Parse(Run("query sessions --db '" + Url() + "' --json"));
   EXPECT_EQ(sessions.size(), 12u);
+  // --jobs 2 on the server (forked workers sharing out the regions on one
+  // machine), in a schema of its own: the same frames again.
+  const std::string other = schema_ + "_jobs";
+  Admin("DROP SCHEMA IF EXISTS " + other + " CASCADE; CREATE SCHEMA " + other);
+  const Json jobs = Parse(Run("campaign c.toml --jobs 2 --db '" + server_ +
+                              "?options=-csearch_path%3D" + other +
+                              "' --json"));
+  Admin("DROP SCHEMA " + other + " CASCADE");
+  EXPECT_EQ(Frames(jobs), Frames(one));
 }
 
 TEST_F(Postgres, AKilledWorkersRegionIsResumedByTheOther) {
