@@ -352,6 +352,31 @@ def test_knowledge_base_reads_what_the_cli_queries(db):
         kb.trials(77)
 
 
+def test_a_postgresql_knowledge_base_is_the_same_to_python(tmp_path):
+    # The server ctest starts for the PostgreSQL tests (tests/pg_server.sh); a
+    # schema of this test's own, made and dropped with psql.
+    address_file = os.environ.get("ADAPTUNE_TEST_PG_FILE", "")
+    server = open(address_file).read().strip() if os.path.isfile(address_file) else ""
+    if not server or shutil.which("psql") is None:
+        pytest.skip("no PostgreSQL server for this test (Debian package postgresql)")
+    schema = f"py_{os.getpid()}"
+    sql = f"SET client_min_messages = warning; DROP SCHEMA IF EXISTS {schema} CASCADE"
+    subprocess.run(["psql", server, "-qc", f"{sql}; CREATE SCHEMA {schema}"], check=True)
+    try:
+        url = f"{server}?options=-csearch_path%3D{schema}"
+        r = adaptune.learn(FOPDT, db=url)
+        file_r = adaptune.learn(FOPDT, db=str(tmp_path / "kb.sqlite"))
+        assert r["optimal"] == file_r["optimal"] and r["evaluations"] == file_r["evaluations"]
+        kb = adaptune.KnowledgeBase(url)
+        assert kb.current_frame("fopdt-pid")["optimal_params"] == r["optimal"]["params"]
+        cli_trials = json.loads(run_cli("query", "trials", str(r["session"]), "--db", url, "--json")[1])
+        assert [t["objective"] for t in kb.trials(r["session"])] == [t["objective"] for t in cli_trials]
+        with pytest.raises(ValueError, match="not a valid PostgreSQL connection string"):
+            adaptune.KnowledgeBase("postgresql://u@h:notaport/db")
+    finally:
+        subprocess.run(["psql", server, "-qc", sql], check=True)
+
+
 def test_knowledge_base_is_read_only(tmp_path):
     missing = str(tmp_path / "missing.sqlite")
     with pytest.raises(ValueError):
