@@ -38,7 +38,8 @@ std::vector<Complex> Bluestein(const std::vector<double>& x) {
   }
   std::vector<Complex> a(static_cast<size_t>(M)), b(static_cast<size_t>(M));
   for (long long n = 0; n < N; ++n)
-    a[static_cast<size_t>(n)] = x[static_cast<size_t>(n)] * w[static_cast<size_t>(n)];
+    a[static_cast<size_t>(n)] =
+        x[static_cast<size_t>(n)] * w[static_cast<size_t>(n)];
   b[0] = std::conj(w[0]);
   for (long long m = 1; m < N; ++m) {
     b[static_cast<size_t>(m)] = std::conj(w[static_cast<size_t>(m)]);
@@ -52,7 +53,8 @@ std::vector<Complex> Bluestein(const std::vector<double>& x) {
   fft.inv(c, A);
   std::vector<Complex> X(static_cast<size_t>(N));
   for (long long k = 0; k < N; ++k)
-    X[static_cast<size_t>(k)] = w[static_cast<size_t>(k)] * c[static_cast<size_t>(k)];
+    X[static_cast<size_t>(k)] =
+        w[static_cast<size_t>(k)] * c[static_cast<size_t>(k)];
   return X;
 }
 

@@ -28,6 +28,11 @@ struct AugmentedPlant {
   int n_u() const { return static_cast<int>(P12.cols()); }
 };
 
+/// The inverse of a square matrix: for sizes 1 to 4 Eigen's closed forms (no
+/// allocation beyond the result, no pivoting loop), else partial-pivot LU.
+/// The uncertainty learner's loops are that small, at 10^5 frequencies.
+Matrix Inverse(const Matrix& A);
+
 Matrix UpperLft(const AugmentedPlant& P, const Matrix& Delta);
 Matrix LowerLft(const AugmentedPlant& P, const Matrix& K);
 

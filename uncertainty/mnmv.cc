@@ -14,8 +14,11 @@ std::string At(double omega) {
   return out.str();
 }
 
-void Require(bool ok, double omega, const std::string& what) {
-  if (!ok) throw std::invalid_argument(At(omega) + what);
+// `what` makes the message only when it is needed: a bound costs a few
+// microseconds, and building every check's text would be much of it.
+template <class Message>
+void Require(bool ok, double omega, Message&& what) {
+  if (!ok) throw std::invalid_argument(At(omega) + std::string(what()));
 }
 
 std::string Shape(const Matrix& m) {
@@ -25,9 +28,10 @@ std::string Shape(const Matrix& m) {
 // What the closed form needs at one frequency, computed once.
 struct Problem {
   double omega = 0.0;
-  std::vector<BlockSize> blocks;
+  const std::vector<BlockSize>* blocks = nullptr;  // the caller's
+  const Matrix* P21 = nullptr;                     // the caller's
   LemmaOne R;
-  Matrix P21, N;  // N: orthonormal basis of the null space of P21
+  Matrix N;  // orthonormal basis of the null space of P21
   Vector M12, rhs, w;
   double scale = 1.0;  // |rhs|, for relative residuals
   MnmvOptions options;
@@ -45,13 +49,15 @@ double Evaluate(const Problem& p, const Vector& phi, Bound* out) {
     out->blocks.clear();
     out->Delta = Matrix::Zero(y.size(), x.size());
   }
-  for (const auto& b : p.blocks) {
-    const Vector xj = x.segment(at_eta, b.n), yj = y.segment(at_xi, b.m);
+  for (const auto& b : *p.blocks) {
+    const auto xj = x.segment(at_eta, b.n);
+    const auto yj = y.segment(at_xi, b.m);
+    const double x_norm = xj.norm(), y_norm = yj.norm();
     double bound = 0.0;
-    if (xj.norm() <= tiny) {
-      if (yj.norm() > tiny) return std::numeric_limits<double>::infinity();
+    if (x_norm <= tiny) {
+      if (y_norm > tiny) return std::numeric_limits<double>::infinity();
     } else {
-      bound = yj.norm() / xj.norm();
+      bound = y_norm / x_norm;
       if (out) {
         out->Delta.block(at_xi, at_eta, b.m, b.n) =
             yj * xj.adjoint() / xj.squaredNorm();
@@ -77,16 +83,36 @@ Bound Construct(const Problem& p, const Vector& phi) {
   }
   const auto n_eta = b.Delta.cols();
   const Matrix loop = Matrix::Identity(n_eta, n_eta) - p.R.R11 * b.Delta;
-  Eigen::JacobiSVD<Matrix> svd(loop);
-  const auto& s = svd.singularValues();
-  if (n_eta > 0 && !(s(s.size() - 1) > p.options.singular_tolerance * s(0))) {
-    throw AssumptionError(
-        4, At(p.omega) +
-               "assumption 4 fails: I - R11 Delta is singular (the loop of "
-               "R11 and the constructed Delta is not well posed)");
+  const Matrix inverse = Inverse(loop);
+  // Assumption 4 asks sigma_min > tol sigma_max of the loop. Since
+  // kappa_2 <= n kappa_1, a 1-norm condition number (from the inverse the
+  // construction needs anyway) below 1 / (2 n tol) settles it without an SVD;
+  // only a loop near the limit pays for its singular values.
+  // (|re| + |im| >= |z| bounds the 1-norm from above without a hypot.)
+  const auto one_norm = [](const Matrix& m) {
+    return (m.real().cwiseAbs() + m.imag().cwiseAbs())
+        .colwise()
+        .sum()
+        .maxCoeff();
+  };
+  const double tol = p.options.singular_tolerance;
+  const bool clearly_regular =
+      n_eta == 0 || (std::isfinite(one_norm(inverse)) &&
+                     2.0 * static_cast<double>(n_eta) * one_norm(loop) *
+                             one_norm(inverse) * tol <
+                         1.0);
+  if (!clearly_regular) {
+    Eigen::JacobiSVD<Matrix> svd(loop);
+    const auto& s = svd.singularValues();
+    if (!(s(s.size() - 1) > tol * s(0))) {
+      throw AssumptionError(
+          4, At(p.omega) +
+                 "assumption 4 fails: I - R11 Delta is singular (the loop of "
+                 "R11 and the constructed Delta is not well posed)");
+    }
   }
-  const Vector xi = b.Delta * loop.inverse() * p.M12;
-  b.residual = (p.P21 * xi - p.rhs).norm() / p.scale;
+  const Vector xi = b.Delta * inverse * p.M12;
+  b.residual = (*p.P21 * xi - p.rhs).norm() / p.scale;
   return b;
 }
 
@@ -100,52 +126,65 @@ double SigmaMax(const Matrix& A) {
 
 namespace {
 
+// `null_space`: also N, the basis of P21's null space (the full V of its SVD),
+// which only a search over phi needs.
 Problem Prepare(const FrequencyPoint& point,
                 const std::vector<BlockSize>& blocks,
-                const MnmvOptions& options) {
+                const MnmvOptions& options,
+                bool null_space) {
   const double omega = point.omega;
   const AugmentedPlant& P = point.P;
   const int n_eta = P.n_eta(), n_xi = P.n_xi(), n_y = P.n_y(), n_u = P.n_u();
   int sum_m = 0, sum_n = 0;
   for (const auto& b : blocks) {
-    Require(b.m >= 1 && b.n >= 1, omega, "block sizes must be 1 or more");
+    Require(b.m >= 1 && b.n >= 1, omega,
+            [&] { return "block sizes must be 1 or more"; });
     sum_m += b.m;
     sum_n += b.n;
   }
-  Require(!blocks.empty(), omega, "no uncertainty blocks");
-  Require(sum_n == n_eta, omega,
-          "the blocks take " + std::to_string(sum_n) + " inputs eta, P11 has " +
-              std::to_string(n_eta) + " rows");
-  Require(sum_m == n_xi, omega,
-          "the blocks give " + std::to_string(sum_m) + " outputs xi, P11 has " +
-              std::to_string(n_xi) + " columns");
-  Require(
-      P.P12.rows() == n_eta, omega,
-      "P12 is " + Shape(P.P12) + ", needs " + std::to_string(n_eta) + " rows");
-  Require(P.P21.cols() == n_xi, omega,
-          "P21 is " + Shape(P.P21) + ", needs " + std::to_string(n_xi) +
-              " columns");
-  Require(P.P22.rows() == n_y && P.P22.cols() == n_u, omega,
-          "P22 is " + Shape(P.P22) + ", needs " + std::to_string(n_y) + " x " +
-              std::to_string(n_u));
-  const Matrix K = point.K ? *point.K : Matrix::Zero(n_u, n_y);
-  Require(K.rows() == n_u && K.cols() == n_y, omega,
-          "K is " + Shape(K) + ", needs " + std::to_string(n_u) + " x " +
-              std::to_string(n_y));
-  Require(point.r.size() == n_u, omega,
-          "r has " + std::to_string(point.r.size()) +
-              " entries, needs n_u = " + std::to_string(n_u));
-  Require(point.y.size() == n_y, omega,
-          "y has " + std::to_string(point.y.size()) +
-              " entries, needs n_y = " + std::to_string(n_y));
+  Require(!blocks.empty(), omega, [&] { return "no uncertainty blocks"; });
+  Require(sum_n == n_eta, omega, [&] {
+    return "the blocks take " + std::to_string(sum_n) +
+           " inputs eta, P11 has " + std::to_string(n_eta) + " rows";
+  });
+  Require(sum_m == n_xi, omega, [&] {
+    return "the blocks give " + std::to_string(sum_m) +
+           " outputs xi, P11 has " + std::to_string(n_xi) + " columns";
+  });
+  Require(P.P12.rows() == n_eta, omega, [&] {
+    return "P12 is " + Shape(P.P12) + ", needs " + std::to_string(n_eta) +
+           " rows";
+  });
+  Require(P.P21.cols() == n_xi, omega, [&] {
+    return "P21 is " + Shape(P.P21) + ", needs " + std::to_string(n_xi) +
+           " columns";
+  });
+  Require(P.P22.rows() == n_y && P.P22.cols() == n_u, omega, [&] {
+    return "P22 is " + Shape(P.P22) + ", needs " + std::to_string(n_y) + " x " +
+           std::to_string(n_u);
+  });
+  const Matrix zero = point.K ? Matrix() : Matrix::Zero(n_u, n_y);
+  const Matrix& K = point.K ? *point.K : zero;
+  Require(K.rows() == n_u && K.cols() == n_y, omega, [&] {
+    return "K is " + Shape(K) + ", needs " + std::to_string(n_u) + " x " +
+           std::to_string(n_y);
+  });
+  Require(point.r.size() == n_u, omega, [&] {
+    return "r has " + std::to_string(point.r.size()) +
+           " entries, needs n_u = " + std::to_string(n_u);
+  });
+  Require(point.y.size() == n_y, omega, [&] {
+    return "y has " + std::to_string(point.y.size()) +
+           " entries, needs n_y = " + std::to_string(n_y);
+  });
   const Vector n = point.n.size() == 0 ? Vector::Zero(n_y) : point.n;
-  Require(n.size() == n_y, omega, "n needs n_y entries");
+  Require(n.size() == n_y, omega, [&] { return "n needs n_y entries"; });
   Vector u = point.u;
   if (u.size() == 0) {
-    Require(!point.K, omega, "u is needed in closed loop");
+    Require(!point.K, omega, [&] { return "u is needed in closed loop"; });
     u = point.r;
   }
-  Require(u.size() == n_u, omega, "u needs n_u entries");
+  Require(u.size() == n_u, omega, [&] { return "u needs n_u entries"; });
 
   if (n_xi < n_y) {
     throw AssumptionError(
@@ -153,8 +192,9 @@ Problem Prepare(const FrequencyPoint& point,
                " < n_y = " + std::to_string(n_y) +
                " (fewer uncertainty outputs than measured outputs)");
   }
-  Eigen::JacobiSVD<Matrix> svd(P.P21,
-                               Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::JacobiSVD<Matrix> svd(
+      P.P21, null_space ? (Eigen::ComputeFullU | Eigen::ComputeFullV)
+                        : (Eigen::ComputeThinU | Eigen::ComputeThinV));
   const auto& s = svd.singularValues();
   int rank = 0;
   for (int i = 0; i < s.size(); ++i)
@@ -167,10 +207,10 @@ Problem Prepare(const FrequencyPoint& point,
 
   Problem p;
   p.omega = omega;
-  p.blocks = blocks;
+  p.blocks = &blocks;
   p.options = options;
   p.R = ClosedLoopR(P, K);
-  p.P21 = P.P21;
+  p.P21 = &P.P21;
   Vector rn(n_u + n_y), yu(n_y + n_u);
   rn << point.r, n;
   yu << point.y, u;
@@ -184,7 +224,7 @@ Problem Prepare(const FrequencyPoint& point,
   Vector coeff = U.adjoint() * p.rhs;
   for (int i = 0; i < n_y; ++i) coeff(i) /= s(i);
   p.w = V.leftCols(n_y) * coeff;
-  p.N = V.rightCols(n_xi - n_y);
+  if (null_space) p.N = V.rightCols(n_xi - n_y);
 
   return p;
 }
@@ -203,7 +243,7 @@ Bound BoundAtNullCoefficients(const FrequencyPoint& point,
                               const std::vector<BlockSize>& blocks,
                               const std::vector<double>& c,
                               const MnmvOptions& options) {
-  const Problem p = Prepare(point, blocks, options);
+  const Problem p = Prepare(point, blocks, options, true);
   if (c.size() != static_cast<size_t>(2 * p.N.cols()))
     throw std::invalid_argument(
         "BoundAtNullCoefficients: needs 2 (n_xi - n_y) numbers");
@@ -213,9 +253,10 @@ Bound BoundAtNullCoefficients(const FrequencyPoint& point,
 MnmvResult SolveMnmv(const FrequencyPoint& point,
                      const std::vector<BlockSize>& blocks,
                      const MnmvOptions& options) {
-  const Problem p = Prepare(point, blocks, options);
-  const double omega = point.omega;
   const int n_xi = point.P.n_xi(), n_y = point.P.n_y();
+  const Problem p =
+      Prepare(point, blocks, options, options.optimise_phi && n_xi > n_y);
+  const double omega = point.omega;
   MnmvResult result;
   result.omega = omega;
   result.at_zero = Construct(p, Vector::Zero(n_xi));
