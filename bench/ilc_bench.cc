@@ -20,7 +20,8 @@ using namespace adaptune::ilc;
 
 void Repetitions(benchmark::State& state,
                  const std::string& update,
-                 double condition_limit = 1e4) {
+                 double condition_limit = 1e4,
+                 bool full = false) {
   const int p = static_cast<int>(state.range(0));
   // A lower-triangular Toeplitz model with decaying Markov parameters stands
   // in for the plant (its cost, one matrix-vector product, is in both runs).
@@ -45,11 +46,13 @@ void Repetitions(benchmark::State& state,
         .count();
   };
   // The marginal cost of a repetition: (12 repetitions - 2 repetitions) / 10,
-  // so the one-off factorisation of P^0 cancels.
+  // so the one-off factorisation of P^0 cancels; with `full`, of repetitions
+  // after the window of mp - 1 steps has filled: (p + 30 - (p + 10)) / 20.
+  const int first = full ? p + 10 : 2, last = full ? p + 30 : 12;
   double marginal = 0.0;
   for (auto _ : state) {
-    const double two = run(2), twelve = run(12);
-    marginal = (twelve - two) / 10.0;
+    const double a = run(first), b = run(last);
+    marginal = (b - a) / (last - first);
     state.SetIterationTime(marginal);
   }
   state.counters["s_per_repetition"] = marginal;
@@ -59,6 +62,20 @@ void BM_SecantRankOne(benchmark::State& state) {
   Repetitions(state, "rank-one");
 }
 void BM_SecantDirect(benchmark::State& state) { Repetitions(state, "direct"); }
+// Repetitions once the window is full, each dropping its oldest step (issue 19:
+// a downdate, O(mp x window), where the basis used to be rebuilt,
+// O(mp x window^2)).
+void BM_SecantRankOneFullWindow(benchmark::State& state) {
+  Repetitions(state, "rank-one", 1e4, true);
+}
+// (A fixed count: the marginal time of a converged run is too small, and too
+// noisy, for the library to reach a minimum time with it.)
+BENCHMARK(BM_SecantRankOneFullWindow)
+    ->Arg(100)
+    ->Arg(300)
+    ->Iterations(5)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond);
 // The window's conditioning test off: what the test's R^-1 costs.
 void BM_SecantRankOneNoConditioningTest(benchmark::State& state) {
   Repetitions(state, "rank-one", 0.0);

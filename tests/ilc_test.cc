@@ -128,6 +128,42 @@ TEST(Ilc, TheStepWindowMeasuresItsConditioning) {
   }
 }
 
+// Once full, the window drops its oldest step by rotations instead of being
+// rebuilt: over 60 steps (ten times its capacity, one step a copy of an
+// earlier one, which adds no direction and makes the next drops rebuild), its
+// projections equal those of a window made afresh from the same last steps.
+TEST(Ilc, TheFullWindowDowndatesAsARebuildWould) {
+  constexpr int kDim = 9, kCapacity = 6;
+  StepWindow window(kCapacity, 2);
+  std::deque<Eigen::VectorXd> kept;
+  std::mt19937 g(11);
+  std::normal_distribution<double> n;
+  auto random = [&]() {
+    Eigen::VectorXd v(kDim);
+    for (int i = 0; i < kDim; ++i) v(i) = n(g);
+    return v;
+  };
+  for (int k = 0; k < 60; ++k) {
+    // Steps of many sizes, as near convergence; step 30 repeats step 28.
+    Eigen::VectorXd v = std::pow(10.0, -(k % 5)) * random();
+    if (k == 30) v = kept[kept.size() - 2];
+    window.Push(v);
+    kept.push_back(v);
+    if (kept.size() > kCapacity) kept.pop_front();
+    StepWindow fresh(kCapacity, 2);
+    for (const auto& step : kept) fresh.Push(step);
+    const Eigen::VectorXd probe = random();
+    const auto a = window.Project(probe), b = fresh.Project(probe);
+    EXPECT_LT((a.z - b.z).norm(), 1e-12 * probe.norm()) << k;
+    EXPECT_NEAR(a.cosine, b.cosine, 1e-12) << k;
+    EXPECT_NEAR(a.amplification, b.amplification, 1e-9 * b.amplification) << k;
+  }
+  // Rebuilt only while the copy was in the window (its six drops), and at
+  // most once more, if the copy's own drop left the rest to rebuild.
+  EXPECT_GE(window.rebuilds(), 1u);
+  EXPECT_LE(window.rebuilds(), static_cast<size_t>(kCapacity) + 1);
+}
+
 // Without the window's conditioning test the mp + 1 bound holds only in exact
 // arithmetic: from P0 = I the steps collapse towards one direction (their
 // cosines against the window fall to 1e-3, each above Barnes' rho, but their
