@@ -2,7 +2,7 @@
 """The uncertainty bound of `adaptune mnmv` (uncertainty/mnmv.h, phi = 0) written
 batched in numpy, against adaptune's own bench, alternated in one run:
 
-    /usr/bin/python3 bench/mnmv_numpy.py [BUILD_DIR]
+    /usr/bin/python3 bench/mnmv_numpy.py [BUILD_DIR [OLD_MNMV_BENCH]]
 
 Both bound 10^5 frequencies, the closed-loop example's 30 points repeated
 (examples/mnmv-closed-loop.json, the data of build/bench/mnmv_bench), with the
@@ -12,7 +12,8 @@ ratios, the rank-one Delta, the check of I - R11 Delta (its singular values)
 and the residual of eq. 31. The script first checks that its delta equals
 `adaptune mnmv --json`'s at the 30 points to 1e-12 (relative), so both do the
 same work; then it times numpy and the C++ bench alternately, three times each,
-and prints the medians per bound.
+and prints the medians per bound. OLD_MNMV_BENCH, another build's
+bench/mnmv_bench, is timed in the same alternation (a before-and-after figure).
 """
 import json
 import os
@@ -25,6 +26,7 @@ import numpy as np
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 BUILD = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 else os.path.join(ROOT, "build"))
+OLD_BENCH = sys.argv[2] if len(sys.argv) > 2 else None
 DATA = os.path.join(ROOT, "examples", "mnmv-closed-loop.json")
 N = 100000
 
@@ -109,8 +111,8 @@ def time_numpy(blocks, a):
     return (time.perf_counter() - t0) / N
 
 
-def time_cpp():
-    out = subprocess.run([os.path.join(BUILD, "bench", "mnmv_bench"), "--benchmark_filter=PhiZero",
+def time_cpp(bench=None):
+    out = subprocess.run([bench or os.path.join(BUILD, "bench", "mnmv_bench"), "--benchmark_filter=PhiZero",
                           "--benchmark_format=json"], capture_output=True, text=True, check=True).stdout
     run = json.loads(out)["benchmarks"][0]
     return run["real_time"] * {"ms": 1e-3, "us": 1e-6, "ns": 1e-9, "s": 1.0}[run["time_unit"]] / N
@@ -119,10 +121,12 @@ def time_cpp():
 def main():
     worst = check()
     blocks, a = load(N)
-    numpy_s, cpp_s = [], []
+    numpy_s, cpp_s, old_s = [], [], []
     for _ in range(3):
         numpy_s.append(time_numpy(blocks, a))
         cpp_s.append(time_cpp())
+        if OLD_BENCH:
+            old_s.append(time_cpp(OLD_BENCH))
     n, c = statistics.median(numpy_s), statistics.median(cpp_s)
     print(f"delta equal to adaptune mnmv's at the 30 points (largest relative difference {worst:.1e})")
     print(f"numpy {np.__version__}, batched over 10^5: {n * 1e6:.2f} us per bound "
@@ -130,6 +134,10 @@ def main():
     print(f"adaptune (mnmv_bench, phi = 0):   {c * 1e6:.2f} us per bound "
           f"(runs: {', '.join(f'{x * 1e6:.2f}' for x in cpp_s)})")
     print(f"numpy / adaptune: {n / c:.2f}")
+    if old_s:
+        o = statistics.median(old_s)
+        print(f"{OLD_BENCH}: {o * 1e6:.2f} us per bound "
+              f"(runs: {', '.join(f'{x * 1e6:.2f}' for x in old_s)}); old / new: {o / c:.2f}")
 
 
 if __name__ == "__main__":
