@@ -1,6 +1,7 @@
 # database/: the knowledge base (regions, sessions, trials, frames) in SQLite, or in a PostgreSQL database
-# shared by many machines (through libpq, when found). Depends on SQLite, libpq (libpq-dev), and on the
-# header-only nlohmann-json for its JSON columns and export / import.
+# shared by many machines (through libpq when its header is found; the library is loaded at first use).
+# Depends on SQLite, libpq (libpq-dev), and on the header-only nlohmann-json for its JSON columns and
+# export / import.
 if(PostgreSQL_FOUND)
   set(adaptune_postgres_source postgres.cc)
 else()
@@ -11,5 +12,7 @@ add_library(adaptune_database knowledge_base.cc sqlite.cc ${adaptune_postgres_so
 target_include_directories(adaptune_database PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/adaptune>)
 target_link_libraries(adaptune_database PUBLIC SQLite::SQLite3 PRIVATE nlohmann_json::nlohmann_json)
 if(PostgreSQL_FOUND)
-  target_link_libraries(adaptune_database PRIVATE PostgreSQL::PostgreSQL)
+  # libpq's header only: the library itself is loaded (dlopen) when a PostgreSQL address is first opened.
+  target_include_directories(adaptune_database PRIVATE ${PostgreSQL_INCLUDE_DIRS})
+  target_link_libraries(adaptune_database PRIVATE ${CMAKE_DL_LIBS})
 endif()

@@ -1,5 +1,6 @@
 #include "database/postgres.h"
 
+#include <dlfcn.h>
 #include <libpq-fe.h>
 
 #include <cctype>
@@ -7,10 +8,80 @@
 #include <cstdlib>
 #include <cstring>
 #include <optional>
+#include <type_traits>
 #include <vector>
 
 namespace adaptune::database::sql {
 namespace {
+
+// libpq, loaded when a PostgreSQL address is first opened: a program that
+// only ever uses SQLite files does not pay for loading it and the libraries it
+// needs (TLS, Kerberos, LDAP: about 12 ms of every start on the dev machine,
+// which every process started per experiment would pay).
+struct Libpq {
+  decltype(&::PQclear) clear;
+  decltype(&::PQcmdTuples) cmdTuples;
+  decltype(&::PQconnectdbParams) connectdbParams;
+  decltype(&::PQconninfoFree) conninfoFree;
+  decltype(&::PQconninfoParse) conninfoParse;
+  decltype(&::PQerrorMessage) errorMessage;
+  decltype(&::PQexec) exec;
+  decltype(&::PQexecParams) execParams;
+  decltype(&::PQfinish) finish;
+  decltype(&::PQfreemem) freemem;
+  decltype(&::PQgetisnull) getisnull;
+  decltype(&::PQgetlength) getlength;
+  decltype(&::PQgetvalue) getvalue;
+  decltype(&::PQntuples) ntuples;
+  decltype(&::PQresultErrorField) resultErrorField;
+  decltype(&::PQresultErrorMessage) resultErrorMessage;
+  decltype(&::PQresultStatus) resultStatus;
+  decltype(&::PQsetNoticeProcessor) setNoticeProcessor;
+  decltype(&::PQstatus) status;
+};
+
+const Libpq& Pq() {
+  static const Libpq lib = [] {
+    void* handle = dlopen("libpq.so.5", RTLD_NOW | RTLD_LOCAL);
+    if (handle == nullptr) {
+      const char* why = dlerror();
+      throw DatabaseError(
+          ErrorKind::kFailure,
+          std::string("PostgreSQL's client library cannot be loaded (Debian "
+                      "package libpq5): ") +
+              (why != nullptr ? why : "libpq.so.5 not found"));
+    }
+    Libpq lib{};
+    auto Load = [handle](auto* slot, const char* name) {
+      void* symbol = dlsym(handle, name);
+      if (symbol == nullptr)
+        throw DatabaseError(ErrorKind::kFailure,
+                            std::string("libpq.so.5 lacks ") + name);
+      *slot = reinterpret_cast<std::remove_pointer_t<decltype(slot)>>(symbol);
+    };
+    Load(&lib.clear, "PQclear");
+    Load(&lib.cmdTuples, "PQcmdTuples");
+    Load(&lib.connectdbParams, "PQconnectdbParams");
+    Load(&lib.conninfoFree, "PQconninfoFree");
+    Load(&lib.conninfoParse, "PQconninfoParse");
+    Load(&lib.errorMessage, "PQerrorMessage");
+    Load(&lib.exec, "PQexec");
+    Load(&lib.execParams, "PQexecParams");
+    Load(&lib.finish, "PQfinish");
+    Load(&lib.freemem, "PQfreemem");
+    Load(&lib.getisnull, "PQgetisnull");
+    Load(&lib.getlength, "PQgetlength");
+    Load(&lib.getvalue, "PQgetvalue");
+    Load(&lib.ntuples, "PQntuples");
+    Load(&lib.resultErrorField, "PQresultErrorField");
+    Load(&lib.resultErrorMessage, "PQresultErrorMessage");
+    Load(&lib.resultStatus, "PQresultStatus");
+    Load(&lib.setNoticeProcessor, "PQsetNoticeProcessor");
+    Load(&lib.status, "PQstatus");
+    return lib;
+  }();
+  return lib;
+}
 
 // libpq's message on one line: its line breaks and indents as single spaces.
 std::string Trim(const char* text) {
@@ -31,7 +102,7 @@ class PostgresConnection final : public Connection {
  public:
   PostgresConnection(PGconn* conn, std::string name)
       : Connection(std::move(name)), conn_(conn) {}
-  ~PostgresConnection() override { PQfinish(conn_); }
+  ~PostgresConnection() override { Pq().finish(conn_); }
   PostgresConnection(const PostgresConnection&) = delete;
   PostgresConnection& operator=(const PostgresConnection&) = delete;
 
@@ -39,9 +110,9 @@ class PostgresConnection final : public Connection {
   PGconn* get() const { return conn_; }
 
   void Exec(const std::string& sql, const char* what) const override {
-    PGresult* r = PQexec(conn_, sql.c_str());
+    PGresult* r = Pq().exec(conn_, sql.c_str());
     Check(r, what);
-    PQclear(r);
+    Pq().clear(r);
   }
   std::unique_ptr<Cursor> Prepare(const std::string& sql) const override;
   void Begin() const override {
@@ -55,25 +126,25 @@ class PostgresConnection final : public Connection {
   }
   void Commit() const override { Exec("COMMIT", "committing"); }
   void Rollback() const noexcept override {
-    PGresult* r = PQexec(conn_, "ROLLBACK");
-    PQclear(r);
+    PGresult* r = Pq().exec(conn_, "ROLLBACK");
+    Pq().clear(r);
   }
 
   /// Throws for a failed result (and clears it), classified by SQLSTATE.
   void Check(PGresult* r, const char* what) const {
-    const ExecStatusType status = PQresultStatus(r);
+    const ExecStatusType status = Pq().resultStatus(r);
     if (r != nullptr &&
         (status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK))
       return;
     const char* state =
-        r != nullptr ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+        r != nullptr ? Pq().resultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
     const std::string code = state != nullptr ? state : "";
-    std::string detail = Trim(r != nullptr ? PQresultErrorMessage(r) : "");
-    if (detail.empty()) detail = Trim(PQerrorMessage(conn_));
-    PQclear(r);
+    std::string detail = Trim(r != nullptr ? Pq().resultErrorMessage(r) : "");
+    if (detail.empty()) detail = Trim(Pq().errorMessage(conn_));
+    Pq().clear(r);
     ErrorKind kind = ErrorKind::kFailure;
     std::string message = path() + ": " + what + ": " + detail;
-    if (PQstatus(conn_) == CONNECTION_BAD || code.rfind("08", 0) == 0 ||
+    if (Pq().status(conn_) == CONNECTION_BAD || code.rfind("08", 0) == 0 ||
         code == "57P01") {
       message = path() + ": " + what +
                 ": the connection to the server was lost (" + detail + ")";
@@ -118,7 +189,7 @@ class PostgresCursor final : public Cursor {
  public:
   PostgresCursor(const PostgresConnection& connection, std::string sql)
       : connection_(&connection), sql_(Placeholders(sql)) {}
-  ~PostgresCursor() override { PQclear(result_); }
+  ~PostgresCursor() override { Pq().clear(result_); }
   PostgresCursor(const PostgresCursor&) = delete;
   PostgresCursor& operator=(const PostgresCursor&) = delete;
 
@@ -138,9 +209,9 @@ class PostgresCursor final : public Cursor {
       std::vector<const char*> values;
       values.reserve(params_.size());
       for (const auto& p : params_) values.push_back(p ? p->c_str() : nullptr);
-      result_ = PQexecParams(connection_->get(), sql_.c_str(),
-                             static_cast<int>(values.size()), nullptr,
-                             values.data(), nullptr, nullptr, 0);
+      result_ = Pq().execParams(connection_->get(), sql_.c_str(),
+                                static_cast<int>(values.size()), nullptr,
+                                values.data(), nullptr, nullptr, 0);
       try {
         connection_->Check(result_, "running a statement");
       } catch (...) {
@@ -149,13 +220,13 @@ class PostgresCursor final : public Cursor {
       }
       row_ = -1;
     }
-    return ++row_ < PQntuples(result_);
+    return ++row_ < Pq().ntuples(result_);
   }
   int64_t Changes() const override {
-    return result_ != nullptr ? std::atoll(PQcmdTuples(result_)) : 0;
+    return result_ != nullptr ? std::atoll(Pq().cmdTuples(result_)) : 0;
   }
   void Reset() override {
-    PQclear(result_);
+    Pq().clear(result_);
     result_ = nullptr;
     params_.clear();
   }
@@ -166,11 +237,11 @@ class PostgresCursor final : public Cursor {
     return std::strtod(Value(column), nullptr);
   }
   std::string Text(int column) const override {
-    return std::string(Value(column),
-                       static_cast<size_t>(PQgetlength(result_, row_, column)));
+    return std::string(Value(column), static_cast<size_t>(Pq().getlength(
+                                          result_, row_, column)));
   }
   bool IsNull(int column) const override {
-    return PQgetisnull(result_, row_, column) != 0;
+    return Pq().getisnull(result_, row_, column) != 0;
   }
 
  private:
@@ -180,7 +251,7 @@ class PostgresCursor final : public Cursor {
     params_[static_cast<size_t>(index - 1)] = std::move(value);
   }
   const char* Value(int column) const {
-    return PQgetvalue(result_, row_, column);
+    return Pq().getvalue(result_, row_, column);
   }
 
   const PostgresConnection* connection_;
@@ -201,9 +272,9 @@ void IgnoreNotice(void*, const char*) {}
 
 std::string PostgresDisplayName(const std::string& address) {
   char* error = nullptr;
-  PQconninfoOption* options = PQconninfoParse(address.c_str(), &error);
+  PQconninfoOption* options = Pq().conninfoParse(address.c_str(), &error);
   if (options == nullptr) {
-    PQfreemem(error);
+    Pq().freemem(error);
     return "";
   }
   std::string user, host, port, db;
@@ -215,7 +286,7 @@ std::string PostgresDisplayName(const std::string& address) {
     if (k == "port") port = o->val;
     if (k == "dbname") db = o->val;
   }
-  PQconninfoFree(options);
+  Pq().conninfoFree(options);
   std::string name = "postgresql://";
   if (!user.empty()) name += user + "@";
   name += host;
@@ -226,29 +297,29 @@ std::string PostgresDisplayName(const std::string& address) {
 std::unique_ptr<Connection> ConnectPostgres(const std::string& address,
                                             int lock_timeout_ms) {
   char* error = nullptr;
-  PQconninfoOption* parsed = PQconninfoParse(address.c_str(), &error);
+  PQconninfoOption* parsed = Pq().conninfoParse(address.c_str(), &error);
   if (parsed == nullptr) {
     const std::string why =
         error != nullptr ? Trim(error) : "libpq cannot parse it";
-    PQfreemem(error);
+    Pq().freemem(error);
     throw DatabaseError(ErrorKind::kBadInput,
                         "--db " + address +
                             ": not a valid PostgreSQL connection string (" +
                             why + ")");
   }
-  PQconninfoFree(parsed);
+  Pq().conninfoFree(parsed);
   const std::string name = PostgresDisplayName(address);
   // Defaults first, the user's address last: what it says wins.
   const char* keys[] = {"connect_timeout", "application_name", "dbname",
                         nullptr};
   const char* values[] = {"10", "adaptune", address.c_str(), nullptr};
-  PGconn* conn = PQconnectdbParams(keys, values, 1);
+  PGconn* conn = Pq().connectdbParams(keys, values, 1);
   if (conn == nullptr)
     throw DatabaseError(ErrorKind::kFailure,
                         name + ": cannot connect (out of memory)");
-  if (PQstatus(conn) != CONNECTION_OK) {
-    const std::string why = Trim(PQerrorMessage(conn));
-    PQfinish(conn);
+  if (Pq().status(conn) != CONNECTION_OK) {
+    const std::string why = Trim(Pq().errorMessage(conn));
+    Pq().finish(conn);
     // libpq checks an option's value (a port that is not a number, an
     // unknown sslmode) only here: the address itself is wrong.
     if (why.rfind("invalid ", 0) == 0)
@@ -260,7 +331,7 @@ std::unique_ptr<Connection> ConnectPostgres(const std::string& address,
         ErrorKind::kFailure,
         name + ": cannot connect to the PostgreSQL server (" + why + ")");
   }
-  PQsetNoticeProcessor(conn, IgnoreNotice, nullptr);
+  Pq().setNoticeProcessor(conn, IgnoreNotice, nullptr);
   auto connection = std::make_unique<PostgresConnection>(conn, name);
   // A lost client (killed, its machine gone) is noticed by the server within
   // about 25 s on TCP, which ends its sessions' leases (docs/database.md).

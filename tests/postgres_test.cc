@@ -412,6 +412,24 @@ TEST_F(Postgres, AClaimIsOneProcesssAtATimeAndEndsWithItsConnection) {
   EXPECT_THROW(file.TryClaim("region-1"), DatabaseError);
 }
 
+// libpq is loaded when a PostgreSQL address is first opened: a program that
+// works on SQLite files never loads it (or the TLS, Kerberos and LDAP
+// libraries it brings, about 12 ms of every start), and one that opens a
+// server does. (The dynamic loader says what it loads under LD_DEBUG.)
+class LoadedLibraries : public test::Cli {};
+
+TEST_F(LoadedLibraries, LibpqOnlyForAServer) {
+  const test::Result file =
+      Shell("LD_DEBUG=libs \"$ADAPTUNE\" query sessions --db kb.sqlite 2>&1 "
+            "| grep -c 'calling init: .*libpq' || true");
+  EXPECT_EQ(file.out, "0\n") << file.err;
+  const test::Result server =
+      Shell("LD_DEBUG=libs \"$ADAPTUNE\" query sessions --db "
+            "'postgresql://u@127.0.0.1:1/db?connect_timeout=1' 2>&1 | grep -c "
+            "'calling init: .*libpq' || true");
+  EXPECT_EQ(server.out, "1\n") << server.err;
+}
+
 // ---- Through the program.
 
 Json Parse(const test::Result& r) {
