@@ -618,9 +618,16 @@ std::vector<CampaignOutcome> RunWorker(const std::string& kb_path,
       try {
         o = LearnOne(&kb, r, options);  // reads the region's state again
       } catch (...) {
-        kb.ReleaseClaim(r.name);
+        try {
+          kb.ReleaseClaim(r.name);
+        } catch (const std::exception&) {
+          // The connection is gone, and the claim with it.
+        }
         throw;
       }
+      // A region that failed because the server went away: this worker stops
+      // (exit 1, the reason said) instead of failing every region after it.
+      if (o.status == "failed") kb.GetSession(0);
       kb.ReleaseClaim(r.name);
       if (o.status == "running") {  // a session outside the campaign's workers
         others = true;
