@@ -76,7 +76,8 @@ if(PostgreSQL_FOUND)
   target_include_directories(postgres_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(postgres_test PRIVATE adaptune_database PostgreSQL::PostgreSQL
     nlohmann_json::nlohmann_json GTest::gtest_main GTest::gmock)
-  target_compile_definitions(postgres_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>")
+  target_compile_definitions(postgres_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>"
+    $<$<OR:$<BOOL:${ADAPTUNE_SANITIZE}>,$<BOOL:${ADAPTUNE_FUZZ}>>:ADAPTUNE_CHECKING_BUILD>)
   add_dependencies(postgres_test adaptune)
   set(adaptune_pg_dir ${CMAKE_CURRENT_BINARY_DIR}/postgres)
   add_test(NAME postgres.start COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pg_server.sh start ${adaptune_pg_dir})

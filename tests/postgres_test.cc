@@ -419,14 +419,14 @@ TEST_F(Postgres, AClaimIsOneProcesssAtATimeAndEndsWithItsConnection) {
 class LoadedLibraries : public test::Cli {};
 
 TEST_F(LoadedLibraries, LibpqOnlyForAServer) {
-  const test::Result file =
-      Shell("LD_DEBUG=libs \"$ADAPTUNE\" query sessions --db kb.sqlite 2>&1 "
-            "| grep -c 'calling init: .*libpq' || true");
+  const test::Result file = Shell(
+      "LD_DEBUG=libs \"$ADAPTUNE\" query sessions --db kb.sqlite 2>&1 "
+      "| grep -c 'calling init: .*libpq' || true");
   EXPECT_EQ(file.out, "0\n") << file.err;
-  const test::Result server =
-      Shell("LD_DEBUG=libs \"$ADAPTUNE\" query sessions --db "
-            "'postgresql://u@127.0.0.1:1/db?connect_timeout=1' 2>&1 | grep -c "
-            "'calling init: .*libpq' || true");
+  const test::Result server = Shell(
+      "LD_DEBUG=libs \"$ADAPTUNE\" query sessions --db "
+      "'postgresql://u@127.0.0.1:1/db?connect_timeout=1' 2>&1 | grep -c "
+      "'calling init: .*libpq' || true");
   EXPECT_EQ(server.out, "1\n") << server.err;
 }
 
@@ -509,17 +509,30 @@ std::map<std::string, Json> Frames(const Json& doc) {
   return out;
 }
 
+// The acceptance grid: four first-mode frequencies times three reference
+// frequencies, 12 regions. The checking build (sanitizers and coverage make a
+// learning session some twenty times slower) learns a 2 x 2 corner of it: the
+// same code paths, a fifth of the time.
+#ifdef ADAPTUNE_CHECKING_BUILD
+const char* kGrid =
+    "name = \"ant\"\nbase = \"builtin\"\n[grid]\n"
+    "\"plant.modes[0].frequency\" = [1.1, 1.2]\n"
+    "\"reference.omega\" = [1.3, 1.5]\n";
+constexpr size_t kRegions = 4;
+#else
 const char* kGrid =
     "name = \"ant\"\nbase = \"builtin\"\n[grid]\n"
     "\"plant.modes[0].frequency\" = [1.1, 1.2, 1.3, 1.4]\n"
     "\"reference.omega\" = [1.3, 1.5, 1.7]\n";
+constexpr size_t kRegions = 12;
+#endif
 
 // The acceptance grid: --jobs 1 on SQLite, two --worker processes and
 // --jobs 2 on the server give the same frames.
 TEST_F(Postgres, TwoWorkersLearnACampaignAsOneLearnPerRegion) {
   std::ofstream(dir_ / "c.toml") << kGrid;
   const Json one = Parse(Run("campaign c.toml --db one.sqlite --json"));
-  ASSERT_EQ(one["regions"].size(), 12u);
+  ASSERT_EQ(one["regions"].size(), kRegions);
   const test::Result two =
       Shell("\"$ADAPTUNE\" campaign c.toml --worker --db '" + Url() +
             "' --json >w1.json 2>w1.err &\n"
@@ -540,17 +553,17 @@ TEST_F(Postgres, TwoWorkersLearnACampaignAsOneLearnPerRegion) {
     EXPECT_GE(n, 1) << w << ": " << err;
     learned += n;
   }
-  EXPECT_EQ(learned, 12);
+  EXPECT_EQ(learned, static_cast<int>(kRegions));
   const Json sessions =
       Parse(Run("query sessions --db '" + Url() + "' --json"));
-  EXPECT_EQ(sessions.size(), 12u);
+  EXPECT_EQ(sessions.size(), kRegions);
   // --jobs 2 on the server (forked workers sharing out the regions on one
   // machine), in a schema of its own: the same frames again.
   const std::string other = schema_ + "_jobs";
   Admin("DROP SCHEMA IF EXISTS " + other + " CASCADE; CREATE SCHEMA " + other);
-  const Json jobs = Parse(Run("campaign c.toml --jobs 2 --db '" + server_ +
-                              "?options=-csearch_path%3D" + other +
-                              "' --json"));
+  const Json jobs =
+      Parse(Run("campaign c.toml --jobs 2 --db '" + server_ +
+                "?options=-csearch_path%3D" + other + "' --json"));
   Admin("DROP SCHEMA " + other + " CASCADE");
   EXPECT_EQ(Frames(jobs), Frames(one));
 }
@@ -596,7 +609,7 @@ TEST_F(Postgres, AKilledWorkersRegionIsResumedByTheOther) {
   // region, each trial journaled once and none missing.
   const Json sessions =
       Parse(Run("query sessions --db '" + Url() + "' --json"));
-  EXPECT_EQ(sessions.size(), 12u);
+  EXPECT_EQ(sessions.size(), kRegions);
   // The survivor finished the victim's region (resumed, or resumed to its
   // budget: "partial").
   EXPECT_THAT(test::Slurp(dir_ / "w2.err"),
