@@ -16,7 +16,7 @@ namespace {
 
 // libpq, loaded when a PostgreSQL address is first opened: a program that
 // only ever uses SQLite files does not pay for loading it and the libraries it
-// needs (TLS, Kerberos, LDAP: about 12 ms of every start on the dev machine,
+// needs (TLS, Kerberos, LDAP: about 10 ms of every start on the dev machine,
 // which every process started per experiment would pay).
 struct Libpq {
   decltype(&::PQclear) clear;

@@ -414,7 +414,7 @@ TEST_F(Postgres, AClaimIsOneProcesssAtATimeAndEndsWithItsConnection) {
 
 // libpq is loaded when a PostgreSQL address is first opened: a program that
 // works on SQLite files never loads it (or the TLS, Kerberos and LDAP
-// libraries it brings, about 12 ms of every start), and one that opens a
+// libraries it brings, about 10 ms of every start), and one that opens a
 // server does. (The dynamic loader says what it loads under LD_DEBUG.)
 class LoadedLibraries : public test::Cli {};
 
