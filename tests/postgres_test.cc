@@ -82,6 +82,18 @@ class Postgres : public test::Cli {
   std::string server_, schema_;
 };
 
+// True once `done` holds, asked every 20 ms for up to 10 s: what the server
+// does when a connection ends (releasing its locks) happens as that
+// connection's process exits, a moment after the client has gone.
+template <class Condition>
+bool Eventually(Condition done) {
+  for (int i = 0; i < 500; ++i) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
 RegionRecord Region(const std::string& name) {
   RegionRecord r;
   r.name = name;
@@ -316,12 +328,9 @@ TEST_F(Postgres, AKilledWritersSessionIsInterruptedAndResumedFromItsJournal) {
   kill(child, SIGKILL);
   waitpid(child, nullptr, 0);
   // The server ends the dead connection's lease as it sees the socket close.
-  SessionStatus status = SessionStatus::kRunning;
-  for (int i = 0; i < 100 && status == SessionStatus::kRunning; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    status = kb.GetSession(session)->status;
-  }
-  EXPECT_EQ(status, SessionStatus::kInterrupted);
+  EXPECT_TRUE(Eventually([&] {
+    return kb.GetSession(session)->status == SessionStatus::kInterrupted;
+  }));
   kb.ResumeSession(session);
   EXPECT_EQ(kb.GetSession(session)->status, SessionStatus::kRunning);
   EXPECT_EQ(kb.ListTrials(session).size(), 3u);
@@ -351,7 +360,10 @@ TEST_F(Postgres, ALostConnectionLeavesTheSessionResumable) {
     EXPECT_THAT(e.what(), HasSubstr("connection"));
   }
   auto again = KnowledgeBase::Open(Url());
-  EXPECT_EQ(again.GetSession(s)->status, SessionStatus::kInterrupted);
+  // The lease ends as the terminated connection's process exits.
+  EXPECT_TRUE(Eventually([&] {
+    return again.GetSession(s)->status == SessionStatus::kInterrupted;
+  }));
   again.ResumeSession(s);
   EXPECT_EQ(again.ListTrials(s).size(), 1u);
 }
@@ -405,7 +417,9 @@ TEST_F(Postgres, AClaimIsOneProcesssAtATimeAndEndsWithItsConnection) {
   EXPECT_FALSE(b.TryClaim("region-1"));
   EXPECT_TRUE(b.TryClaim("region-2"));
   a.reset();  // the connection ends
-  EXPECT_TRUE(b.TryClaim("region-1"));
+  // The server releases the claim as that connection's process exits, a
+  // moment after the client has closed it.
+  EXPECT_TRUE(Eventually([&] { return b.TryClaim("region-1"); }));
   b.ReleaseClaim("region-1");
   // SQLite's processes share work out on one machine instead.
   auto file = KnowledgeBase::Open((dir_ / "kb.sqlite").string());
