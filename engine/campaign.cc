@@ -603,12 +603,12 @@ std::vector<CampaignOutcome> RunWorker(const std::string& kb_path,
   }
   for (;;) {
     if (InterruptSignal() != 0) throw Interrupted(InterruptSignal());
-    bool learned = false, others = false;
+    bool progressed = false, others = false;
     const auto last = LastSessions(kb);
     for (const auto& r : campaign.regions) {
       const std::string state = StateOf(kb, r, last).status;
       if (state == "done" || state == "partial") continue;
-      if (mine.count(r.name) != 0) continue;  // tried here: it failed
+      if (mine.count(r.name) != 0) continue;  // this worker tried it already
       if (state == "failed" && failed_before.count(r.name) == 0) continue;
       if (!kb.TryClaim(r.name)) {
         others = true;
@@ -637,10 +637,10 @@ std::vector<CampaignOutcome> RunWorker(const std::string& kb_path,
         if (options.progress) options.progress(o);
         mine[r.name] = o;
       }
-      learned = true;
+      progressed = true;
       break;  // the knowledge base has moved on: look again from the start
     }
-    if (learned) continue;
+    if (progressed) continue;
     if (!others) break;
     // Regions held by other workers: wait, to take over any whose worker dies.
     for (int i = 0; i < 2 && InterruptSignal() == 0; ++i)
