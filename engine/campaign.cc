@@ -614,6 +614,17 @@ std::vector<CampaignOutcome> RunWorker(const std::string& kb_path,
         others = true;
         continue;
       }
+      // The list above may be stale: another worker may have finished the
+      // region and let it go since. Read its state again under the claim; a
+      // region found learned (or stopped by its budget) is not this worker's
+      // outcome, and the list is read afresh.
+      const std::string now = StateOf(kb, r, LastSessions(kb)).status;
+      if (now == "done" || now == "partial" ||
+          (now == "failed" && failed_before.count(r.name) == 0)) {
+        kb.ReleaseClaim(r.name);
+        progressed = true;
+        break;
+      }
       CampaignOutcome o;
       try {
         o = LearnOne(&kb, r, options);  // reads the region's state again

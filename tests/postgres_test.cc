@@ -567,7 +567,8 @@ TEST_F(Postgres, TwoWorkersLearnACampaignAsOneLearnPerRegion) {
     EXPECT_GE(n, 1) << w << ": " << err;
     learned += n;
   }
-  EXPECT_EQ(learned, static_cast<int>(kRegions));
+  EXPECT_EQ(learned, static_cast<int>(kRegions))
+      << test::Slurp(dir_ / "w1.err") << test::Slurp(dir_ / "w2.err");
   const Json sessions =
       Parse(Run("query sessions --db '" + Url() + "' --json"));
   EXPECT_EQ(sessions.size(), kRegions);
