@@ -11,6 +11,7 @@
 #include <optional>
 
 #include "cli/commands.h"
+#include "config/tuning.h"
 #include "database/knowledge_base.h"
 #include "engine/campaign.h"
 #include "engine/interrupt.h"
@@ -225,8 +226,8 @@ Action RegisterCampaign(CLI::App* app, GlobalOptions* global) {
   app->add_flag("--status", o->status,
                 "show each region's state; learn nothing");
   app->add_option("--strategy", o->strategy,
-                  "gao or parabolic, over the regions' [search]")
-      ->check(CLI::IsMember({"gao", "parabolic"}));
+                  "gao, parabolic or model, over the regions' [search]")
+      ->check(CLI::IsMember(config::SearchStrategies()));
   app->add_option("--max-evals", o->max_evals, "experiment budget per region")
       ->check(CLI::PositiveNumber);
   app->add_option("--plot", o->plot_file,

@@ -545,9 +545,10 @@ Action RegisterLearn(CLI::App* app, GlobalOptions* global) {
       ->check(CLI::ExistingFile);
   o->search_options.push_back(
       app->add_option("--strategy", o->strategy,
-                      "line search: gao (the paper's 10 % / x10) or parabolic "
-                      "(bracket + parabola); given: overrides the region's "
-                      "[search]")
+                      "search: gao (the paper's 10 % / x10 line search), "
+                      "parabolic (bracket + parabola) or model (quadratic "
+                      "model in a trust region); given: overrides the "
+                      "region's [search]")
           ->check(CLI::IsMember(config::SearchStrategies())));
   o->search_options.push_back(
       app->add_option("--initial-step", o->initial_step,

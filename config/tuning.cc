@@ -48,13 +48,15 @@ std::string CheckParameter(double initial, const ParameterLimits& limits) {
 }
 
 const std::vector<std::string>& SearchStrategies() {
-  static const std::vector<std::string> names = {"gao", "parabolic"};
+  static const std::vector<std::string> names = {"gao", "parabolic", "model"};
   return names;
 }
 
 void SearchSettings::Serialize(Archive* a) {
-  a->Visit("strategy", &strategy,
-           "gao (10 % / x10 line search) | parabolic (bracket + parabola)");
+  a->Visit(
+      "strategy", &strategy,
+      "gao (10 % / x10 line search) | parabolic (bracket + parabola) | model "
+      "(quadratic model in a trust region)");
   a->Visit("max_evals", &max_evals,
            "experiment budget, the starting point included");
   a->Visit("initial_step", &initial_step,

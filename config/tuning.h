@@ -73,7 +73,7 @@ inline constexpr double kDefaultStepTolerance = 1e-3;
 /// The [search] table of a region file: how a learning session on it runs
 /// unless the command line says otherwise.
 struct SearchSettings {
-  std::string strategy = kDefaultStrategy;    // gao | parabolic
+  std::string strategy = kDefaultStrategy;    // gao | parabolic | model
   int max_evals = kDefaultMaxEvaluations;     // experiments, the start included
   double initial_step = kDefaultInitialStep;  // first step, x scale
   // A line search ends when PI improves by less than this x |PI at the start|

@@ -20,6 +20,8 @@
 #include <sstream>
 #include <unordered_set>
 
+#include "engine/quadratic_model.h"
+
 extern "C" {
 #include <clips/clips.h>
 }
@@ -247,6 +249,79 @@ struct ClipsEnvironment::Impl {
     SetHaltExecution(env, TRUE);
     return 0.0;
   }
+
+  // Every argument's numbers in order, a multifield's spread out.
+  static std::vector<double> NumberArguments(void* env, const char* function) {
+    std::vector<double> out;
+    const int n = EnvRtnArgCount(env);
+    auto number = [function](int type, void* value) {
+      if (type == FLOAT) return ValueToDouble(value);
+      if (type == INTEGER) return static_cast<double>(ValueToLong(value));
+      throw std::invalid_argument(std::string(function) +
+                                  ": every argument must be a number");
+    };
+    for (int i = 1; i <= n; ++i) {
+      DATA_OBJECT arg;
+      EnvRtnUnknown(env, i, &arg);
+      if (GetType(arg) == MULTIFIELD) {
+        for (long j = GetDOBegin(arg); j <= GetDOEnd(arg); ++j)
+          out.push_back(number(GetMFType(GetValue(arg), j),
+                               GetMFValue(GetValue(arg), j)));
+      } else {
+        out.push_back(number(GetType(arg), GetValue(arg)));
+      }
+    }
+    return out;
+  }
+
+  // (quadratic-model-step N RADIUS CENTER$ SCALE$ LOWER$ UPPER$ DATA$)
+  //   -> (POINT$ PREDICTED LENGTH POINTS NEAR COVERAGE THINNEST$)
+  // The model strategy's numerical step (engine/quadratic_model.h): DATA is
+  // the successful experiments, each N values and its PI.
+  static void CallModelStep(void* env, DATA_OBJECT_PTR ret) {
+    try {
+      const std::vector<double> a =
+          NumberArguments(env, "quadratic-model-step");
+      if (a.empty() || !(a[0] >= 1.0) || a[0] != std::floor(a[0]))
+        throw std::invalid_argument(
+            "quadratic-model-step: the first argument is the number of "
+            "parameters");
+      const auto n = static_cast<size_t>(a[0]);
+      if (a.size() < 2 + 4 * n)
+        throw std::invalid_argument(
+            "quadratic-model-step: expects N, the radius, then the center, "
+            "scales, lower and upper bounds (N values each) and the data");
+      auto part = [&a, n](size_t k) {
+        return std::vector<double>(a.begin() + 2 + k * n,
+                                   a.begin() + 2 + (k + 1) * n);
+      };
+      const ModelStep s = QuadraticModelStep(
+          part(0), a[1], part(1), part(2), part(3),
+          std::vector<double>(a.begin() + 2 + 4 * n, a.end()));
+      std::vector<double> values = s.point;
+      values.insert(values.end(),
+                    {s.predicted, s.length, static_cast<double>(s.points),
+                     static_cast<double>(s.near), s.coverage});
+      values.insert(values.end(), s.thinnest.begin(), s.thinnest.end());
+      void* mf = EnvCreateMultifield(env, static_cast<long>(values.size()));
+      for (size_t i = 0; i < values.size(); ++i) {
+        SetMFType(mf, static_cast<long>(i + 1), FLOAT);
+        SetMFValue(mf, static_cast<long>(i + 1), EnvAddDouble(env, values[i]));
+      }
+      SetpType(ret, MULTIFIELD);
+      SetpValue(ret, mf);
+      SetpDOBegin(ret, 1);
+      SetpDOEnd(ret, static_cast<long>(values.size()));
+      return;
+    } catch (const std::exception& e) {
+      EnvPrintRouter(env, WERROR, "[ADAPTUNE] quadratic-model-step failed: ");
+      EnvPrintRouter(env, WERROR, e.what());
+      EnvPrintRouter(env, WERROR, "\n");
+    }
+    EnvSetMultifieldErrorValue(env, ret);
+    SetEvaluationError(env, TRUE);
+    SetHaltExecution(env, TRUE);
+  }
 };
 
 ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
@@ -256,6 +331,12 @@ ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
   EnvAddRouterWithContext(impl_->env, "adaptune", 40, &Impl::Query,
                           &Impl::Print, nullptr, nullptr, &Impl::Exit,
                           impl_.get());
+  // adaptune's own numerical helpers, in every environment (so that a rule
+  // file using one loads, is checked and is tested as it runs in a session).
+  if (!EnvDefineFunction2(impl_->env, "quadratic-model-step", 'm',
+                          PTIEF & Impl::CallModelStep, "adaptune_model_step",
+                          nullptr))
+    throw RuleError("CLIPS: cannot define quadratic-model-step");
 }
 
 ClipsEnvironment::~ClipsEnvironment() {

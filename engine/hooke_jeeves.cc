@@ -37,6 +37,12 @@ std::string ParabolicRulesFile() {
   return RulesDirectory() + "/parabolic_line_search.clp";
 }
 
+std::string StrategyRulesFile(const std::string& strategy) {
+  if (strategy == "parabolic") return ParabolicRulesFile();
+  if (strategy == "model") return RulesDirectory() + "/model_search.clp";
+  return "";
+}
+
 bool HookeJeevesOptions::IsValid(std::string* why) const {
   auto fail = [why](const std::string& text) {
     if (why != nullptr) *why = text;
@@ -45,7 +51,8 @@ bool HookeJeevesOptions::IsValid(std::string* why) const {
   if (max_evaluations < 1) return fail("max_evaluations must be at least 1");
   const auto& names = config::SearchStrategies();
   if (std::find(names.begin(), names.end(), strategy) == names.end())
-    return fail("strategy must be gao or parabolic, got '" + strategy + "'");
+    return fail("strategy must be gao, parabolic or model, got '" + strategy +
+                "'");
   if (!(initial_step > 0.0)) return fail("initial_step must be positive");
   if (!(growth > 1.0)) return fail("growth must exceed 1");
   if (streak < 1) return fail("streak must be at least 1");
@@ -236,7 +243,9 @@ void CheckRules(const HookeJeevesOptions& options) {
   ClipsEnvironment env;
   env.LoadFile(options.rules_file.empty() ? DefaultRulesFile()
                                           : options.rules_file);
-  if (options.strategy == "parabolic") env.LoadFile(ParabolicRulesFile());
+  if (const std::string more = StrategyRulesFile(options.strategy);
+      !more.empty())
+    env.LoadFile(more);
 }
 
 std::vector<std::pair<std::string, std::string>> AtBounds(
@@ -267,7 +276,9 @@ HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
   const std::string rules =
       options.rules_file.empty() ? DefaultRulesFile() : options.rules_file;
   env.LoadFile(rules);
-  if (options.strategy == "parabolic") env.LoadFile(ParabolicRulesFile());
+  if (const std::string more = StrategyRulesFile(options.strategy);
+      !more.empty())
+    env.LoadFile(more);
   env.Reset();
   env.AssertString(options.SettingsFact());
   std::string start = "(start (values";

@@ -55,10 +55,14 @@ std::string RulesDirectory();
 /// The rule file shipped with adaptune ($ADAPTUNE_KB/hooke_jeeves.clp when
 /// ADAPTUNE_KB is set).
 std::string DefaultRulesFile();
+/// The file a strategy loads after the Hooke-Jeeves rules ("" for gao):
+/// kb/parabolic_line_search.clp or kb/model_search.clp.
+std::string StrategyRulesFile(const std::string& strategy);
 
 struct HookeJeevesOptions {
   std::string rules_file;  // empty: DefaultRulesFile()
-  // gao: the 10 % / x10 line search; parabolic: bracket + parabola
+  // gao: the 10 % / x10 line search; parabolic: bracket + parabola; model:
+  // a quadratic model in a trust region (kb/model_search.clp)
   std::string strategy = config::kDefaultStrategy;
   // Experiments run, the starting point included; requests answered from
   // earlier trials do not count.

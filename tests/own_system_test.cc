@@ -33,8 +33,7 @@ using ::testing::Not;
 using Json = nlohmann::json;
 namespace fs = std::filesystem;
 
-const std::string kQuadratic =
-    std::string(EVALUATORS) + "/logged_quadratic.sh";
+const std::string kQuadratic = std::string(EVALUATORS) + "/logged_quadratic.sh";
 
 // A region tuning tests/evaluators/logged_quadratic.sh: PI = scale x the
 // squared distance to `center`; every request is logged to `log`.
@@ -86,9 +85,11 @@ class OwnSystem : public Cli {
 
 TEST_F(OwnSystem, ABoundIsHardAndTheResultSaysTheOptimumSitsOnIt) {
   // The optimum kp = 5 lies beyond the declared upper bound 3.
-  Write("rig.toml",
-        QuadraticRegion("bounded", "kp = {initial = 1.0, lower = 0.1, upper = 3.0}\nki = 0.5",
-                        "kp=5,ki=-1", Log("log")));
+  Write(
+      "rig.toml",
+      QuadraticRegion(
+          "bounded", "kp = {initial = 1.0, lower = 0.1, upper = 3.0}\nki = 0.5",
+          "kp=5,ki=-1", Log("log")));
   const Json doc = LearnJson("--region rig.toml --db k.sqlite");
   const auto requests = Requests(dir_ / "log");
   ASSERT_GT(requests.size(), 10u);
@@ -113,20 +114,60 @@ TEST_F(OwnSystem, AParameterCrossesZeroToItsMinimum) {
 }
 
 TEST_F(OwnSystem, AZeroStartWithItsScaleFindsAMinimumCloseToZero) {
-  Write("b0.toml", QuadraticRegion("b0", "b = {initial = 0.0, scale = 1.0}",
-                                   "b=1e-5", Log("log"),
-                                   "[search]\nstep_tolerance = 1e-8\n"));
+  Write("b0.toml",
+        QuadraticRegion("b0", "b = {initial = 0.0, scale = 1.0}", "b=1e-5",
+                        Log("log"), "[search]\nstep_tolerance = 1e-8\n"));
   const Json doc = LearnJson("--region b0.toml --db k.sqlite");
   EXPECT_NEAR(doc["optimal"]["params"]["b"].get<double>(), 1e-5, 1e-7);
 }
 
+// The model strategy (kb/model_search.clp) on a quadratic in three
+// parameters: the design's seven experiments and the least-norm model find
+// the exact minimum, in far fewer experiments than the 10 % / x10 line
+// search needs on the same process; its bound is as hard as the others'.
+TEST_F(OwnSystem, TheModelStrategyReachesAQuadraticsMinimumInFewExperiments) {
+  const std::string params =
+      "kp = 1.0\nki = 0.5\nkd = {initial = 2.0, lower = 0.5}";
+  Write("m.toml",
+        QuadraticRegion("m", params, "kp=2,ki=-1,kd=0.3", Log("mlog")));
+  const Json model =
+      LearnJson("--region m.toml --strategy model --db m.sqlite");
+  EXPECT_EQ(model["termination"], "converged");
+  EXPECT_NEAR(model["optimal"]["params"]["kp"].get<double>(), 2.0, 1e-6);
+  EXPECT_NEAR(model["optimal"]["params"]["ki"].get<double>(), -1.0, 1e-6);
+  EXPECT_EQ(model["optimal"]["params"]["kd"].get<double>(), 0.5);
+  EXPECT_EQ(model["at_bound"], Json({{"kd", "lower"}}));
+  for (const auto& v : Requests(dir_ / "mlog")) EXPECT_GE(v[2], 0.5);
+  Write("g.toml",
+        QuadraticRegion("g", params, "kp=2,ki=-1,kd=0.3", Log("glog")));
+  const Json gao = LearnJson("--region g.toml --strategy gao --db g.sqlite");
+  EXPECT_LT(3 * model["evaluations"].get<int>(), gao["evaluations"].get<int>())
+      << model["evaluations"] << " vs " << gao["evaluations"];
+  // The frame has its sensitivity table, from the design's coordinate steps
+  // (PI = rms = (kp-2)^2 + (ki+1)^2 + (kd-0.3)^2).
+  const Json table =
+      Json::parse(Run("query sensitivity 1 --db m.sqlite --json").out);
+  ASSERT_EQ(table.size(), 9u) << table.dump();
+  // PI(S0) = 1 + 2.25 + 2.89 = 6.14; kp = 1.1 gives 5.95 and (PI fell) kp =
+  // 1.2 gives 5.78: samples (-0.19 / 6.14) / 0.1 and (-0.36 / 6.14) / 0.2.
+  bool seen = false;
+  for (const auto& row : table)
+    if (row["parameter"] == "kp" && row["metric"] == "rms") {
+      seen = true;
+      EXPECT_EQ(row["samples"].get<int>(), 2);
+      EXPECT_NEAR(row["signed_mean"].get<double>(),
+                  0.5 * (-0.19 / 6.14 / 0.1 - 0.36 / 6.14 / 0.2), 1e-12);
+    }
+  EXPECT_TRUE(seen) << table.dump();
+}
+
 TEST_F(OwnSystem, PiInOtherUnitsMakesTheSameExperiments) {
-  for (const char* strategy : {"gao", "parabolic"}) {
+  for (const char* strategy : {"gao", "parabolic", "model"}) {
     SCOPED_TRACE(strategy);
     std::vector<std::vector<std::vector<double>>> runs;
     for (double scale : {1.0, 1e-6, 1e6}) {
-      const std::string log = "log-" + std::string(strategy) +
-                              std::to_string(runs.size());
+      const std::string log =
+          "log-" + std::string(strategy) + std::to_string(runs.size());
       Write("s.toml", QuadraticRegion("scaled-" + std::to_string(runs.size()),
                                       "kp = 1.0\nki = 0.5", "kp=2,ki=-1",
                                       Log(log), "", scale));
@@ -135,8 +176,22 @@ TEST_F(OwnSystem, PiInOtherUnitsMakesTheSameExperiments) {
       runs.push_back(Requests(dir_ / log));
     }
     ASSERT_GT(runs[0].size(), 10u);
-    EXPECT_EQ(runs[1], runs[0]);  // PI x 1e-6
-    EXPECT_EQ(runs[2], runs[0]);  // PI x 1e6
+    if (std::string(strategy) != "model") {
+      // Decisions by comparisons alone: bit for bit the same points.
+      EXPECT_EQ(runs[1], runs[0]);  // PI x 1e-6
+      EXPECT_EQ(runs[2], runs[0]);  // PI x 1e6
+      continue;
+    }
+    // The model's steps are computed from PI, in units of its spread: the
+    // same points to within its round-off.
+    for (size_t r : {1u, 2u}) {
+      ASSERT_EQ(runs[r].size(), runs[0].size()) << "PI scale run " << r;
+      for (size_t i = 0; i < runs[0].size(); ++i)
+        for (size_t k = 0; k < runs[0][i].size(); ++k)
+          EXPECT_NEAR(runs[r][i][k], runs[0][i][k],
+                      1e-9 * std::max(1.0, std::abs(runs[0][i][k])))
+              << "request " << i + 1;
+    }
   }
 }
 
@@ -144,8 +199,9 @@ TEST_F(OwnSystem, NoPointIsSentTwiceOnEveryStrategy) {
   for (const auto& strategy : adaptune::config::SearchStrategies()) {
     SCOPED_TRACE(strategy);
     const std::string log = "log-" + strategy;
-    Write("r.toml", QuadraticRegion("r-" + strategy, "kp = 1.0\nki = 0.5\nkd = 2.0",
-                                    "kp=2,ki=-1,kd=0.3", Log(log)));
+    Write("r.toml",
+          QuadraticRegion("r-" + strategy, "kp = 1.0\nki = 0.5\nkd = 2.0",
+                          "kp=2,ki=-1,kd=0.3", Log(log)));
     const Json doc =
         LearnJson("--region r.toml --strategy " + strategy + " --db k.sqlite");
     const auto requests = Requests(dir_ / log);
@@ -181,9 +237,8 @@ TEST_F(OwnSystem, KilledThenResumedByIdAloneItEndsAsAnUninterruptedRun) {
                                           "kp=2,ki=-1", Log("reference-log")));
   const Json reference =
       LearnJson("--region reference.toml --db reference.sqlite");
-  Write("rig.toml",
-        QuadraticRegion("kill", "kp = 1.0\nki = 0.5", "kp=2,ki=-1",
-                        Log("log")));
+  Write("rig.toml", QuadraticRegion("kill", "kp = 1.0\nki = 0.5", "kp=2,ki=-1",
+                                    Log("log")));
   // A session killed with SIGKILL once a few trials are journaled.
   const std::string cmd = "cd '" + dir_.string() + "' && exec '" +
                           ADAPTUNE_BINARY +
@@ -236,7 +291,10 @@ TEST_F(OwnSystem, ABudgetStoppedSessionContinuesAsARunWithTheLargerBudget) {
   ASSERT_EQ(frames.size(), 1u);
   EXPECT_EQ(frames[0]["status"], "finished");
   // The resumed session keeps its search options: only the budget changes.
-  EXPECT_EQ(Run("learn --resume 1 --max-evals 900 --strategy parabolic --db k.sqlite").status, 2);
+  EXPECT_EQ(
+      Run("learn --resume 1 --max-evals 900 --strategy parabolic --db k.sqlite")
+          .status,
+      2);
 }
 
 TEST_F(OwnSystem, SigintAndSigtermLeaveTheSessionResumableWithTheHint) {
@@ -266,9 +324,8 @@ TEST_F(OwnSystem, SigintAndSigtermLeaveTheSessionResumableWithTheHint) {
     waitpid(pid, &status, 0);
     ASSERT_TRUE(WIFEXITED(status));
     EXPECT_EQ(WEXITSTATUS(status), code);
-    EXPECT_THAT(Slurp(dir_ / "err"),
-                HasSubstr("continue with: adaptune --db " + db +
-                          " learn --resume 1"));
+    EXPECT_THAT(Slurp(dir_ / "err"), HasSubstr("continue with: adaptune --db " +
+                                               db + " learn --resume 1"));
     const auto sessions =
         Json::parse(Run("query sessions --db " + db + " --json").out);
     EXPECT_EQ(sessions[0]["status"], "interrupted");
@@ -348,8 +405,8 @@ TEST_F(OwnSystem, TheBuiltInRegionDeclaresItsBoundsAndSearch) {
   // The region file's [search] is what learn runs with; options override it.
   Write("a.toml", r.out);
   std::string text = Slurp(dir_ / "a.toml");
-  text = std::regex_replace(text, std::regex("max_evals = 500"),
-                            "max_evals = 12");
+  text =
+      std::regex_replace(text, std::regex("max_evals = 500"), "max_evals = 12");
   Write("a.toml", text);
   Json doc = LearnJson("--region a.toml --db k.sqlite");
   EXPECT_EQ(doc["evaluations"], 12);
@@ -474,8 +531,8 @@ TEST_F(OwnSystem, EveryHelpDefaultIsTheCodesDefault) {
   }
   EXPECT_EQ(HelpDefault(learn_help, "--strategy"), search.strategy);
   // No default is written by hand into a help text, where it could drift.
-  for (const char* command :
-       {"simulate", "learn", "supervise", "mnmv", "ilc", "query", "test-rules"}) {
+  for (const char* command : {"simulate", "learn", "supervise", "mnmv", "ilc",
+                              "query", "test-rules"}) {
     EXPECT_THAT(Run(std::string(command) + " --help").out,
                 Not(::testing::ContainsRegex("\\(default [0-9]")))
         << command;
@@ -486,18 +543,22 @@ TEST_F(OwnSystem, GaosNumbersStandOnlyBesideGaosExperiment) {
   EXPECT_THAT(Run("simulate").out, HasSubstr("Gao Table 1"));
   EXPECT_THAT(Run("simulate --set sigma1=0.4").out,
               Not(HasSubstr("Gao Table 1")));
-  EXPECT_THAT(Run("simulate --method cvode").out, Not(HasSubstr("Gao Table 1")));
+  EXPECT_THAT(Run("simulate --method cvode").out,
+              Not(HasSubstr("Gao Table 1")));
   EXPECT_EQ(Run("simulate --set sigma1=-0.1").status, 2);  // below lower = 0
 }
 
-// ---- Plots -------------------------------------------------------------------
+// ---- Plots
+// -------------------------------------------------------------------
 
 TEST_F(OwnSystem, EveryPlotKindGoesIntoAReportAsItIs) {
   ASSERT_EQ(Run("simulate --plot sim.svg").status, 0);
   adaptune::test::ExpectReportReady(Slurp(dir_ / "sim.svg"));
-  ASSERT_EQ(Run("learn --max-evals 40 --db k.sqlite --plot learn.svg").status, 0);
+  ASSERT_EQ(Run("learn --max-evals 40 --db k.sqlite --plot learn.svg").status,
+            0);
   adaptune::test::ExpectReportReady(Slurp(dir_ / "learn.svg"));
-  ASSERT_EQ(Run("learn --scenario builtin --max-evals 20 --db k.sqlite").status, 0);
+  ASSERT_EQ(Run("learn --scenario builtin --max-evals 20 --db k.sqlite").status,
+            0);
   ASSERT_EQ(Run("supervise --db k.sqlite --plot supervise.svg").status, 0);
   const std::string supervise = Slurp(dir_ / "supervise.svg");
   adaptune::test::ExpectReportReady(supervise);

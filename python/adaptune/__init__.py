@@ -234,7 +234,7 @@ def learn(
         a finite number >= 0, or ``{"error": "why"}`` make that trial failed
         with the reason; the search goes on. KeyboardInterrupt ends the
         session ``interrupted`` (resumable) and raises ``Interrupted``.
-    strategy: "gao" (the 10 % / x10 line search) or "parabolic";
+    strategy: "gao" (the 10 % / x10 line search), "parabolic" or "model";
     max_evals, initial_step, pi_tolerance, step_tolerance, rules: as the
         command line's options (they override the region's [search]).
     resume: continue session N from its journal: no region (the session has
