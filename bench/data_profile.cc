@@ -27,6 +27,7 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -307,7 +308,8 @@ Trace RunRules(const Problem& p,
 Trace RunNlopt(const Problem& p,
                nlopt::algorithm algorithm,
                int budget,
-               const Vector& lower = {}) {
+               const Vector& lower = {},
+               Vector* best_x = nullptr) {
   const unsigned n = static_cast<unsigned>(p.x0.size());
   nlopt::opt opt(algorithm, n);
   if (!lower.empty()) opt.set_lower_bounds(lower);
@@ -319,12 +321,14 @@ Trace RunNlopt(const Problem& p,
   struct Data {
     const Problem* p;
     Trace t;
-  } data{&p, {}};
+    Vector best_x;
+  } data{&p, {}, p.x0};
   opt.set_min_objective(
       [](const Vector& x, Vector&, void* d) {
         auto* dd = static_cast<Data*>(d);
         double v = dd->p->f(x);
         if (!std::isfinite(v)) v = kFailed;
+        if (dd->t.empty() || v < Best(dd->t, dd->t.size())) dd->best_x = x;
         dd->t.push_back(v);
         return v;
       },
@@ -336,6 +340,7 @@ Trace RunNlopt(const Problem& p,
   } catch (const std::exception&) {
     // Stopped by roundoff or a forced stop: what it evaluated still counts.
   }
+  if (best_x != nullptr) *best_x = data.best_x;
   return data.t;
 }
 
@@ -464,25 +469,45 @@ int main(int argc, char** argv) {
   struct Row {
     std::string name;
     Trace t;
+    double seconds = 0.0;
   };
   std::vector<Row> rows;
+  auto timed = [&rows](const std::string& name, auto run) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Trace t = run();
+    rows.push_back({name, std::move(t),
+                    std::chrono::duration<double>(
+                        std::chrono::steady_clock::now() - t0)
+                        .count()});
+  };
   for (const char* s : {"model", "parabolic", "gao"})
-    rows.push_back({std::string(s) + " (kb/)",
-                    RunSession(problem, antenna.f, s, budget, scratch)});
-  rows.push_back({"BOBYQA", RunNlopt(antenna, nlopt::LN_BOBYQA, budget, zero)});
-  rows.push_back({"NEWUOA (bound)",
-                  RunNlopt(antenna, nlopt::LN_NEWUOA_BOUND, budget, zero)});
-  rows.push_back({"Sbplx", RunNlopt(antenna, nlopt::LN_SBPLX, budget, zero)});
-  rows.push_back(
-      {"Nelder-Mead", RunNlopt(antenna, nlopt::LN_NELDERMEAD, budget, zero)});
-  rows.push_back({"PRAXIS", RunNlopt(antenna, nlopt::LN_PRAXIS, budget, zero)});
+    timed(std::string(s) + " (kb/)", [&] {
+      return RunSession(problem, antenna.f, s, budget, scratch);
+    });
+  const std::vector<std::pair<std::string, nlopt::algorithm>> nlopts = {
+      {"BOBYQA", nlopt::LN_BOBYQA},
+      {"NEWUOA (bound)", nlopt::LN_NEWUOA_BOUND},
+      {"Sbplx", nlopt::LN_SBPLX},
+      {"Nelder-Mead", nlopt::LN_NELDERMEAD},
+      {"PRAXIS", nlopt::LN_PRAXIS}};
+  for (const auto& [name, algorithm] : nlopts)
+    timed(name, [&, a = algorithm] {
+      Vector x;
+      Trace t = RunNlopt(antenna, a, budget, zero, &x);
+      if (std::getenv("ADAPTUNE_PROFILE_TRACE")) {
+        std::fprintf(stderr, "%s best at", name.c_str());
+        for (double v : x) std::fprintf(stderr, " %.6g", v);
+        std::fprintf(stderr, "\n");
+      }
+      return t;
+    });
   double best = std::numeric_limits<double>::infinity();
   for (const auto& r : rows)
     best = std::min(best, Best(r.t, static_cast<size_t>(budget)));
   std::printf(
       "\nThe antenna (built-in region, S0 = Gao et al.'s, lower bounds 0): "
       "best PI %.6f\n\n| method | experiments | best PI | above the best | "
-      "experiments to within 1 %% |\n|---|---|---|---|---|\n",
+      "experiments to within 1 %% | seconds |\n|---|---|---|---|---|---|\n",
       best);
   for (const auto& r : rows) {
     const double b = Best(r.t, static_cast<size_t>(budget));
@@ -492,9 +517,9 @@ int main(int argc, char** argv) {
         within = static_cast<int>(k + 1);
         break;
       }
-    std::printf("| %s | %zu | %.6f | %.2f %% | %s |\n", r.name.c_str(),
+    std::printf("| %s | %zu | %.6f | %.2f %% | %s | %.1f |\n", r.name.c_str(),
                 r.t.size(), b, 100.0 * (b / best - 1.0),
-                within < 0 ? "-" : std::to_string(within).c_str());
+                within < 0 ? "-" : std::to_string(within).c_str(), r.seconds);
   }
   return 0;
 }

@@ -98,7 +98,7 @@ std::string ToString(SearchTermination termination) {
 
 std::string HookeJeevesSummary::BriefReport() const {
   std::ostringstream out;
-  out << "Hooke-Jeeves " << ToString(termination) << " after " << evaluations
+  out << search << " " << ToString(termination) << " after " << evaluations
       << " experiments: " << message;
   return out.str();
 }
@@ -271,6 +271,7 @@ HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
   if (parameters.empty())
     throw std::invalid_argument("Hooke-Jeeves needs at least one parameter");
   HookeJeevesSummary summary;
+  if (options.strategy == "model") summary.search = "Model search";
   const auto t0 = std::chrono::steady_clock::now();
   ClipsEnvironment env;
   const std::string rules =

@@ -94,6 +94,8 @@ struct SensitivityCell {
 };
 
 struct HookeJeevesSummary {
+  // "Hooke-Jeeves" (gao, parabolic) or "Model search" (model), for reports.
+  std::string search = "Hooke-Jeeves";
   SearchTermination termination = SearchTermination::kNotRun;
   std::string message = "not run";
   int evaluations = 0;  // experiments run

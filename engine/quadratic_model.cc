@@ -334,6 +334,11 @@ ModelStep QuadraticModelStep(const std::vector<double>& center,
     const VectorXd& sv = svd.singularValues();
     out.coverage = sv.size() < ni ? 0.0 : sv(ni - 1);
     VectorXd v = svd.matrixV().col(ni - 1);
+    // Components at round-off level are zero: a parameter held on its bound
+    // stays exactly there.
+    for (Eigen::Index i = 0; i < ni; ++i)
+      if (std::abs(v(i)) < 1e-12) v(i) = 0.0;
+    v.normalize();
     // A tie (a model symmetric about the center) keeps the SVD's sign, which
     // depends on the points alone, not on the units of PI.
     if (g.allFinite() && h.allFinite()) {
@@ -346,10 +351,15 @@ ModelStep QuadraticModelStep(const std::vector<double>& center,
   out.predicted = std::max(0.0, -ModelValue(g, h, s) * fscale);
   out.length = s.norm();
   out.point.resize(n);
-  for (size_t i = 0; i < n; ++i)
-    out.point[i] = std::clamp(
-        center[i] + s(static_cast<Eigen::Index>(i)) * scale[i] * radius,
-        lower[i], upper[i]);
+  for (size_t i = 0; i < n; ++i) {
+    const auto ii = static_cast<Eigen::Index>(i);
+    // A step held on a bound lands on it exactly, not a rounding off it.
+    out.point[i] = s(ii) == lo(ii) && s(ii) != 0.0 ? lower[i]
+                   : s(ii) == hi(ii) && s(ii) != 0.0
+                       ? upper[i]
+                       : std::clamp(center[i] + s(ii) * scale[i] * radius,
+                                    lower[i], upper[i]);
+  }
   return out;
 }
 

@@ -249,7 +249,7 @@
   (retract ?p)
   (modify ?m (state shrink) (failed FALSE) (shrink-by (if (eq ?failed TRUE) then ?halve else ?cut))))
 
-;; Below step-tolerance the search ends.
+;; The radius is cut; below step-tolerance the search ends.
 (defrule model-shrinks-the-trust-region
   ?s <- (search (phase model))
   ?m <- (model (state shrink) (radius ?r) (best ?b) (shrink-by ?shrink))
