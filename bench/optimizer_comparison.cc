@@ -180,6 +180,8 @@ int main(int argc, char** argv) {
        [&](const Problem& p) {
          return RunHookeJeeves(p, budget, "parabolic");
        }},
+      {"model (kb/)",
+       [&](const Problem& p) { return RunHookeJeeves(p, budget, "model"); }},
       {"NLopt BOBYQA",
        [&](const Problem& p) { return RunNlopt(p, nlopt::LN_BOBYQA, budget); }},
       {"NLopt Sbplx",

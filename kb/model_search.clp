@@ -75,10 +75,13 @@
     (if ?ok then (return ?p)))
   FALSE)
 
-;; A model's proposal is worth an experiment when it predicts more than pi-tolerance x |PI(S0)| over
-;; a move of at least step-tolerance x scale.
+;; A model's proposal is worth an experiment when it predicts a decrease, and either the decrease
+;; exceeds pi-tolerance x |PI(S0)| or the move is at least step-tolerance x scale (as a line of
+;; kb/hooke_jeeves.clp ends only when PI and the parameter both barely change: a PI far below PI(S0)
+;; keeps being refined while the steps are not negligible).
 (deffunction worth-trying (?predicted ?length ?radius ?pitol ?pref ?steptol)
-  (and (> ?predicted (* ?pitol ?pref)) (>= (* ?length ?radius) ?steptol)))
+  (and (> ?predicted 0)
+       (or (> ?predicted (* ?pitol ?pref)) (>= (* ?length ?radius) ?steptol))))
 
 (deffunction model-ends (?s ?m ?best ?outcome ?reason)
   (modify ?s (phase done) (base ?best))

@@ -161,6 +161,22 @@ TEST_F(OwnSystem, TheModelStrategyReachesAQuadraticsMinimumInFewExperiments) {
   EXPECT_TRUE(seen) << table.dump();
 }
 
+// The model's steps depend on every experiment before them: a session the
+// budget stopped and then resumed from its journal asks for the same points
+// and ends where an uninterrupted one does.
+TEST_F(OwnSystem, AModelSessionResumedFromItsJournalEndsAsAnUninterruptedOne) {
+  Write("q.toml", QuadraticRegion("q", "kp = 1.0\nki = 0.5", "kp=2,ki=-1",
+                                  Log("qlog")));
+  const Json whole =
+      LearnJson("--region q.toml --strategy model --db whole.sqlite");
+  const Json part = LearnJson(
+      "--region q.toml --strategy model --max-evals 8 --db part.sqlite");
+  EXPECT_EQ(part["termination"], "budget");
+  const Json resumed = LearnJson("--resume 1 --max-evals 500 --db part.sqlite");
+  EXPECT_EQ(resumed["evaluations"], whole["evaluations"]);
+  EXPECT_EQ(resumed["optimal"], whole["optimal"]);
+}
+
 TEST_F(OwnSystem, PiInOtherUnitsMakesTheSameExperiments) {
   for (const char* strategy : {"gao", "parabolic", "model"}) {
     SCOPED_TRACE(strategy);
