@@ -139,6 +139,30 @@ def test_callable_equals_the_cli_process_path(tmp_path):
     assert [t["params"] for t in kb.trials(py["session"])] == cli_trials
 
 
+def test_the_model_strategy_from_python_is_the_clis(tmp_path):
+    """strategy="model" through a callable and `learn --strategy model` through
+    the process: the same result; the rig's ki enters PI through |ki - 0.5|, a
+    kink no quadratic fits, and still the search ends within its tolerance of
+    the exact minimum."""
+    region = tmp_path / "quad.toml"
+    region.write_text(
+        'name = "quad"\n[parameters]\nkp = {initial = 1.0, lower = 0.1, upper = 10.0}\nki = 1.0\n'
+        f'[evaluator]\ncommand = "{sys.executable} {os.path.join(HERE, "quad_rig.py")}"\n')
+    cli = cli_json("learn", "--region", str(region), "--strategy", "model",
+                   "--db", str(tmp_path / "cli.sqlite"))
+    py = adaptune.learn(QUAD, quad_rig.rig, db=str(tmp_path / "py.sqlite"), strategy="model")
+    assert py["optimal"] == cli["optimal"]
+    assert py["evaluations"] == cli["evaluations"]
+    # PI = 100 ((kp-2)^2 + 0.1) + 10 |ki-0.5| + 0.1 (1 + 0.1 kp): least at kp =
+    # 2 - 5e-5, ki = 0.5, PI* = 10.12 - 2.5e-7. The search ends once its radius
+    # is below step_tolerance (1e-3 x ki's scale 1) with a step that was at
+    # most twice that, so ki is within 2e-3 (PI within 10 x 2e-3), kp's part
+    # within pi_tolerance x PI(S0) = 1e-4 x 115.11.
+    best = 10.12 - 2.5e-7
+    assert -1e-12 < py["optimal"]["pi"] - best < 10 * 2e-3 + 1e-4 * 115.11
+    assert {t["purpose"] for t in py["trials"]} <= {"initial", "coordinate", "model", "geometry"}
+
+
 def test_region_file_without_evaluator_table_takes_the_callable(tmp_path):
     path = tmp_path / "quad.toml"
     path.write_text('name = "quad"\n[parameters]\nkp = {initial = 1.0, lower = 0.1, upper = 10.0}\nki = 1.0\n')
