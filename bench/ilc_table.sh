@@ -42,16 +42,16 @@ row() {  # plant label options...
     }' || true
 }
 for plant in linear-msd nonlinear-msd pendulum; do
-  row "$plant" "secant, P0 = 0.05 I" --method secant
+  row "$plant" "secant, P0 = 0.05 I" --method secant --p0 identity
   row "$plant" "secant, P0 = model" --method secant --p0 model
   row "$plant" "secant, P0 = identified" --method secant --p0 identified
   row "$plant" "inverse, P0 = model" --method inverse --p0 model
-  row "$plant" "p-type" --method p-type
-  row "$plant" "direct-search" --method direct-search
-  row "$plant" "bfgs-fd" --method bfgs-fd
-  row "$plant" "powell" --method powell
-  row "$plant" "rosenbrock" --method rosenbrock
-  row "$plant" "era" --method era
+  row "$plant" "p-type" --method p-type --p0 identity
+  row "$plant" "direct-search" --method direct-search --p0 identity
+  row "$plant" "bfgs-fd" --method bfgs-fd --p0 identity
+  row "$plant" "powell" --method powell --p0 identity
+  row "$plant" "rosenbrock" --method rosenbrock --p0 identity
+  row "$plant" "era" --method era --p0 identity
 done
 # The second table: the secant learner on linear-msd from initial models
 # P0 = s I, with adaptune's tests and with the conditioning test off: the

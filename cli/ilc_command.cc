@@ -27,8 +27,9 @@ struct IlcCliOptions {
   std::string plant = "linear-msd";
   int steps = 9;
   double horizon = 2.0;
-  std::string p0 = "identity";
+  std::string p0 = "auto";  // model for a built-in plant, identity otherwise
   double p0_scale = 0.05;
+  const CLI::Option* p0_scale_option = nullptr;  // given: auto is identity
   std::string plot_file;
   bool store = false;
   std::string process;     // --process CMD
@@ -181,7 +182,8 @@ void Store(const GlobalOptions& g,
   (*doc)["region"] = region.name;
 }
 
-int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
+int RunIlcCommand(const IlcCliOptions& given, const GlobalOptions& g) {
+  IlcCliOptions o = given;  // with the default P0 resolved below
   std::string why;
   if (!o.options.IsValid(&why)) throw UsageError("ilc: " + why);
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
@@ -206,6 +208,16 @@ int RunIlcCommand(const IlcCliOptions& o, const GlobalOptions& g) {
         "has " +
         std::to_string(q) + " (use --process for MIMO)");
   }
+  // The default: the linear model for the built-in plants (it converges on
+  // all three within the default 20 repetitions; the scaled identity does
+  // not on the nonlinear two), the identity for a process adaptune knows
+  // nothing of.
+  // A --p0-scale given asks for the scaled identity.
+  if (o.p0 == "auto")
+    o.p0 = external || (o.p0_scale_option != nullptr &&
+                        o.p0_scale_option->count() > 0)
+               ? "identity"
+               : "model";
   if (o.p0 == "model" && external) {
     throw UsageError(
         "ilc: --p0 model is the linear-msd model, for the built-in plants");
@@ -326,9 +338,13 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
                   "initial model: identity (scaled by --p0-scale), model "
                   "(the exact linear-msd lifted model) or identified (from "
                   "the first repetition, a step from the scaled identity: "
-                  "one input, time invariant)")
-      ->check(CLI::IsMember({"identity", "model", "identified"}));
-  app->add_option("--p0-scale", o->p0_scale, "scale of the identity P0");
+                  "one input, time invariant); default auto: model for a "
+                  "built-in plant, identity for --process or with "
+                  "--p0-scale")
+      ->check(CLI::IsMember({"auto", "identity", "model", "identified"}));
+  o->p0_scale_option = app->add_option(
+      "--p0-scale", o->p0_scale,
+      "scale of the identity P0 (given without --p0: the identity)");
   app->add_option("--plot", o->plot_file,
                   "SSE against repetition (log) and the final tracking (SVG)");
   app->add_option("--process", o->process,

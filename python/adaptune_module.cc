@@ -612,14 +612,15 @@ std::vector<std::string> IlcStepNames(const ilc::IlcResult& r) {
 }
 
 // process: a callable, or the name of a built-in plant (then `horizon` is the
-// task's duration). p0: "identity" (scaled by p0_scale), "model" (linear-msd),
+// task's duration). p0: "auto" (model for a built-in plant, else identity),
+// "identity" (scaled by p0_scale), "model" (linear-msd),
 // "identified", or a (q p) x (m p) array.
 py::dict Ilc(py::object process,
              const Eigen::MatrixXd& yd,
              int inputs,
              double horizon,
              py::object p0,
-             double p0_scale,
+             std::optional<double> p0_scale,
              std::optional<Eigen::MatrixXd> u0,
              const py::dict& options) {
   ilc::IlcOptions o;
@@ -639,8 +640,12 @@ py::dict Ilc(py::object process,
   Eigen::MatrixXd P0;
   std::string p0_text =
       py::isinstance<py::str>(p0) ? p0.cast<std::string>() : "";
+  // As the command line's default: the linear model for a built-in plant.
+  // p0_scale given (not None) asks for the scaled identity.
+  if (p0_text == "auto") p0_text = builtin && !p0_scale ? "model" : "identity";
+  const double scale = p0_scale.value_or(0.05);
   if (p0_text == "identity" || p0_text == "identified") {
-    P0 = ilc::IdentityModel(p, q, m, p0_scale);
+    P0 = ilc::IdentityModel(p, q, m, scale);
     o.identify_p0 = p0_text == "identified";
     if (o.identify_p0 && (m != 1 || o.method != "secant"))
       throw BadInput(
@@ -652,7 +657,8 @@ py::dict Ilc(py::object process,
     P0 = ilc::LinearMsdModel(p, horizon);
   } else if (!p0_text.empty()) {
     throw BadInput(
-        "ilc: p0 is 'identity', 'model', 'identified' or an array, not '" +
+        "ilc: p0 is 'auto', 'identity', 'model', 'identified' or an array, "
+        "not '" +
         p0_text + "'");
   } else {
     P0 = p0.cast<Eigen::MatrixXd>();

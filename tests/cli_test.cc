@@ -660,6 +660,29 @@ TEST_F(Cli, IlcLearnsTheLinearPlantAndStoresTheTask) {
   EXPECT_THAT(p_type.err, HasSubstr("for the secant method"));
 }
 
+// The default P0 (auto): the linear model for the built-in plants, which
+// reaches zero error (SSE 1e-20 of the start) on all three within the default
+// 20 repetitions; the scaled identity, which --p0-scale asks for, does not on
+// the nonlinear spring.
+TEST_F(Cli, IlcConvergesOnEveryBuiltInPlantByDefault) {
+  for (const char* plant : {"linear-msd", "nonlinear-msd", "pendulum"}) {
+    SCOPED_TRACE(plant);
+    const Result r = Run(std::string("ilc --json --plant ") + plant);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto doc = nlohmann::json::parse(r.out);
+    ASSERT_TRUE(doc["converged_at"].is_number()) << r.out;
+    EXPECT_LE(doc["converged_at"].get<int>(), 20);
+    const auto sse = doc["sse"];
+    EXPECT_LE(sse.back().get<double>(), 1e-20 * sse.front().get<double>());
+  }
+  const Result identity =
+      Run("ilc --json --plant nonlinear-msd --p0-scale 0.05");
+  ASSERT_EQ(identity.status, 0) << identity.err;
+  const auto doc = nlohmann::json::parse(identity.out);
+  EXPECT_TRUE(doc["converged_at"].is_null());
+  EXPECT_EQ(doc["sse"].size(), 21u);
+}
+
 // A MIMO rig behind the JSON-lines protocol: the learner needs no equations.
 TEST_F(Cli, IlcLearnsAnExternalMimoProcess) {
   std::ofstream csv(dir_ / "track.csv");

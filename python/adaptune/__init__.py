@@ -298,8 +298,8 @@ def ilc(
     inputs: int = 1,
     steps: int = 9,
     horizon: float = 2.0,
-    p0: Union[str, np.ndarray] = "identity",
-    p0_scale: float = 0.05,
+    p0: Union[str, np.ndarray] = "auto",
+    p0_scale: Optional[float] = None,
     u0: Optional[np.ndarray] = None,
     method: str = "secant",
     **options: Any,
@@ -314,9 +314,11 @@ def ilc(
     trajectory: the desired outputs, (p, q) or (p,); None: the built-in swing
         of ``steps`` samples over ``horizon`` (built-in plants).
     inputs: m, the process's inputs.
-    p0: the initial model of the secant learner: "identity" (x p0_scale;
-        input j at step t moves output j at step t + 1, ilc.h IdentityModel),
-        "model" (the linear-msd lifted model), "identified" (from the first
+    p0: the initial model of the secant learner: "auto" (the default:
+        "model" for a built-in plant, "identity" for a callable or when
+        p0_scale is given), "identity" (x p0_scale, default 0.05; input j at
+        step t moves output j at step t + 1, ilc.h IdentityModel), "model"
+        (the linear-msd lifted model), "identified" (from the first
         repetition), or a (q p, m p) array.
     method: secant, p-type, inverse, direct-search, bfgs-fd, powell,
         rosenbrock or era; options: max_repetitions, tolerance, rho,
@@ -353,7 +355,8 @@ def ilc(
     else:
         p0_arg = np.asarray(p0, dtype=float)
     u0_arg = None if u0 is None else np.asarray(u0, dtype=float).reshape(yd.shape[0], -1)
-    r = _core.ilc(process, yd, int(inputs), float(horizon), p0_arg, float(p0_scale), u0_arg, options)
+    scale = None if p0_scale is None else float(p0_scale)
+    r = _core.ilc(process, yd, int(inputs), float(horizon), p0_arg, scale, u0_arg, options)
     if r.get("interrupted"):
         raise Interrupted("ilc interrupted")
     return r

@@ -251,6 +251,18 @@ def test_learn_bad_input_writes_nothing(tmp_path):
 
 # ------------------------------------------------------------------ ilc
 
+
+def test_ilc_default_converges_on_every_built_in_plant():
+    """p0="auto": the linear model for a built-in plant, zero error (1e-20 of
+    the start) within the default 20 repetitions on all three, as `ilc`."""
+    for plant in ("linear-msd", "nonlinear-msd", "pendulum"):
+        r = adaptune.ilc(plant)
+        assert r["converged_at"] is not None and r["converged_at"] <= 20, plant
+        assert r["sse"][-1] <= 1e-20 * r["sse"][0]
+        assert r["converged_at"] == cli_json("ilc", "--plant", plant)["converged_at"]
+    # p0_scale given: the scaled identity, which does not on the nonlinear spring.
+    assert adaptune.ilc("nonlinear-msd", p0_scale=0.05)["converged_at"] is None
+
 def test_ilc_builtin_equals_cli():
     cli = cli_json("ilc")
     py = adaptune.ilc()
