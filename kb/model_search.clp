@@ -9,7 +9,8 @@
 ;;;      of Gao et al.'s exploration, and the first samples of the sensitivity table;
 ;;;   2. fit: the user function quadratic-model-step (engine/quadratic_model.h) fits a quadratic model to
 ;;;      the experiments nearest the best point and returns the point that minimises it within the trust
-;;;      region (radius in step units, x scale) and the declared bounds, with the decrease it predicts;
+;;;      region and the declared bounds, with the decrease it predicts; the region's radius is measured in
+;;;      model units, each parameter's the larger of its step scale and its current |value| (model-units);
 ;;;   3. the rules judge the proposal: a worthwhile predicted decrease is tried; a model that predicts
 ;;;      none, or whose step failed, is either improved (a coordinate step from the best point, which
 ;;;      samples the sensitivity again) when too few experiments lie near the best point, or trusted
@@ -26,7 +27,7 @@
   (slot growth (type NUMBER) (default 2.0))
   (slot shrink (type NUMBER) (default 2.0))           ; after a failed step; by the settings' shrink
                                                       ; (10) when the model predicts nothing worthwhile
-  (slot max-radius (type NUMBER) (default 1.0e12))    ; in step units
+  (slot max-radius (type NUMBER) (default 1.0e12))    ; in model units
   (slot min-coverage (type NUMBER) (default 0.5)))    ; how well the experiments within two radii must
                                                       ; surround the best point (quadratic-model-step's
                                                       ; coverage) for the model to be trusted
@@ -34,7 +35,7 @@
 (deftemplate model
   (slot state (type SYMBOL))                          ; design, fit, judge, shrink, wait, done
   (slot best (type INTEGER))                          ; evaluation id of the best point
-  (slot radius (type NUMBER))                         ; trust-region radius, in step units (x scale)
+  (slot radius (type NUMBER))                         ; trust-region radius, in model units
   (slot origin (type INTEGER) (default 1))            ; where the pending coordinate step starts
   (slot coordinate (type INTEGER) (default 1))        ; the design's (or geometry step's) parameter
   (slot side (type NUMBER) (default 1.0))             ; the design's step: +1, +2 or -1 initial steps
@@ -62,7 +63,16 @@
 (deffunction coordinate-point (?x ?c ?delta ?lower ?upper)
   (replace$ ?x ?c ?c (max (nth$ ?c ?lower) (min (nth$ ?c ?upper) (+ (nth$ ?c ?x) ?delta)))))
 
-;; One radius from ?x along the unit direction ?v (in step units), or the other way when a bound is in
+;; The model's unit of each parameter at the point ?x: the larger of its step scale and |x_i|, so
+;; that the trust region is relative to the parameter's size as it grows (a parameter that must go
+;; from 1 to 1e6 takes steps that grow with it) and never finer than the scale near zero.
+(deffunction model-units (?x ?scale)
+  (bind ?u (create$))
+  (loop-for-count (?i 1 (length$ ?x)) do
+    (bind ?u (create$ ?u (max (nth$ ?i ?scale) (abs (nth$ ?i ?x))))))
+  ?u)
+
+;; One radius from ?x along the unit direction ?v (in model units ?scale), or the other way when a bound is in
 ;; the way; FALSE when both are.
 (deffunction geometry-point (?x ?v ?r ?scale ?lower ?upper)
   (foreach ?sign (create$ 1.0 -1.0)
@@ -76,7 +86,7 @@
   FALSE)
 
 ;; A model's proposal is worth an experiment when it predicts a decrease, and either the decrease
-;; exceeds pi-tolerance x |PI(S0)| or the move is at least step-tolerance x scale (as a line of
+;; exceeds pi-tolerance x |PI(S0)| or the move is at least step-tolerance model units (as a line of
 ;; kb/hooke_jeeves.clp ends only when PI and the parameter both barely change: a PI far below PI(S0)
 ;; keeps being refined while the steps are not negligible).
 (deffunction worth-trying (?predicted ?length ?radius ?pitol ?pref ?steptol)
@@ -190,7 +200,7 @@
   (model-data (points $?data))
   =>
   (bind ?k (length$ ?x))
-  (bind ?out (quadratic-model-step ?k ?r ?x ?scale ?lo ?hi ?data))
+  (bind ?out (quadratic-model-step ?k ?r ?x (model-units ?x ?scale) ?lo ?hi ?data))
   (assert (model-proposal (point (subseq$ ?out 1 ?k)) (predicted (nth$ (+ ?k 1) ?out))
                           (length (nth$ (+ ?k 2) ?out)) (points (nth$ (+ ?k 3) ?out))
                           (near (nth$ (+ ?k 4) ?out)) (coverage (nth$ (+ ?k 5) ?out))
@@ -229,7 +239,7 @@
   (test (< ?cov ?mincov))
   =>
   (retract ?p)
-  (bind ?q (geometry-point ?x ?v ?r ?scale ?lo ?hi))
+  (bind ?q (geometry-point ?x ?v ?r (model-units ?x ?scale) ?lo ?hi))
   (if (eq ?q FALSE)
    then ;; Guard: the bounds hold the point on both sides: the radius is what is left to change
         (modify ?m (state shrink) (failed FALSE) (shrink-by 2.0))
