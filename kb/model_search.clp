@@ -12,13 +12,13 @@
 ;;;      region and the declared bounds, with the decrease it predicts; the region's radius is measured in
 ;;;      model units, each parameter's the larger of its step scale and its current |value| (model-units);
 ;;;   3. the rules judge the proposal: a worthwhile predicted decrease is tried; a model that predicts
-;;;      none, or whose step failed, is either improved (a coordinate step from the best point, which
-;;;      samples the sensitivity again) when too few experiments lie near the best point, or trusted
-;;;      less (the radius halves);
+;;;      none, or whose step failed, is either improved (an experiment one radius along the direction
+;;;      the experiments near the best point cover least) when they do not surround it well enough, or
+;;;      trusted less (the radius halves after a failed step, and is cut by 10 when the model sees no
+;;;      worthwhile decrease anywhere in it);
 ;;;   4. the ratio of the decrease found to the decrease predicted sets the radius: above 0.7 on a step
-;;;      to the edge it doubles, below 0.1 the step failed;
-;;;   5. the search ends when the radius falls below step-tolerance while the model predicts less than
-;;;      pi-tolerance x |PI(S0)|, or when the budget is spent.
+;;;      to the edge it doubles (the third such step in a row: x10), below 0.1 the step failed;
+;;;   5. the search ends when the radius falls below step-tolerance, or when the budget is spent.
 ;;; Every decision is one of the rules below; the user function only computes.
 
 (deftemplate model-settings                           ; the trust region's constants
@@ -45,10 +45,8 @@
   (slot pending (type INTEGER) (default 0))           ; its id; -1: a bound stopped it
   (slot predicted (type NUMBER) (default 0.0))        ; the model's decrease at the pending point
   (slot length (type NUMBER) (default 0.0))           ; its step / radius
-  (slot near (type NUMBER) (default 0))               ; experiments within two radii when it was fitted
   (slot streak (type INTEGER) (default 0))            ; very successful steps to the edge in a row
-  (slot shrink-by (type NUMBER) (default 2.0))        ; the factor of the radius's next cut
-  )
+  (slot shrink-by (type NUMBER) (default 2.0)))       ; the factor of the radius's next cut
 
 (deftemplate model-proposal                           ; what quadratic-model-step returned
   (multislot point) (slot predicted (type NUMBER)) (slot length (type NUMBER))
@@ -72,8 +70,8 @@
     (bind ?u (create$ ?u (max (nth$ ?i ?scale) (abs (nth$ ?i ?x))))))
   ?u)
 
-;; One radius from ?x along the unit direction ?v (in model units ?scale), or the other way when a bound is in
-;; the way; FALSE when both are.
+;; One radius from ?x along the unit direction ?v (in the model units ?scale), or the other way when a
+;; bound is in the way; FALSE when both are.
 (deffunction geometry-point (?x ?v ?r ?scale ?lower ?upper)
   (foreach ?sign (create$ 1.0 -1.0)
     (bind ?ok TRUE)
