@@ -165,8 +165,8 @@ TEST_F(OwnSystem, TheModelStrategyReachesAQuadraticsMinimumInFewExperiments) {
 // budget stopped and then resumed from its journal asks for the same points
 // and ends where an uninterrupted one does.
 TEST_F(OwnSystem, AModelSessionResumedFromItsJournalEndsAsAnUninterruptedOne) {
-  Write("q.toml", QuadraticRegion("q", "kp = 1.0\nki = 0.5", "kp=2,ki=-1",
-                                  Log("qlog")));
+  Write("q.toml",
+        QuadraticRegion("q", "kp = 1.0\nki = 0.5", "kp=2,ki=-1", Log("qlog")));
   const Json whole =
       LearnJson("--region q.toml --strategy model --db whole.sqlite");
   const Json part = LearnJson(
@@ -507,6 +507,13 @@ TEST_F(OwnSystem, AnUnknownKeyIsReportedBeforeAMissingOne) {
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.err, HasSubstr("order.toml:3:"));
   EXPECT_THAT(r.err, HasSubstr("within [lower, upper]"));
+  Write("strategy.toml",
+        "name = \"s\"\n[parameters]\nkp = 1.0\n[evaluator]\ncommand = "
+        "\"true\"\n[search]\nstrategy = \"annealing\"\n");
+  r = Run("learn --region strategy.toml --db k.sqlite");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("strategy.toml:7:"));
+  EXPECT_THAT(r.err, HasSubstr("must be \"gao\", \"parabolic\" or \"model\""));
   EXPECT_FALSE(fs::exists(dir_ / "k.sqlite"));
 }
 
