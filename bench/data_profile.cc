@@ -475,15 +475,14 @@ int main(int argc, char** argv) {
   auto timed = [&rows](const std::string& name, auto run) {
     const auto t0 = std::chrono::steady_clock::now();
     Trace t = run();
-    rows.push_back({name, std::move(t),
-                    std::chrono::duration<double>(
-                        std::chrono::steady_clock::now() - t0)
-                        .count()});
+    rows.push_back(
+        {name, std::move(t),
+         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+             .count()});
   };
   for (const char* s : {"model", "parabolic", "gao"})
-    timed(std::string(s) + " (kb/)", [&] {
-      return RunSession(problem, antenna.f, s, budget, scratch);
-    });
+    timed(std::string(s) + " (kb/)",
+          [&] { return RunSession(problem, antenna.f, s, budget, scratch); });
   const std::vector<std::pair<std::string, nlopt::algorithm>> nlopts = {
       {"BOBYQA", nlopt::LN_BOBYQA},
       {"NEWUOA (bound)", nlopt::LN_NEWUOA_BOUND},

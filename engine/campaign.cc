@@ -601,15 +601,20 @@ std::vector<CampaignOutcome> RunWorker(const std::string& kb_path,
     for (const auto& r : campaign.regions)
       if (StateOf(kb, r, last).status == "failed") failed_before.insert(r.name);
   }
+  // Nothing for this worker to do: learned, stopped by its budget, or failed
+  // since the worker started (a failure from before is retried once).
+  auto settled = [&failed_before](const CampaignRegion& r,
+                                  const std::string& state) {
+    return state == "done" || state == "partial" ||
+           (state == "failed" && failed_before.count(r.name) == 0);
+  };
   for (;;) {
     if (InterruptSignal() != 0) throw Interrupted(InterruptSignal());
     bool progressed = false, others = false;
     const auto last = LastSessions(kb);
     for (const auto& r : campaign.regions) {
-      const std::string state = StateOf(kb, r, last).status;
-      if (state == "done" || state == "partial") continue;
+      if (settled(r, StateOf(kb, r, last).status)) continue;
       if (mine.count(r.name) != 0) continue;  // this worker tried it already
-      if (state == "failed" && failed_before.count(r.name) == 0) continue;
       if (!kb.TryClaim(r.name)) {
         others = true;
         continue;
@@ -618,9 +623,7 @@ std::vector<CampaignOutcome> RunWorker(const std::string& kb_path,
       // region and let it go since. Read its state again under the claim; a
       // region found learned (or stopped by its budget) is not this worker's
       // outcome, and the list is read afresh.
-      const std::string now = StateOf(kb, r, LastSessions(kb)).status;
-      if (now == "done" || now == "partial" ||
-          (now == "failed" && failed_before.count(r.name) == 0)) {
+      if (settled(r, StateOf(kb, r, LastSessions(kb)).status)) {
         kb.ReleaseClaim(r.name);
         progressed = true;
         break;
