@@ -50,9 +50,26 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SUNDIALS REQUIRED COMPONENTS cvode)
 find_package(Boost 1.71 REQUIRED)
 find_package(SQLite3 REQUIRED)
+# SQLite and CVODE from their static archives where Debian ships them, and the program with the C++
+# runtime inside: a start of `adaptune` then maps libc and libm alone (issue 19, item 7: some users start
+# it once per experiment; BENCHMARKS.md, "Start-up"). Debian's SQLite archive is not position-independent
+# code: only a program can take it (the property ADAPTUNE_STATIC_SQLITE, set on `adaptune` in cli/); the
+# Python module, the tests and programs that embed the installed libraries link the shared library.
+option(ADAPTUNE_STATIC_DEPENDENCIES "Link SQLite, CVODE and the program's C++ runtime statically" ON)
+set(ADAPTUNE_CVODE SUNDIALS::cvode)
+if(ADAPTUNE_STATIC_DEPENDENCIES)
+  if(TARGET SUNDIALS::cvode_static)
+    set(ADAPTUNE_CVODE SUNDIALS::cvode_static)
+  endif()
+  find_library(ADAPTUNE_SQLITE3_ARCHIVE NAMES libsqlite3.a)
+endif()
 # libpq (libpq-dev): PostgreSQL knowledge bases; without it adaptune is built for SQLite alone.
 find_package(PostgreSQL QUIET)
+# toml++ header-only (TOML_HEADER_ONLY=1 in the two files that read TOML), and NLopt's header alone (the
+# library is loaded when an uncertainty bound first needs it): neither shared library, nor the C++
+# runtime they bring, is loaded at every start of the program (issue 19, item 7).
 find_package(tomlplusplus REQUIRED)
+get_target_property(ADAPTUNE_TOML_INCLUDE tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(CLIPS REQUIRED)
@@ -63,6 +80,7 @@ if(TARGET NLopt::nlopt_cxx)
 else()
   set(ADAPTUNE_NLOPT NLopt::nlopt)
 endif()
+get_target_property(ADAPTUNE_NLOPT_INCLUDE ${ADAPTUNE_NLOPT} INTERFACE_INCLUDE_DIRECTORIES)
 
 # Module order is the dependency order: config -> plants -> adaptive -> report -> cli.
 add_subdirectory(config)

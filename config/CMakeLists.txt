@@ -1,4 +1,6 @@
-# config/: the Archive visitor and its strict TOML reader and commented TOML writer. Depends on toml++ only.
+# config/: the Archive visitor and its strict TOML reader and commented TOML writer. Depends on toml++ only (header-only:
+# nothing to link).
 add_library(adaptune_config toml_archive.cc tuning.cc)
 target_include_directories(adaptune_config PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/adaptune>)
-target_link_libraries(adaptune_config PRIVATE tomlplusplus::tomlplusplus)
+target_include_directories(adaptune_config SYSTEM PRIVATE ${ADAPTUNE_TOML_INCLUDE})
+target_compile_definitions(adaptune_config PRIVATE TOML_HEADER_ONLY=1)

@@ -151,7 +151,7 @@ std::string SetNumber(toml::table* root,
       node = array->get(i);
       owner_array = array;
       owner_index = i;
-      at += "[" + std::to_string(i) + "]";
+      at.append("[").append(std::to_string(i)).append("]");
     }
     parent = node;
   }

@@ -8,4 +8,4 @@ add_library(adaptune_plants
   primitives.cc
   simulator.cc)
 target_include_directories(adaptune_plants PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/adaptune>)
-target_link_libraries(adaptune_plants PUBLIC Eigen3::Eigen PRIVATE SUNDIALS::cvode Boost::boost)
+target_link_libraries(adaptune_plants PUBLIC Eigen3::Eigen PRIVATE ${ADAPTUNE_CVODE} Boost::boost)

@@ -98,6 +98,12 @@ if(NOT ADAPTUNE_SANITIZE AND NOT ADAPTUNE_FUZZ)
     ${PROJECT_SOURCE_DIR})
   set_tests_properties(install PROPERTIES TIMEOUT 600 COST 100)
 endif()
+# What the program loads at every start (tests/startup_libraries.sh): libc and libm, when it is linked as
+# cli/ links it outside the checking build.
+if(ADAPTUNE_STATIC_DEPENDENCIES AND ADAPTUNE_SQLITE3_ARCHIVE AND NOT ADAPTUNE_SANITIZE AND NOT ADAPTUNE_FUZZ)
+  add_test(NAME startup_libraries COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/startup_libraries.sh
+    $<TARGET_FILE:adaptune>)
+endif()
 add_executable(live_loop live_loop.cc)
 target_link_libraries(live_loop PRIVATE adaptune_adaptive nlohmann_json::nlohmann_json)
 adaptune_test(live_supervision_test nlohmann_json::nlohmann_json)

@@ -1,9 +1,12 @@
 #include "uncertainty/mnmv.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
-#include <nlopt.hpp>
 #include <sstream>
+#include <vector>
+
+#include "uncertainty/nlopt_library.h"
 
 namespace adaptune::uncertainty {
 namespace {
@@ -229,7 +232,7 @@ Problem Prepare(const FrequencyPoint& point,
   return p;
 }
 
-Vector PhiOf(const Problem& p, const std::vector<double>& c) {
+Vector PhiOf(const Problem& p, const double* c) {
   const auto k = p.N.cols();
   Vector coefficients(k);
   for (Eigen::Index i = 0; i < k; ++i)
@@ -247,7 +250,7 @@ Bound BoundAtNullCoefficients(const FrequencyPoint& point,
   if (c.size() != static_cast<size_t>(2 * p.N.cols()))
     throw std::invalid_argument(
         "BoundAtNullCoefficients: needs 2 (n_xi - n_y) numbers");
-  return Construct(p, PhiOf(p, c));
+  return Construct(p, PhiOf(p, c.data()));
 }
 
 MnmvResult SolveMnmv(const FrequencyPoint& point,
@@ -265,25 +268,26 @@ MnmvResult SolveMnmv(const FrequencyPoint& point,
     // of ratios (not smooth): a derivative-free simplex search, started at 0
     // with steps on the scale of |w|.
     const int k = n_xi - n_y;
-    nlopt::opt opt(nlopt::LN_SBPLX, 2 * k);
-    opt.set_min_objective(
-        [](const std::vector<double>& c, std::vector<double>&, void* d) {
-          const auto* problem = static_cast<const Problem*>(d);
-          const double v = Evaluate(*problem, PhiOf(*problem, c), nullptr);
-          return std::isfinite(v) ? v : 1e300;
+    NloptOptimizer opt(NLOPT_LN_SBPLX, static_cast<unsigned>(2 * k));
+    opt.SetMinObjective(
+        [](unsigned, const double* c, double*, void* d) -> double {
+          try {
+            const auto* problem = static_cast<const Problem*>(d);
+            const double v = Evaluate(*problem, PhiOf(*problem, c), nullptr);
+            return std::isfinite(v) ? v : 1e300;
+          } catch (...) {
+            return 1e300;  // NLopt is C: nothing may unwind through it
+          }
         },
         const_cast<Problem*>(&p));
-    opt.set_initial_step(std::max(p.w.norm(), 1e-12));
-    opt.set_maxeval(options.max_evaluations);
-    opt.set_xtol_rel(1e-10);
+    opt.SetInitialStep(std::max(p.w.norm(), 1e-12));
+    opt.SetMaxEvaluations(options.max_evaluations);
+    opt.SetRelativeXTolerance(1e-10);
     std::vector<double> c(2 * k, 0.0);
     double value = result.at_zero.delta;
-    try {
-      opt.optimize(c, value);
-    } catch (const std::exception&) {
-      // NLopt gave up (round-off): keep the best point it reached.
-    }
-    Bound b = Construct(p, PhiOf(p, c));
+    // A stop on round-off keeps the best point NLopt reached.
+    opt.Optimize(c, value);
+    Bound b = Construct(p, PhiOf(p, c.data()));
     if (b.delta <= result.at_zero.delta)
       result.optimised = std::move(b);
     else

@@ -3,9 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
-#include <nlopt.hpp>
 #include <sstream>
 #include <stdexcept>
+
+#include "uncertainty/nlopt_library.h"
 
 namespace adaptune::uncertainty {
 namespace {
@@ -16,7 +17,7 @@ struct Fit {
 };
 
 // log |W(j w)| for v = [log gain, log z_1..n, log p_1..n].
-double LogMagnitude(const std::vector<double>& v, int order, double w) {
+double LogMagnitude(const double* v, int order, double w) {
   double m = v[0];
   for (int i = 0; i < order; ++i) {
     const double z = std::exp(v[1 + i]), p = std::exp(v[1 + order + i]);
@@ -73,9 +74,10 @@ Overbound FitOverbound(const std::vector<double>& omega,
   std::vector<double> v(1 + 2 * order, mean_log_w);
   v[0] = std::log(top);
   if (order > 0) {
-    nlopt::opt opt(nlopt::LN_COBYLA, static_cast<unsigned>(v.size()));
-    opt.set_min_objective(
-        [](const std::vector<double>& x, std::vector<double>&, void* d) {
+    NloptOptimizer opt(NLOPT_LN_COBYLA, static_cast<unsigned>(v.size()));
+    // Neither function can throw (arithmetic on the fit's own vectors).
+    opt.SetMinObjective(
+        [](unsigned, const double* x, double*, void* d) -> double {
           const auto* f = static_cast<const Fit*>(d);
           double sum = 0.0;
           for (size_t k = 0; k < f->omega.size(); ++k)
@@ -90,8 +92,8 @@ Overbound FitOverbound(const std::vector<double>& omega,
     std::vector<Point> points;
     for (size_t k = 0; k < fit.omega.size(); ++k) points.push_back({&fit, k});
     for (auto& p : points) {
-      opt.add_inequality_constraint(
-          [](const std::vector<double>& x, std::vector<double>&, void* d) {
+      opt.AddInequalityConstraint(
+          [](unsigned, const double* x, double*, void* d) -> double {
             const auto* p = static_cast<const Point*>(d);
             return p->fit->log_delta[p->k] -
                    LogMagnitude(x, p->fit->order, p->fit->omega[p->k]);
@@ -103,22 +105,20 @@ Overbound FitOverbound(const std::vector<double>& omega,
         hi(v.size(), mean_log_w + 12.0);
     lo[0] = v[0] - 30.0;
     hi[0] = v[0] + 30.0;
-    opt.set_lower_bounds(lo);
-    opt.set_upper_bounds(hi);
-    opt.set_maxeval(4000);
-    opt.set_xtol_rel(1e-8);
+    opt.SetBounds(lo, hi);
+    opt.SetMaxEvaluations(4000);
+    opt.SetRelativeXTolerance(1e-8);
     double value = 0.0;
-    try {
-      opt.optimize(v, value);
-    } catch (const std::exception&) {
-      // Keep the point reached; the gain is raised below if it falls short.
-    }
+    // A stop short of the optimum keeps the point reached; the gain is raised
+    // below if it falls short.
+    opt.Optimize(v, value);
   }
   // Guarantee: raise the gain by the largest shortfall.
   double shortfall = 0.0;
   for (size_t k = 0; k < fit.omega.size(); ++k) {
-    shortfall = std::max(
-        shortfall, fit.log_delta[k] - LogMagnitude(v, order, fit.omega[k]));
+    shortfall =
+        std::max(shortfall, fit.log_delta[k] -
+                                LogMagnitude(v.data(), order, fit.omega[k]));
   }
   v[0] += shortfall;
   Overbound out;
@@ -131,7 +131,7 @@ Overbound FitOverbound(const std::vector<double>& omega,
   double excess = 0.0;
   for (size_t k = 0; k < fit.omega.size(); ++k) {
     excess += 20.0 / std::log(10.0) *
-              (LogMagnitude(v, order, fit.omega[k]) - fit.log_delta[k]);
+              (LogMagnitude(v.data(), order, fit.omega[k]) - fit.log_delta[k]);
   }
   out.mean_excess_db = excess / static_cast<double>(fit.omega.size());
   return out;
