@@ -225,8 +225,9 @@ Action RegisterCampaign(CLI::App* app, GlobalOptions* global) {
                 "regions until all are learned");
   app->add_flag("--status", o->status,
                 "show each region's state; learn nothing");
-  app->add_option("--strategy", o->strategy,
-                  "gao, parabolic or model, over the regions' [search]")
+  app->add_option(
+         "--strategy", o->strategy,
+         config::SearchStrategyChoices() + ", over the regions' [search]")
       ->check(CLI::IsMember(config::SearchStrategies()));
   app->add_option("--max-evals", o->max_evals, "experiment budget per region")
       ->check(CLI::PositiveNumber);

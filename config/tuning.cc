@@ -52,6 +52,16 @@ const std::vector<std::string>& SearchStrategies() {
   return names;
 }
 
+std::string SearchStrategyChoices(const std::string& quote) {
+  const auto& names = SearchStrategies();
+  std::string choices;
+  for (size_t i = 0; i < names.size(); ++i) {
+    choices += i == 0 ? "" : i + 1 == names.size() ? " or " : ", ";
+    choices += quote + names[i] + quote;
+  }
+  return choices;
+}
+
 void SearchSettings::Serialize(Archive* a) {
   a->Visit(
       "strategy", &strategy,
@@ -67,15 +77,9 @@ void SearchSettings::Serialize(Archive* a) {
   a->Visit("step_tolerance", &step_tolerance,
            "... over a step below this x the parameter's scale");
   const auto& names = SearchStrategies();
-  if (std::find(names.begin(), names.end(), strategy) == names.end()) {
-    std::string allowed;
-    for (size_t i = 0; i < names.size(); ++i)
-      allowed += (i == 0                  ? ""
-                  : i + 1 == names.size() ? " or "
-                                          : ", ") +
-                 ("\"" + names[i] + "\"");
-    a->Fail("strategy", "must be " + allowed + ", got \"" + strategy + "\"");
-  }
+  if (std::find(names.begin(), names.end(), strategy) == names.end())
+    a->Fail("strategy", "must be " + SearchStrategyChoices("\"") + ", got \"" +
+                            strategy + "\"");
   if (max_evals < 1) a->Fail("max_evals", "must be at least 1");
   for (const auto& [key, value] :
        {std::pair<const char*, double>{"initial_step", initial_step},

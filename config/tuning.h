@@ -86,5 +86,7 @@ struct SearchSettings {
 
 /// The strategies a [search] table or `learn --strategy` may name.
 const std::vector<std::string>& SearchStrategies();
+/// Their names for a message: `gao, parabolic or model`, each between `quote`s.
+std::string SearchStrategyChoices(const std::string& quote = "");
 
 }  // namespace adaptune::config

@@ -51,8 +51,8 @@ bool HookeJeevesOptions::IsValid(std::string* why) const {
   if (max_evaluations < 1) return fail("max_evaluations must be at least 1");
   const auto& names = config::SearchStrategies();
   if (std::find(names.begin(), names.end(), strategy) == names.end())
-    return fail("strategy must be gao, parabolic or model, got '" + strategy +
-                "'");
+    return fail("strategy must be " + config::SearchStrategyChoices() +
+                ", got '" + strategy + "'");
   if (!(initial_step > 0.0)) return fail("initial_step must be positive");
   if (!(growth > 1.0)) return fail("growth must exceed 1");
   if (streak < 1) return fail("streak must be at least 1");
