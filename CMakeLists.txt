@@ -65,7 +65,7 @@ if(ADAPTUNE_STATIC_DEPENDENCIES)
 endif()
 # libpq (libpq-dev): PostgreSQL knowledge bases; without it adaptune is built for SQLite alone.
 find_package(PostgreSQL QUIET)
-# toml++ header-only (TOML_HEADER_ONLY=1 in the two files that read TOML), and NLopt's header alone (the
+# toml++ compiled into adaptune_config (config/toml_implementation.cc), and NLopt's header alone (the
 # library is loaded when an uncertainty bound first needs it): neither shared library, nor the C++
 # runtime they bring, is loaded at every start of the program (issue 19, item 7).
 find_package(tomlplusplus REQUIRED)

@@ -121,6 +121,9 @@ int Regions(const GlobalOptions& g) {
 }
 
 Json FrameSummary(const database::FrameRecord& f) {
+  auto OrNull = [](std::optional<double> v) {
+    return v ? Json(*v) : Json(nullptr);
+  };
   return {{"id", f.id},
           {"region", f.region},
           {"learner", f.learner},
@@ -128,12 +131,8 @@ Json FrameSummary(const database::FrameRecord& f) {
           {"created", f.created},
           {"session", f.session_id ? Json(*f.session_id) : Json(nullptr)},
           {"evaluations", f.evaluations},
-          {"initial_pi", database::ValueOf(f.initial_metrics, "pi")
-                             ? Json(*database::ValueOf(f.initial_metrics, "pi"))
-                             : Json(nullptr)},
-          {"optimal_pi", database::ValueOf(f.optimal_metrics, "pi")
-                             ? Json(*database::ValueOf(f.optimal_metrics, "pi"))
-                             : Json(nullptr)},
+          {"initial_pi", OrNull(database::ValueOf(f.initial_metrics, "pi"))},
+          {"optimal_pi", OrNull(database::ValueOf(f.optimal_metrics, "pi"))},
           {"optimal", Values(f.optimal_params)}};
 }
 

@@ -5,4 +5,4 @@ target_compile_definitions(adaptune_engine PRIVATE ADAPTUNE_KB_DIR="${PROJECT_SO
 target_include_directories(adaptune_engine PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/adaptune>)
 target_link_libraries(adaptune_engine PUBLIC adaptune_adaptive adaptune_database adaptune_uncertainty adaptune_ilc PRIVATE nlohmann_json::nlohmann_json CLIPS::clips)
 target_include_directories(adaptune_engine SYSTEM PRIVATE ${ADAPTUNE_TOML_INCLUDE})
-target_compile_definitions(adaptune_engine PRIVATE TOML_HEADER_ONLY=1)
+target_compile_definitions(adaptune_engine PRIVATE TOML_HEADER_ONLY=0)

@@ -38,6 +38,8 @@ target_compile_definitions(rule_test_runner_test PRIVATE ADAPTUNE_KB_DIR="${PROJ
 set(ADAPTUNE_TEST_COST 100)  # the SIGKILL-and-resume test is the longest of the suite
 adaptune_test(learn_test adaptune_engine SQLite::SQLite3)
 unset(ADAPTUNE_TEST_COST)
+target_compile_definitions(learn_test PRIVATE
+  $<$<OR:$<BOOL:${ADAPTUNE_SANITIZE}>,$<BOOL:${ADAPTUNE_FUZZ}>>:ADAPTUNE_CHECKING_BUILD>)
 
 # The project's own rule tests (kb/tests/*.toml), run the way a user runs theirs.
 file(GLOB rule_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/kb/tests/*.toml)

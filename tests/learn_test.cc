@@ -237,13 +237,19 @@ void KillAndResume(const std::string& db,
 TEST_F(Learn,
        ResumedAfterASigkillItEndsWithTheSameFrameWithoutRerunningTrials) {
   // 20 kills: the edges (after the first trial; after the last one, before the
-  // frame is written) and points between, drawn from a seeded generator.
+  // frame is written) and points between, drawn from a seeded generator. The
+  // checking build (sanitizers: each session some twenty times slower) kills
+  // at the edges and the first four of those points: the same code paths.
+#ifdef ADAPTUNE_CHECKING_BUILD
+  constexpr int kBetween = 4;
+#else
+  constexpr int kBetween = 18;
+#endif
   const int last = static_cast<int>(reference_->summary.history.size());
   std::vector<int> points = {1, last};
   std::mt19937 random(20261212);
   std::uniform_int_distribution<int> pick(2, last - 1);
-  for (int i = 0; i < 18; ++i)
-    points.push_back(pick(random));  // 20 kills in all
+  for (int i = 0; i < kBetween; ++i) points.push_back(pick(random));
   for (size_t i = 0; i < points.size(); ++i) {
     KillAndResume(Path("killed" + std::to_string(i) + ".sqlite"), points[i],
                   *reference_, *frame_);
