@@ -1,5 +1,3 @@
-#include <toml++/toml.h>
-
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -11,6 +9,7 @@
 #include <tuple>
 
 #include "config/archive.h"
+#include "config/toml.h"
 
 namespace adaptune::config {
 namespace {

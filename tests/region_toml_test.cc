@@ -34,6 +34,20 @@ TEST(RegionToml, ThePrintedDefaultReadsBackToTheSameRegion) {
   EXPECT_DOUBLE_EQ(back.plant.modal.modes[5].frequency, 18.8);
 }
 
+// toml++ 3.3's Unicode tables mark this case unreachable (upstream issues 190
+// and 295; config/toml.h): after a line-ending backslash in a multi-line
+// string the next non-blank character, U+00A7 here, is tested for being
+// whitespace. It is not: the string is that character (TOML 1.0), and so is a
+// character of the other range the tables missed (U+2D80).
+TEST(RegionToml, ANonAsciiCharacterAfterALineEndingBackslashIsKept) {
+  const Region a =
+      ParseRegion("description = \"\"\"\\\n  \xc2\xa7 end\"\"\"\n", "a.toml");
+  EXPECT_EQ(a.description, "\xc2\xa7 end");
+  const Region b =
+      ParseRegion("description = \"\"\"\\\n\xe2\xb6\x80\"\"\"\n", "b.toml");
+  EXPECT_EQ(b.description, "\xe2\xb6\x80");
+}
+
 TEST(RegionToml, AbsentKeysKeepTheirDefaults) {
   const Region r =
       ParseRegion("name = \"mine\"\n[parameters]\nL = 60\n", "small.toml");

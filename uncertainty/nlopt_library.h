@@ -12,8 +12,8 @@ namespace adaptune::uncertainty {
 
 // One NLopt optimiser (nlopt_opt), destroyed with the object. Throws
 // std::runtime_error naming the Debian package when libnlopt.so.0 cannot be
-// loaded. The objective and constraints must not throw (NLopt is C): they
-// catch what they call and return a value that stops nothing worse.
+// loaded, or when NLopt refuses a setting. The objective and constraints must
+// not throw (NLopt is C code): each catches what it calls.
 class NloptOptimizer {
  public:
   NloptOptimizer(nlopt_algorithm algorithm, unsigned dimension);
