@@ -24,6 +24,7 @@
 
 extern "C" {
 #include <clips/clips.h>
+#include <clips/tmpltutl.h>
 }
 
 namespace adaptune::engine {
@@ -636,6 +637,129 @@ void ClipsEnvironment::AssertString(const std::string& fact) {
     throw RuleError("CLIPS refused the fact " + fact);
   }
   impl_->ThrowIfErrors("asserting " + fact);
+}
+
+ClipsEnvironment::Slot ClipsEnvironment::Slot::Symbol(const char* name,
+                                                      std::string text) {
+  Slot s;
+  s.name = name;
+  s.kind = Kind::kSymbol;
+  s.text = std::move(text);
+  return s;
+}
+ClipsEnvironment::Slot ClipsEnvironment::Slot::String(const char* name,
+                                                      std::string text) {
+  Slot s = Symbol(name, std::move(text));
+  s.kind = Kind::kString;
+  return s;
+}
+ClipsEnvironment::Slot ClipsEnvironment::Slot::Integer(const char* name,
+                                                       long long value) {
+  Slot s;
+  s.name = name;
+  s.kind = Kind::kInteger;
+  s.integer = value;
+  return s;
+}
+ClipsEnvironment::Slot ClipsEnvironment::Slot::Float(const char* name,
+                                                     double value) {
+  Slot s;
+  s.name = name;
+  s.kind = Kind::kFloat;
+  s.real = value;
+  return s;
+}
+ClipsEnvironment::Slot ClipsEnvironment::Slot::Floats(
+    const char* name, std::vector<double> values) {
+  Slot s;
+  s.name = name;
+  s.kind = Kind::kFloats;
+  s.reals = std::move(values);
+  return s;
+}
+
+void ClipsEnvironment::Assert(const std::string& template_name,
+                              const std::vector<Slot>& slots) {
+  void* env = impl_->env;
+  void* tmpl = EnvFindDeftemplate(env, template_name.c_str());
+  if (tmpl == nullptr)
+    throw RuleError("asserting a " + template_name +
+                    " fact: the rules define no such template");
+  void* fact = EnvCreateFact(env, tmpl);
+  if (fact == nullptr)
+    throw RuleError("CLIPS could not make a " + template_name + " fact");
+  for (const Slot& slot : slots) {
+    DATA_OBJECT value;
+    switch (slot.kind) {
+      case Slot::Kind::kSymbol:
+        SetType(value, SYMBOL);
+        SetValue(value, EnvAddSymbol(env, slot.text.c_str()));
+        break;
+      case Slot::Kind::kString:
+        SetType(value, STRING);
+        SetValue(value, EnvAddSymbol(env, slot.text.c_str()));
+        break;
+      case Slot::Kind::kInteger:
+        SetType(value, INTEGER);
+        SetValue(value, EnvAddLong(env, slot.integer));
+        break;
+      case Slot::Kind::kFloat:
+        if (!std::isfinite(slot.real)) {  // as its text would be: a symbol
+          ReturnFact(env, static_cast<struct fact*>(fact));
+          throw RuleError("asserting a " + template_name + " fact: slot '" +
+                          slot.name + "' is not a finite number");
+        }
+        SetType(value, FLOAT);
+        SetValue(value, EnvAddDouble(env, slot.real));
+        break;
+      case Slot::Kind::kFloats: {
+        const long n = static_cast<long>(slot.reals.size());
+        void* multifield = EnvCreateMultifield(env, n);
+        for (long i = 0; i < n; ++i) {
+          if (!std::isfinite(slot.reals[static_cast<size_t>(i)])) {
+            ReturnFact(env, static_cast<struct fact*>(fact));
+            throw RuleError("asserting a " + template_name + " fact: slot '" +
+                            slot.name + "' holds a number that is not finite");
+          }
+          SetMFType(multifield, i + 1, FLOAT);
+          SetMFValue(multifield, i + 1,
+                     EnvAddDouble(env, slot.reals[static_cast<size_t>(i)]));
+        }
+        SetType(value, MULTIFIELD);
+        SetValue(value, multifield);
+        SetDOBegin(value, 1);
+        SetDOEnd(value, n);
+        break;
+      }
+    }
+    // CLIPS checks the slot's name (and a multifield for a single slot); the
+    // types and allowed values are checked below.
+    if (!EnvPutFactSlot(env, fact, slot.name, &value)) {
+      ReturnFact(env, static_cast<struct fact*>(fact));
+      impl_->ThrowIfErrors("asserting a " + template_name + " fact");
+      throw RuleError("asserting a " + template_name +
+                      " fact: CLIPS refused its slot '" + slot.name + "'");
+    }
+  }
+  if (!EnvAssignFactSlotDefaults(env, fact)) {
+    ReturnFact(env, static_cast<struct fact*>(fact));
+    impl_->ThrowIfErrors("asserting a " + template_name + " fact");
+    throw RuleError("asserting a " + template_name +
+                    " fact: CLIPS could not give its other slots defaults");
+  }
+  // The slots' types and allowed values, as the parser checks a fact's text.
+  const int dynamic = EnvSetDynamicConstraintChecking(env, TRUE);
+  CheckTemplateFact(env, static_cast<struct fact*>(fact));
+  EnvSetDynamicConstraintChecking(env, dynamic);
+  if (!impl_->errors.empty() || GetEvaluationError(env) != 0) {
+    ReturnFact(env, static_cast<struct fact*>(fact));
+    impl_->ThrowIfErrors("asserting a " + template_name + " fact");
+  }
+  if (EnvAssert(env, fact) == nullptr) {
+    impl_->ThrowIfErrors("asserting a " + template_name + " fact");
+    throw RuleError("CLIPS refused a " + template_name + " fact");
+  }
+  impl_->ThrowIfErrors("asserting a " + template_name + " fact");
 }
 
 namespace {

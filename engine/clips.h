@@ -90,6 +90,26 @@ class ClipsEnvironment {
   long long Run(long long limit = -1);
   /// Asserts a fact written as CLIPS text, e.g. "(result (id 3) (pi 1.5))".
   void AssertString(const std::string& fact);
+  /// One slot of a fact for Assert.
+  struct Slot {
+    enum class Kind { kSymbol, kString, kInteger, kFloat, kFloats };
+    const char* name = "";
+    Kind kind = Kind::kFloat;
+    std::string text;           // kSymbol, kString
+    long long integer = 0;      // kInteger
+    double real = 0.0;          // kFloat
+    std::vector<double> reals;  // kFloats (a multislot)
+    static Slot Symbol(const char* name, std::string text);
+    static Slot String(const char* name, std::string text);
+    static Slot Integer(const char* name, long long value);
+    static Slot Float(const char* name, double value);
+    static Slot Floats(const char* name, std::vector<double> values);
+  };
+  /// Asserts a fact of a deftemplate slot by slot through CLIPS's C interface:
+  /// the same fact as AssertString of its text (slots not given take their
+  /// defaults), without printing and parsing it. A template or slot the rules
+  /// do not define, or a value its slot does not allow, throws RuleError.
+  void Assert(const std::string& template_name, const std::vector<Slot>& slots);
   /// Every fact of a template, oldest first; with `after_index`, only facts
   /// asserted after that one.
   std::vector<ClipsFact> FactsOf(const std::string& template_name,

@@ -144,14 +144,16 @@ bool SamePoint(const std::vector<double>& a,
 
 }  // namespace
 
-std::string ResultFact(int64_t id, const ExperimentOutcome& outcome) {
-  std::ostringstream f;
-  const char* cached = outcome.cached ? " (cached TRUE)" : "";
+std::vector<ClipsEnvironment::Slot> ResultSlots(
+    int64_t id, const ExperimentOutcome& outcome) {
+  using Slot = ClipsEnvironment::Slot;
+  std::vector<Slot> slots = {Slot::Integer("id", id)};
   if (outcome.ok && Finite(outcome)) {
-    f << "(result (id " << id << ") (status ok) (pi " << ClipsNumber(outcome.pi)
-      << ") (rms " << ClipsNumber(outcome.rms) << ") (me "
-      << ClipsNumber(outcome.me) << ") (st " << ClipsNumber(outcome.st) << ")"
-      << cached << ")";
+    slots.push_back(Slot::Symbol("status", "ok"));
+    slots.push_back(Slot::Float("pi", outcome.pi));
+    slots.push_back(Slot::Float("rms", outcome.rms));
+    slots.push_back(Slot::Float("me", outcome.me));
+    slots.push_back(Slot::Float("st", outcome.st));
   } else {
     std::string status = outcome.ok ? "non_finite" : outcome.status;
     for (char& c : status) {
@@ -159,9 +161,10 @@ std::string ResultFact(int64_t id, const ExperimentOutcome& outcome) {
         c = '_';
     }
     if (status.empty() || status == "ok") status = "failed";
-    f << "(result (id " << id << ") (status " << status << ")" << cached << ")";
+    slots.push_back(Slot::Symbol("status", status));
   }
-  return f.str();
+  if (outcome.cached) slots.push_back(Slot::Symbol("cached", "TRUE"));
+  return slots;
 }
 
 void RunRequestLoop(
@@ -233,7 +236,7 @@ void RunRequestLoop(
       answered.insert(e.id);
       if (history != nullptr) history->emplace_back(e, outcome);
       const auto t2 = std::chrono::steady_clock::now();
-      env->AssertString(ResultFact(e.id, outcome));
+      env->Assert("result", ResultSlots(e.id, outcome));
       *rules_seconds += Seconds(t2);
     }
   }

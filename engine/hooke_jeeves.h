@@ -132,8 +132,9 @@ void RunRequestLoop(
     std::vector<std::pair<Experiment, ExperimentOutcome>>* history,
     const CachedAnswer& cached = {});
 
-/// The result fact for an outcome.
-std::string ResultFact(int64_t id, const ExperimentOutcome& outcome);
+/// The result fact's slots for an outcome (ClipsEnvironment::Assert).
+std::vector<ClipsEnvironment::Slot> ResultSlots(
+    int64_t id, const ExperimentOutcome& outcome);
 
 /// Loads the rules, asserts the settings, parameters and start, and runs the
 /// search.

@@ -500,11 +500,12 @@ std::vector<ParameterChange> Supervisor::Cycle(
     const adaptive::WindowReport& w, const adaptive::Region* announced) {
   if (!w.metrics) return {};
   const auto& m = *w.metrics;
-  impl_->env.AssertString(
-      "(window (index " + std::to_string(w.index) + ") (t " +
-      ClipsNumber(w.t1) + ") (rms " + ClipsNumber(m.rms) + ") (me " +
-      ClipsNumber(m.me) + ") (st " + ClipsNumber(m.st) + ") (pi " +
-      ClipsNumber(m.pi) + ") (settled " + (m.settled ? "yes" : "no") + "))");
+  using Slot = ClipsEnvironment::Slot;
+  impl_->env.Assert("window",
+                    {Slot::Integer("index", w.index), Slot::Float("t", w.t1),
+                     Slot::Float("rms", m.rms), Slot::Float("me", m.me),
+                     Slot::Float("st", m.st), Slot::Float("pi", m.pi),
+                     Slot::Symbol("settled", m.settled ? "yes" : "no")});
   if (announced) {
     impl_->Announced(*announced, w.index, w.t1);
   } else {

@@ -130,6 +130,63 @@ TEST(ClipsEnvironment, AnUnknownTemplateInAFactIsAnError) {
   EXPECT_EQ(env.FactsOf("point").size(), 1u);
 }
 
+// Assert (CLIPS's C interface) and AssertString (the fact's text) make the
+// same fact, checked the same way.
+TEST(ClipsEnvironment, AFactAssertedSlotBySlotIsTheFactOfItsText) {
+  const std::string rules =
+      "(deftemplate r (slot id (type INTEGER)) (slot status (type SYMBOL)\n"
+      "  (allowed-symbols ok failed) (default ok)) (slot pi (type NUMBER))\n"
+      "  (slot why (type STRING) (default \"\")) (multislot v)\n"
+      "  (slot cached (default FALSE)))\n"
+      "(defrule count (r (id ?i) (pi ?p&:(> ?p 1.0))) => (assert (big ?i)))";
+  ClipsEnvironment by_text, by_slots;
+  for (ClipsEnvironment* env : {&by_text, &by_slots}) {
+    env->LoadString(rules, "r.clp");
+    env->Reset();
+  }
+  using Slot = ClipsEnvironment::Slot;
+  by_text.AssertString(
+      "(r (id 7) (status failed) (pi 2.5) (why \"a \\\"quoted\\\" text\") "
+      "(v 1.0 -0.5 1e-300))");
+  by_slots.Assert(
+      "r", {Slot::Integer("id", 7), Slot::Symbol("status", "failed"),
+            Slot::Float("pi", 2.5), Slot::String("why", "a \"quoted\" text"),
+            Slot::Floats("v", {1.0, -0.5, 1e-300})});
+  by_text.AssertString("(r (id 8) (pi 0.25))");  // the rest take defaults
+  by_slots.Assert("r", {Slot::Integer("id", 8), Slot::Float("pi", 0.25)});
+  for (ClipsEnvironment* env : {&by_text, &by_slots}) env->Run();
+  const auto a = by_text.FactsOf("r"), b = by_slots.FactsOf("r");
+  ASSERT_EQ(a.size(), 2u);
+  ASSERT_EQ(b.size(), 2u);
+  for (size_t i = 0; i < a.size(); ++i)
+    EXPECT_EQ(by_slots.FactText(b[i].index), by_text.FactText(a[i].index));
+  EXPECT_EQ(by_slots.FactsOf("big").size(), 1u);  // rules see it alike
+  EXPECT_EQ(by_text.FactsOf("big").size(), 1u);
+
+  // What the text would be refused for is refused, naming what is wrong, and
+  // the environment goes on.
+  auto ErrorOf = [&by_slots](const std::string& tmpl, const Slot& slot) {
+    try {
+      by_slots.Assert(tmpl, {Slot::Integer("id", 9), slot});
+    } catch (const RuleError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_THAT(ErrorOf("nope", Slot::Float("pi", 1.0)), HasSubstr("nope"));
+  EXPECT_THAT(ErrorOf("r", Slot::Float("pie", 1.0)), HasSubstr("pie"));
+  EXPECT_THAT(ErrorOf("r", Slot::Symbol("status", "maybe")),
+              HasSubstr("status"));
+  EXPECT_THAT(ErrorOf("r", Slot::Symbol("pi", "high")), HasSubstr("pi"));
+  EXPECT_THAT(ErrorOf("r", Slot::Float("pi", 1.0 / 0.0)),
+              HasSubstr("not a finite number"));
+  EXPECT_THAT(ErrorOf("r", Slot::Floats("status", {1.0})), HasSubstr("status"));
+  by_slots.Assert("r", {Slot::Integer("id", 10), Slot::Float("pi", 3.0)});
+  by_slots.Run();
+  EXPECT_EQ(by_slots.FactsOf("r").size(), 3u);
+  EXPECT_EQ(by_slots.FactsOf("big").size(), 2u);
+}
+
 TEST(ClipsEnvironment, FactsReadBackAsTypedValues) {
   ClipsEnvironment env;
   env.LoadString(
