@@ -520,8 +520,9 @@ std::string ClipsFloatText(double x) {
 
 ClipsEnvironment::FactSnapshot ClipsEnvironment::Snapshot(void* handle) const {
   using Kind = FactSnapshot::Kind;
-  auto field = [](int type, void* value) {
-    FactSnapshot::Field f;
+  FactSnapshot snap;
+  auto add = [&snap](int type, void* value) {
+    FactSnapshot::Field& f = snap.fields_.emplace_back();
     switch (type) {
       case SYMBOL:
         f.kind = Kind::kSymbol;
@@ -545,43 +546,35 @@ ClipsEnvironment::FactSnapshot ClipsEnvironment::Snapshot(void* handle) const {
         f.text += std::to_string(type);
         f.text += '>';
     }
-    return f;
   };
-  auto fields_of = [&field](void* multifield) {
-    std::vector<FactSnapshot::Field> out;
+  auto add_all = [&add](void* multifield) {
     const long n = GetMFLength(multifield);
-    out.reserve(static_cast<size_t>(n));
     for (long i = 1; i <= n; ++i)
-      out.push_back(field(GetMFType(multifield, i), GetMFValue(multifield, i)));
-    return out;
+      add(GetMFType(multifield, i), GetMFValue(multifield, i));
   };
-  FactSnapshot snap;
   auto* fact = static_cast<struct fact*>(handle);
   const struct deftemplate* t = fact->whichDeftemplate;
   snap.head_ = ValueToString(t->header.name);
   snap.ordered_ = t->implied;
   void* proposition = &fact->theProposition;
   if (snap.ordered_) {
-    FactSnapshot::Slot all;
-    all.multi = true;
-    all.fields = fields_of(GetMFValue(proposition, 1));
-    snap.slots_.push_back(std::move(all));
+    void* all = GetMFValue(proposition, 1);
+    snap.fields_.reserve(static_cast<size_t>(GetMFLength(all)));
+    add_all(all);
+    snap.slots_.push_back({"", snap.fields_.size()});
     return snap;
   }
   snap.slots_.reserve(t->numberOfSlots);
+  snap.fields_.reserve(t->numberOfSlots);
   long i = 1;
   for (const struct templateSlot* slot = t->slotList; slot != nullptr;
        slot = slot->next, ++i) {
-    FactSnapshot::Slot s;
-    s.name = ValueToString(slot->slotName);
-    s.multi = slot->multislot;
-    if (s.multi) {
-      s.fields = fields_of(GetMFValue(proposition, i));
+    if (slot->multislot) {
+      add_all(GetMFValue(proposition, i));
     } else {
-      s.fields.push_back(
-          field(GetMFType(proposition, i), GetMFValue(proposition, i)));
+      add(GetMFType(proposition, i), GetMFValue(proposition, i));
     }
-    snap.slots_.push_back(std::move(s));
+    snap.slots_.push_back({ValueToString(slot->slotName), snap.fields_.size()});
   }
   return snap;
 }
@@ -607,20 +600,22 @@ std::string ClipsEnvironment::FactSnapshot::Text() const {
   std::string out = "(";
   out += head_;
   if (ordered_) {
-    for (const auto& f : slots_.front().fields) {
+    for (const auto& f : fields_) {
       out += ' ';
       append(&out, f);
     }
     return out + ")";
   }
+  size_t begin = 0;
   for (const auto& slot : slots_) {
     out += " (";
     out += slot.name;
-    for (const auto& f : slot.fields) {
+    for (size_t k = begin; k < slot.end; ++k) {
       out += ' ';
-      append(&out, f);
+      append(&out, fields_[k]);
     }
     out += ')';
+    begin = slot.end;
   }
   return out + ")";
 }

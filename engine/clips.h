@@ -147,12 +147,12 @@ class ClipsEnvironment {
     };
     struct Slot {
       const char* name = "";  // the deftemplate's own (it outlives the copy)
-      bool multi = false;
-      std::vector<Field> fields;
+      size_t end = 0;         // its fields: fields_[previous slot's end, end)
     };
     const char* head_ = "";  // the template's name (an ordered fact's relation)
     bool ordered_ = false;   // an ordered fact: (head field ...)
     std::vector<Slot> slots_;
+    std::vector<Field> fields_;  // every slot's, in order (one allocation)
   };
   FactSnapshot Snapshot(void* handle) const;
   /// Evaluates a CLIPS expression; true when it returns anything but the symbol
