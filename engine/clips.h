@@ -9,8 +9,8 @@
 //   throws RuleError naming the file and the line CLIPS was parsing, a run that
 //   reports one throws RuleError naming the rule file, and the environment is
 //   made able to run again.
-// - Facts are asserted from text and read back by template and slot as plain
-// C++ values.
+// - Facts are asserted from text or slot by slot (Assert: nothing printed or
+// parsed) and read back by template and slot as plain C++ values.
 // - User functions are C++ callables; an exception thrown by one is caught at
 // the boundary, reported
 //   through CLIPS as an evaluation error, and never crosses into C code.
