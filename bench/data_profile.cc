@@ -298,8 +298,11 @@ Trace RunRules(const Problem& p,
   engine::EvaluatorRegion region;
   region.name = "profile";
   region.command = engine::kProgramCallableCommand;
-  for (size_t i = 0; i < p.x0.size(); ++i)
-    region.parameters.push_back({"x" + std::to_string(i + 1), p.x0[i], {}});
+  for (size_t i = 0; i < p.x0.size(); ++i) {
+    std::string name = "x";  // appended: GCC 12 warns (-Wrestrict) on "x" + s
+    name += std::to_string(i + 1);
+    region.parameters.push_back({name, p.x0[i], {}});
+  }
   region.weights = {1.0, 0.0, 0.0};
   return RunSession(engine::EvaluatorProblem(region), p.f, strategy, budget,
                     scratch);
