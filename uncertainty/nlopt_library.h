@@ -1,8 +1,8 @@
 #pragma once
 // NLopt's C library, loaded when an optimiser is first made (dlopen), so a
-// program that never bounds an uncertainty does not pay for loading it and the
-// C++ runtime it brings at every start (issue 19, item 7: the program is
-// started once per experiment by some users). Only what adaptune calls.
+// program that never bounds an uncertainty does not load it at every start
+// (issue 19, item 7: the program is started once per experiment by some
+// users). Only what adaptune calls.
 
 #include <nlopt.h>
 
