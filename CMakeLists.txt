@@ -66,8 +66,8 @@ endif()
 # libpq (libpq-dev): PostgreSQL knowledge bases; without it adaptune is built for SQLite alone.
 find_package(PostgreSQL QUIET)
 # toml++ compiled into adaptune_config (config/toml_implementation.cc), and NLopt's header alone (the
-# library is loaded when an uncertainty bound first needs it): neither shared library, nor the C++
-# runtime they bring, is loaded at every start of the program (issue 19, item 7).
+# library is loaded when an uncertainty bound first needs it): neither shared library (nor the shared C++
+# runtime toml++'s needs) is loaded at every start of the program (issue 19, item 7).
 find_package(tomlplusplus REQUIRED)
 get_target_property(ADAPTUNE_TOML_INCLUDE tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
 find_package(nlohmann_json 3.10 REQUIRED)
