@@ -9,8 +9,8 @@
 // compiled into adaptune (undefined behaviour, caught by UBSan). Here those
 // tables are compiled with upstream's fix: "unreachable" in them returns false.
 
-#include <cstdint>
-
+#include <cstdint>  // the tables use uint_least64_t before toml++ includes it
+// (this comment keeps the include above the tables)
 #include <toml++/impl/preprocessor.h>
 #undef TOML_UNREACHABLE
 #define TOML_UNREACHABLE return false

@@ -676,22 +676,31 @@ ClipsEnvironment::Slot ClipsEnvironment::Slot::Floats(
 void ClipsEnvironment::Assert(const std::string& template_name,
                               const std::vector<Slot>& slots) {
   void* env = impl_->env;
+  const std::string what = "asserting a " + template_name + " fact";
   void* tmpl = EnvFindDeftemplate(env, template_name.c_str());
   if (tmpl == nullptr)
-    throw RuleError("asserting a " + template_name +
-                    " fact: the rules define no such template");
+    throw RuleError(what + ": the rules define no such template");
+  for (const Slot& slot : slots) {  // as their text would be: a symbol
+    bool finite = std::isfinite(slot.real);
+    for (double x : slot.reals) finite = finite && std::isfinite(x);
+    if (!finite)
+      throw RuleError(what + ": slot '" + slot.name +
+                      "' holds a value that is not a finite number");
+  }
   void* fact = EnvCreateFact(env, tmpl);
-  if (fact == nullptr)
-    throw RuleError("CLIPS could not make a " + template_name + " fact");
+  if (fact == nullptr) throw RuleError(what + ": CLIPS could not make it");
+  // The unasserted fact goes back to CLIPS; what CLIPS reported, else `why`.
+  auto refuse = [&](const std::string& why) {
+    ReturnFact(env, static_cast<struct fact*>(fact));
+    impl_->ThrowIfErrors(what);
+    throw RuleError(what + ": " + why);
+  };
   for (const Slot& slot : slots) {
     DATA_OBJECT value;
     switch (slot.kind) {
       case Slot::Kind::kSymbol:
-        SetType(value, SYMBOL);
-        SetValue(value, EnvAddSymbol(env, slot.text.c_str()));
-        break;
       case Slot::Kind::kString:
-        SetType(value, STRING);
+        SetType(value, slot.kind == Slot::Kind::kSymbol ? SYMBOL : STRING);
         SetValue(value, EnvAddSymbol(env, slot.text.c_str()));
         break;
       case Slot::Kind::kInteger:
@@ -699,11 +708,6 @@ void ClipsEnvironment::Assert(const std::string& template_name,
         SetValue(value, EnvAddLong(env, slot.integer));
         break;
       case Slot::Kind::kFloat:
-        if (!std::isfinite(slot.real)) {  // as its text would be: a symbol
-          ReturnFact(env, static_cast<struct fact*>(fact));
-          throw RuleError("asserting a " + template_name + " fact: slot '" +
-                          slot.name + "' is not a finite number");
-        }
         SetType(value, FLOAT);
         SetValue(value, EnvAddDouble(env, slot.real));
         break;
@@ -711,11 +715,6 @@ void ClipsEnvironment::Assert(const std::string& template_name,
         const long n = static_cast<long>(slot.reals.size());
         void* multifield = EnvCreateMultifield(env, n);
         for (long i = 0; i < n; ++i) {
-          if (!std::isfinite(slot.reals[static_cast<size_t>(i)])) {
-            ReturnFact(env, static_cast<struct fact*>(fact));
-            throw RuleError("asserting a " + template_name + " fact: slot '" +
-                            slot.name + "' holds a number that is not finite");
-          }
           SetMFType(multifield, i + 1, FLOAT);
           SetMFValue(multifield, i + 1,
                      EnvAddDouble(env, slot.reals[static_cast<size_t>(i)]));
@@ -729,32 +728,22 @@ void ClipsEnvironment::Assert(const std::string& template_name,
     }
     // CLIPS checks the slot's name (and a multifield for a single slot); the
     // types and allowed values are checked below.
-    if (!EnvPutFactSlot(env, fact, slot.name, &value)) {
-      ReturnFact(env, static_cast<struct fact*>(fact));
-      impl_->ThrowIfErrors("asserting a " + template_name + " fact");
-      throw RuleError("asserting a " + template_name +
-                      " fact: CLIPS refused its slot '" + slot.name + "'");
-    }
+    if (!EnvPutFactSlot(env, fact, slot.name, &value))
+      refuse(std::string("CLIPS refused its slot '") + slot.name + "'");
   }
-  if (!EnvAssignFactSlotDefaults(env, fact)) {
-    ReturnFact(env, static_cast<struct fact*>(fact));
-    impl_->ThrowIfErrors("asserting a " + template_name + " fact");
-    throw RuleError("asserting a " + template_name +
-                    " fact: CLIPS could not give its other slots defaults");
-  }
+  if (!EnvAssignFactSlotDefaults(env, fact))
+    refuse("CLIPS could not give its other slots defaults");
   // The slots' types and allowed values, as the parser checks a fact's text.
   const int dynamic = EnvSetDynamicConstraintChecking(env, TRUE);
   CheckTemplateFact(env, static_cast<struct fact*>(fact));
   EnvSetDynamicConstraintChecking(env, dynamic);
-  if (!impl_->errors.empty() || GetEvaluationError(env) != 0) {
-    ReturnFact(env, static_cast<struct fact*>(fact));
-    impl_->ThrowIfErrors("asserting a " + template_name + " fact");
-  }
+  if (!impl_->errors.empty() || GetEvaluationError(env) != 0)
+    refuse("a slot's value is not allowed");
   if (EnvAssert(env, fact) == nullptr) {
-    impl_->ThrowIfErrors("asserting a " + template_name + " fact");
-    throw RuleError("CLIPS refused a " + template_name + " fact");
+    impl_->ThrowIfErrors(what);
+    throw RuleError(what + ": CLIPS refused it");
   }
-  impl_->ThrowIfErrors("asserting a " + template_name + " fact");
+  impl_->ThrowIfErrors(what);
 }
 
 namespace {

@@ -1,8 +1,9 @@
 #!/bin/sh
-# The program asks the dynamic loader for libc and libm alone (and the loader itself) (issue 19, item 7, BENCHMARKS.md "Start-up"):
-# SQLite, CVODE and the C++ runtime are inside it, toml++ is compiled in, and NLopt and libpq are loaded
-# when an uncertainty bound or a PostgreSQL address first needs them. A shared library added to the
-# program's link (one more at every start of a program some users start per experiment) fails here.
+# The program asks the dynamic loader for libc and libm alone, and the loader itself (issue 19, item 7;
+# BENCHMARKS.md "Start-up"): SQLite, CVODE and the C++ runtime are inside it, toml++ is compiled in,
+# and NLopt and libpq are loaded when an uncertainty bound or a PostgreSQL address first needs them. A
+# shared library added to the program's link (one more at every start of a program some users start
+# per experiment) fails here.
 # Usage: startup_libraries.sh PROGRAM
 set -eu
 program=$1
