@@ -45,6 +45,8 @@ for plant in linear-msd nonlinear-msd pendulum; do
   row "$plant" "secant, P0 = 0.05 I" --method secant --p0 identity
   row "$plant" "secant, P0 = model" --method secant --p0 model
   row "$plant" "secant, P0 = identified" --method secant --p0 identified
+  row "$plant" "secant, self-tuning start" --method secant --p0 self-tuning
+  row "$plant" "inverse, self-tuning start" --method inverse --p0 self-tuning
   row "$plant" "inverse, P0 = model" --method inverse --p0 model
   row "$plant" "p-type" --method p-type --p0 identity
   row "$plant" "direct-search" --method direct-search --p0 identity

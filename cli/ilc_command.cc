@@ -29,6 +29,7 @@ struct IlcCliOptions {
   double horizon = 2.0;
   std::string p0 = "auto";  // model for a built-in plant, identity otherwise
   double p0_scale = 0.05;
+  double rls_covariance = 1e6;  // --p0 self-tuning: RLS's initial covariance
   const CLI::Option* p0_scale_option = nullptr;  // given: auto is identity
   std::string plot_file;
   bool store = false;
@@ -222,6 +223,13 @@ int RunIlcCommand(const IlcCliOptions& given, const GlobalOptions& g) {
     throw UsageError(
         "ilc: --p0 model is the linear-msd model, for the built-in plants");
   }
+  if (o.p0 == "self-tuning" && external) {
+    // The regulator needs the output within the repetition, sample by
+    // sample; the process protocol answers whole repetitions.
+    throw UsageError(
+        "ilc: --p0 self-tuning runs repetition 0 sample by sample, for the "
+        "built-in plants");
+  }
   if (o.p0 == "identified") {
     if (m != 1)
       throw UsageError("ilc: --p0 identified needs one input (--inputs 1)");
@@ -238,11 +246,19 @@ int RunIlcCommand(const IlcCliOptions& given, const GlobalOptions& g) {
   } else {
     repeat = ilc::PlantRepetition(o.plant, steps, horizon);
   }
-  const Eigen::MatrixXd P0 = o.p0 == "model"
-                                 ? ilc::LinearMsdModel(steps, horizon)
-                                 : ilc::IdentityModel(steps, q, m, o.p0_scale);
-  const auto r =
-      ilc::RunIlc(repeat, yd, Eigen::MatrixXd::Zero(steps, m), P0, options);
+  Eigen::MatrixXd u0 = Eigen::MatrixXd::Zero(steps, m);
+  Eigen::MatrixXd P0;
+  if (o.p0 == "self-tuning") {
+    // Repetition 0 by the self-tuning regulator, P^0 its model.
+    const auto start =
+        ilc::SelfTuningRepetition(repeat, yd, o.p0_scale, o.rls_covariance);
+    u0 = start.u;
+    P0 = start.P;
+  } else {
+    P0 = o.p0 == "model" ? ilc::LinearMsdModel(steps, horizon)
+                         : ilc::IdentityModel(steps, q, m, o.p0_scale);
+  }
+  const auto r = ilc::RunIlc(repeat, yd, u0, P0, options);
   const std::string task = external ? "process" : o.plant;
   if (!o.plot_file.empty()) {
     Eigen::MatrixXd y_final = yd;
@@ -338,13 +354,22 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
                   "initial model: identity (scaled by --p0-scale), model "
                   "(the exact linear-msd lifted model) or identified (from "
                   "the first repetition, a step from the scaled identity: "
-                  "one input, time invariant); default auto: model for a "
+                  "one input, time invariant) or self-tuning (repetition 0 "
+                  "run by a self-tuning regulator, P0 its model; built-in "
+                  "plants); default auto: model for a "
                   "built-in plant, identity for --process or with "
                   "--p0-scale")
-      ->check(CLI::IsMember({"auto", "identity", "model", "identified"}));
+      ->check(CLI::IsMember(
+          {"auto", "identity", "model", "identified", "self-tuning"}));
   o->p0_scale_option = app->add_option(
       "--p0-scale", o->p0_scale,
-      "scale of the identity P0 (given without --p0: the identity)");
+      "scale of the identity P0 (given without --p0: the identity); with "
+      "--p0 self-tuning, the regulator's first estimate of b1");
+  app->add_option("--rls-covariance", o->rls_covariance,
+                  "--p0 self-tuning: the initial covariance of the "
+                  "regulator's least-squares estimate (x I; its b1 starts at "
+                  "--p0-scale)")
+      ->check(CLI::PositiveNumber);
   app->add_option("--plot", o->plot_file,
                   "SSE against repetition (log) and the final tracking (SVG)");
   app->add_option("--process", o->process,

@@ -66,6 +66,61 @@ Eigen::MatrixXd IdentifyToeplitz(const Eigen::VectorXd& v,
   return P;
 }
 
+SelfTuningStart SelfTuningRepetition(const Repetition& repeat,
+                                     const Eigen::MatrixXd& y_desired,
+                                     double b1_guess,
+                                     double covariance) {
+  const auto p = y_desired.rows();
+  if (y_desired.cols() != 1)
+    throw std::invalid_argument(
+        "ilc: the self-tuning start is for one output (and one input)");
+  if (!(b1_guess != 0.0) || !std::isfinite(b1_guess) || !(covariance > 0.0))
+    throw std::invalid_argument(
+        "ilc: the self-tuning start needs a nonzero b1 guess and a positive "
+        "covariance");
+  Eigen::Vector4d theta(0.0, 0.0, b1_guess, 0.0);
+  Eigen::Matrix4d cov = covariance * Eigen::Matrix4d::Identity();
+  Eigen::MatrixXd u = Eigen::MatrixXd::Zero(p, 1);
+  // y(t) for t = 0 .. p (y(0) = 0: the task starts at rest).
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(p + 1);
+  auto regressor = [&](Eigen::Index t) {  // for y(t + 1)
+    return Eigen::Vector4d(y(t), t > 0 ? y(t - 1) : 0.0, u(t, 0),
+                           t > 0 ? u(t - 1, 0) : 0.0);
+  };
+  // u(t): the input that makes the estimated model's y(t + 1) the desired
+  // one (u(t) is still 0 in its regressor).
+  auto choose = [&](Eigen::Index t) {
+    if (!(std::abs(theta(2)) > 1e-12))
+      throw std::runtime_error(
+          "ilc: the self-tuning regulator's estimate of b1 vanished at step " +
+          std::to_string(t));
+    u(t, 0) = (y_desired(t, 0) - regressor(t).dot(theta)) / theta(2);
+  };
+  choose(0);
+  for (Eigen::Index t = 1; t <= p; ++t) {
+    // The plant's output at t h, from the inputs chosen so far (causal: the
+    // later rows, still zero, do not reach it).
+    y(t) = repeat(u)(t - 1, 0);
+    const Eigen::Vector4d phi = regressor(t - 1);
+    const Eigen::Vector4d k = cov * phi / (1.0 + phi.dot(cov * phi));
+    theta += k * (y(t) - phi.dot(theta));
+    cov -= k * phi.transpose() * cov;
+    if (t < p) choose(t);
+  }
+  // Markov parameters of (b1 q^-1 + b2 q^-2) / (1 - a1 q^-1 - a2 q^-2).
+  Eigen::VectorXd markov(p);
+  for (Eigen::Index i = 0; i < p; ++i) {
+    double m = i == 0 ? theta(2) : (i == 1 ? theta(3) : 0.0);
+    if (i >= 1) m += theta(0) * markov(i - 1);
+    if (i >= 2) m += theta(1) * markov(i - 2);
+    markov(i) = m;
+  }
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(p, p);
+  for (Eigen::Index i = 0; i < p; ++i)
+    for (Eigen::Index j = 0; j <= i; ++j) P(i, j) = markov(i - j);
+  return {u, P, theta};
+}
+
 Eigen::VectorXd Lift(const Eigen::MatrixXd& history) {
   Eigen::VectorXd v(history.size());
   for (Eigen::Index t = 0; t < history.rows(); ++t)

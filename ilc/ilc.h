@@ -126,6 +126,29 @@ Eigen::MatrixXd IdentifyToeplitz(const Eigen::VectorXd& v,
                                  const Eigen::VectorXd& de,
                                  int outputs);
 
+/// Repetition 0 run by a self-tuning regulator, as Beigi et al.'s simulations
+/// began (section 5.3; the regulator of their reference 7 is not given, so
+/// adaptune's is the textbook one): a single-input, single-output plant taken
+/// as the second-order ARX model
+///   y(t + 1) = a1 y(t) + a2 y(t - 1) + b1 u(t) + b2 u(t - 1),
+/// its parameters estimated on line by recursive least squares (forgetting
+/// factor 1, initial estimate a = b2 = 0, b1 = `b1_guess`, covariance
+/// `covariance` x I), and u(t) chosen each step so that the estimated model's
+/// next output is the desired one (one-step-ahead control). The repetition is
+/// causal: u(t) uses the outputs up to t h alone (measured by running the
+/// plant on the inputs chosen so far). Returns the input applied and the final
+/// model's lifted lower-triangular Toeplitz P (its Markov parameters), the
+/// initial model of the learners that follow.
+struct SelfTuningStart {
+  Eigen::MatrixXd u;      // p x 1, the input the regulator applied
+  Eigen::MatrixXd P;      // p x p, the identified model lifted
+  Eigen::Vector4d theta;  // a1, a2, b1, b2 after the repetition
+};
+SelfTuningStart SelfTuningRepetition(const Repetition& repeat,
+                                     const Eigen::MatrixXd& y_desired,
+                                     double b1_guess,
+                                     double covariance = 1e6);
+
 /// Stacks a p x c history step by step into a pc vector, and back.
 Eigen::VectorXd Lift(const Eigen::MatrixXd& history);
 Eigen::MatrixXd Unlift(const Eigen::VectorXd& lifted, int columns);

@@ -614,7 +614,8 @@ std::vector<std::string> IlcStepNames(const ilc::IlcResult& r) {
 // process: a callable, or the name of a built-in plant (then `horizon` is the
 // task's duration). p0: "auto" (model for a built-in plant, else identity),
 // "identity" (scaled by p0_scale), "model" (linear-msd),
-// "identified", or a (q p) x (m p) array.
+// "identified", "self-tuning" (repetition 0 by a self-tuning regulator, its b1
+// starting at p0_scale; built-in plants), or a (q p) x (m p) array.
 py::dict Ilc(py::object process,
              const Eigen::MatrixXd& yd,
              int inputs,
@@ -650,6 +651,17 @@ py::dict Ilc(py::object process,
     if (o.identify_p0 && (m != 1 || o.method != "secant"))
       throw BadInput(
           "ilc: p0='identified' is for the secant method with one input");
+  } else if (p0_text == "self-tuning") {
+    // Repetition 0 by the self-tuning regulator (below, once the plant is
+    // made): sample by sample, so a built-in plant only, and no u0 of one's
+    // own.
+    if (!builtin)
+      throw BadInput(
+          "ilc: p0='self-tuning' runs repetition 0 sample by sample, for the "
+          "built-in plants");
+    if (u0 || q != 1)
+      throw BadInput(
+          "ilc: p0='self-tuning' chooses u0 itself (one output, no u0)");
   } else if (p0_text == "model") {
     if (!builtin)
       throw BadInput(
@@ -657,7 +669,8 @@ py::dict Ilc(py::object process,
     P0 = ilc::LinearMsdModel(p, horizon);
   } else if (!p0_text.empty()) {
     throw BadInput(
-        "ilc: p0 is 'auto', 'identity', 'model', 'identified' or an array, "
+        "ilc: p0 is 'auto', 'identity', 'model', 'identified', "
+        "'self-tuning' or an array, "
         "not '" +
         p0_text + "'");
   } else {
@@ -695,6 +708,11 @@ py::dict Ilc(py::object process,
   ilc::IlcResult r;
   try {
     py::gil_scoped_release release;
+    if (p0_text == "self-tuning") {
+      const auto st = ilc::SelfTuningRepetition(repeat, yd, scale);
+      start = st.u;
+      P0 = st.P;
+    }
     r = ilc::RunIlc(repeat, yd, start, P0, o);
   } catch (const std::runtime_error&) {
     if (!stop) throw;  // the first repetition failed: nothing learned

@@ -658,6 +658,12 @@ TEST_F(Cli, IlcLearnsTheLinearPlantAndStoresTheTask) {
   const Result p_type = Run("ilc --p0 identified --method p-type");
   EXPECT_EQ(p_type.status, 2);
   EXPECT_THAT(p_type.err, HasSubstr("for the secant method"));
+  // The self-tuning start runs repetition 0 sample by sample: a process,
+  // answering whole repetitions, cannot; a covariance must be positive.
+  const Result stc = Run("ilc --p0 self-tuning --process true");
+  EXPECT_EQ(stc.status, 2);
+  EXPECT_THAT(stc.err, HasSubstr("for the built-in plants"));
+  EXPECT_EQ(Run("ilc --p0 self-tuning --rls-covariance 0").status, 2);
 }
 
 // The default P0 (auto): the linear model for the built-in plants, which

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <deque>
 #include <random>
@@ -254,6 +255,49 @@ TEST(Ilc, SecantLearnsTheNonlinearPlants) {
     ASSERT_GE(r.converged_at, 0) << plant << ": " << r.message;
     EXPECT_LE(r.sse[r.converged_at], 1e-20 * r.sse[0]);
     EXPECT_LE(r.converged_at, 25) << plant;  // the paper: 8 and 9 (ceiling 10)
+  }
+}
+
+// The self-tuning start (Beigi et al. began with a self-tuning regulator's
+// repetition): the held linear plant is exactly a second-order ARX model, so
+// the regulator's least-squares estimate ends at it (to the prior's weight,
+// 1/covariance) and its model is the exact lifted model; once the estimate has
+// seen four samples the one-step-ahead law tracks the trajectory.
+TEST(Ilc, TheSelfTuningRegulatorIdentifiesTheLinearPlant) {
+  const auto repeat = PlantRepetition("linear-msd", kSteps, kHorizon);
+  const Eigen::MatrixXd yd = DefaultTrajectory(kSteps, kHorizon);
+  const auto start = SelfTuningRepetition(repeat, yd, 0.05);
+  const Eigen::MatrixXd P = LinearMsdModel(kSteps, kHorizon);
+  EXPECT_LT((start.P - P).norm(), 1e-4 * P.norm());
+  // The exact discrete model: y(t+1) = tr(Ad) y(t) - det(Ad) y(t-1) + ...
+  // with Ad = expm(A h) of x' = [0 1; -1 -1] x (m = c = k = 1), i.e.
+  // a1 = 2 exp(-h/2) cos(w h), a2 = -exp(-h), w = sqrt(3)/2.
+  const double h = kHorizon / kSteps, w = std::sqrt(3.0) / 2.0;
+  EXPECT_NEAR(start.theta(0), 2.0 * std::exp(-h / 2.0) * std::cos(w * h), 1e-5);
+  EXPECT_NEAR(start.theta(1), -std::exp(-h), 1e-5);
+  EXPECT_NEAR(start.theta(2), P(0, 0), 1e-5 * std::abs(P(0, 0)));
+  const Eigen::MatrixXd y = repeat(start.u);
+  for (int t = 5; t < kSteps; ++t)
+    EXPECT_NEAR(y(t, 0), yd(t, 0), 1e-3 * std::abs(yd(t, 0))) << t;
+  EXPECT_THROW(SelfTuningRepetition(repeat, yd, 0.0), std::invalid_argument);
+}
+
+// From the self-tuning start the secant learner reaches zero error (1e-20 of
+// repetition 0) on the pendulum at repetition 9, the paper's figure; the
+// nonlinear spring takes 12 (the paper: 8), the linear plant 2.
+TEST(Ilc, FromTheSelfTuningStartThePendulumTracksAtThePapersRepetition) {
+  const Eigen::MatrixXd yd = DefaultTrajectory(kSteps, kHorizon);
+  for (const auto& [plant, expected] :
+       {std::pair<const char*, int>{"linear-msd", 2},
+        {"nonlinear-msd", 12},
+        {"pendulum", 9}}) {
+    const auto repeat = PlantRepetition(plant, kSteps, kHorizon);
+    const auto start = SelfTuningRepetition(repeat, yd, 0.05);
+    IlcOptions o;
+    o.max_repetitions = 40;
+    const auto r = RunIlc(repeat, yd, start.u, start.P, o);
+    EXPECT_EQ(r.converged_at, expected) << plant << ": " << r.message;
+    EXPECT_FALSE(r.diverged) << plant;
   }
 }
 

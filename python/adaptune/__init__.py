@@ -319,7 +319,9 @@ def ilc(
         p0_scale is given), "identity" (x p0_scale, default 0.05; input j at
         step t moves output j at step t + 1, ilc.h IdentityModel), "model"
         (the linear-msd lifted model), "identified" (from the first
-        repetition), or a (q p, m p) array.
+        repetition), "self-tuning" (built-in plants: repetition 0 run by a
+        self-tuning regulator, P0 its identified model, its b1 starting at
+        p0_scale or 0.05; docs/ilc.md), or a (q p, m p) array.
     method: secant, p-type, inverse, direct-search, bfgs-fd, powell,
         rosenbrock or era; options: max_repetitions, tolerance, rho,
         small_step, condition_limit, gain, reorthogonalise, probe, update.

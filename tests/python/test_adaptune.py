@@ -263,6 +263,17 @@ def test_ilc_default_converges_on_every_built_in_plant():
     # p0_scale given: the scaled identity, which does not on the nonlinear spring.
     assert adaptune.ilc("nonlinear-msd", p0_scale=0.05)["converged_at"] is None
 
+def test_ilc_self_tuning_start_equals_cli_and_is_for_built_in_plants():
+    """p0="self-tuning": repetition 0 by the self-tuning regulator; the
+    pendulum then reaches zero error at repetition 9 (Beigi et al.'s figure)."""
+    py = adaptune.ilc("pendulum", p0="self-tuning")
+    cli = cli_json("ilc", "--plant", "pendulum", "--p0", "self-tuning")
+    assert py["sse"].tolist() == cli["sse"]
+    assert py["converged_at"] == cli["converged_at"] == 9
+    with pytest.raises(ValueError, match="self-tuning"):
+        adaptune.ilc(lifted_plant.repeat, np.ones((4, 2)), inputs=2, p0="self-tuning")
+
+
 def test_ilc_builtin_equals_cli():
     cli = cli_json("ilc")
     py = adaptune.ilc()
