@@ -275,6 +275,206 @@ struct ClipsEnvironment::Impl {
     return out;
   }
 
+  // ---- The rules' vector arithmetic (kb/README.md, "Numerical helpers").
+  // Each is what its deffunction in CLIPS computed, operation for operation,
+  // so a session's decisions are the same to the bit; in C++ they cost a
+  // fraction of the interpreted loops. A wrong argument is an evaluation
+  // error naming the function, as CLIPS's own functions report.
+
+  // Argument i as numbers: a multifield's fields, or one number.
+  static bool Numbers(void* env,
+                      int i,
+                      const char* function,
+                      std::vector<double>* out) {
+    DATA_OBJECT arg;
+    EnvRtnUnknown(env, i, &arg);
+    out->clear();
+    auto add = [&](int type, void* value) {
+      if (type == FLOAT) {
+        out->push_back(ValueToDouble(value));
+      } else if (type == INTEGER) {
+        out->push_back(static_cast<double>(ValueToLong(value)));
+      } else {
+        return false;
+      }
+      return true;
+    };
+    bool ok = true;
+    if (GetType(arg) == MULTIFIELD) {
+      for (long j = GetDOBegin(arg); ok && j <= GetDOEnd(arg); ++j)
+        ok = add(GetMFType(GetValue(arg), j), GetMFValue(GetValue(arg), j));
+    } else {
+      ok = add(GetType(arg), GetValue(arg));
+    }
+    if (!ok) {
+      Fail(env, std::string(function) + ": argument " + std::to_string(i) +
+                    " must be numbers");
+    }
+    return ok;
+  }
+
+  static bool SameLength(void* env,
+                         const char* function,
+                         const std::vector<double>& a,
+                         const std::vector<double>& b) {
+    if (a.size() == b.size()) return true;
+    Fail(env, std::string(function) + ": the vectors differ in length (" +
+                  std::to_string(a.size()) + " and " +
+                  std::to_string(b.size()) + ")");
+    return false;
+  }
+
+  static void Fail(void* env, const std::string& why) {
+    EnvPrintRouter(env, WERROR, "[ADAPTUNE] ");
+    EnvPrintRouter(env, WERROR, why.c_str());
+    EnvPrintRouter(env, WERROR, "\n");
+    SetEvaluationError(env, TRUE);
+    SetHaltExecution(env, TRUE);
+  }
+
+  static void ReturnNumbers(void* env,
+                            DATA_OBJECT_PTR ret,
+                            const std::vector<double>& values) {
+    void* mf = EnvCreateMultifield(env, static_cast<long>(values.size()));
+    for (size_t i = 0; i < values.size(); ++i) {
+      SetMFType(mf, static_cast<long>(i + 1), FLOAT);
+      SetMFValue(mf, static_cast<long>(i + 1), EnvAddDouble(env, values[i]));
+    }
+    SetpType(ret, MULTIFIELD);
+    SetpValue(ret, mf);
+    SetpDOBegin(ret, 1);
+    SetpDOEnd(ret, static_cast<long>(values.size()));
+  }
+
+  // Scratch vectors: CLIPS runs one function at a time per environment, and
+  // these functions call no CLIPS code that could re-enter them.
+  struct Scratch {
+    std::vector<double> a, b, c, d, e;
+  };
+  static Scratch& Work() {
+    thread_local Scratch s;
+    return s;
+  }
+
+  // (vec-point-at ORIGIN$ DIRECTION$ LAMBDA) -> ORIGIN + LAMBDA DIRECTION
+  static void PointAt(void* env, DATA_OBJECT_PTR ret) {
+    Scratch& w = Work();
+    if (!Numbers(env, 1, "vec-point-at", &w.a) ||
+        !Numbers(env, 2, "vec-point-at", &w.b) ||
+        !Numbers(env, 3, "vec-point-at", &w.c) ||
+        !SameLength(env, "vec-point-at", w.a, w.b) || w.c.size() != 1) {
+      if (!GetEvaluationError(env))
+        Fail(env, "vec-point-at: LAMBDA is one number");
+      EnvSetMultifieldErrorValue(env, ret);
+      return;
+    }
+    const double lambda = w.c[0];
+    // CLIPS's + sums from 0, so -0.0 + -0.0 is 0.0 there: 0.0 + o first.
+    for (size_t i = 0; i < w.a.size(); ++i)
+      w.a[i] = (0.0 + w.a[i]) + lambda * w.b[i];
+    ReturnNumbers(env, ret, w.a);
+  }
+
+  // (vec-difference A$ B$) -> A - B, field by field; an integer where both
+  // fields are (CLIPS's (- int int)), else a float.
+  static void Difference(void* env, DATA_OBJECT_PTR ret) {
+    DATA_OBJECT a, b;
+    EnvRtnUnknown(env, 1, &a);
+    EnvRtnUnknown(env, 2, &b);
+    auto numeric = [](int type) { return type == FLOAT || type == INTEGER; };
+    const long n = GetType(a) == MULTIFIELD ? GetDOLength(a) : -1;
+    bool ok = n >= 0 && GetType(b) == MULTIFIELD && GetDOLength(b) == n;
+    for (long i = 0; ok && i < n; ++i)
+      ok = numeric(GetMFType(GetValue(a), GetDOBegin(a) + i)) &&
+           numeric(GetMFType(GetValue(b), GetDOBegin(b) + i));
+    if (!ok) {
+      Fail(env,
+           "vec-difference: expects two multifields of numbers, of one "
+           "length");
+      EnvSetMultifieldErrorValue(env, ret);
+      return;
+    }
+    void* mf = EnvCreateMultifield(env, n);
+    for (long i = 0; i < n; ++i) {
+      const int ta = GetMFType(GetValue(a), GetDOBegin(a) + i);
+      const int tb = GetMFType(GetValue(b), GetDOBegin(b) + i);
+      void* va = GetMFValue(GetValue(a), GetDOBegin(a) + i);
+      void* vb = GetMFValue(GetValue(b), GetDOBegin(b) + i);
+      if (ta == INTEGER && tb == INTEGER) {
+        SetMFType(mf, i + 1, INTEGER);
+        SetMFValue(mf, i + 1,
+                   EnvAddLong(env, ValueToLong(va) - ValueToLong(vb)));
+      } else {
+        const double x = ta == INTEGER ? static_cast<double>(ValueToLong(va))
+                                       : ValueToDouble(va);
+        const double y = tb == INTEGER ? static_cast<double>(ValueToLong(vb))
+                                       : ValueToDouble(vb);
+        SetMFType(mf, i + 1, FLOAT);
+        SetMFValue(mf, i + 1, EnvAddDouble(env, x - y));
+      }
+    }
+    SetpType(ret, MULTIFIELD);
+    SetpValue(ret, mf);
+    SetpDOBegin(ret, 1);
+    SetpDOEnd(ret, n);
+  }
+
+  // (vec-all-zero V$) -> TRUE when every field is 0
+  static int AllZero(void* env) {
+    Scratch& w = Work();
+    if (!Numbers(env, 1, "vec-all-zero", &w.a)) return FALSE;
+    for (double x : w.a)
+      if (x != 0.0) return FALSE;
+    return TRUE;
+  }
+
+  // (vec-relative-change DLAMBDA DIRECTION$ SCALE$) -> max_i |DLAMBDA d_i| /
+  // s_i
+  static double RelativeChange(void* env) {
+    Scratch& w = Work();
+    if (!Numbers(env, 1, "vec-relative-change", &w.c) ||
+        !Numbers(env, 2, "vec-relative-change", &w.a) ||
+        !Numbers(env, 3, "vec-relative-change", &w.b))
+      return 0.0;
+    if (w.c.size() != 1 || w.b.size() < w.a.size()) {
+      Fail(env,
+           "vec-relative-change: expects DLAMBDA and a scale per direction");
+      return 0.0;
+    }
+    const double dlambda = w.c[0];
+    double m = 0.0;
+    for (size_t i = 0; i < w.a.size(); ++i)
+      m = std::max(m, std::abs(dlambda * w.a[i]) / w.b[i]);
+    return m;
+  }
+
+  // (vec-clamp-lambda ORIGIN$ DIRECTION$ FROM TO LOWER$ UPPER$) -> the lambda
+  // tried when TO is asked for: cut back so that no coordinate leaves the
+  // bounds (the rule's guard, kb/hooke_jeeves.clp).
+  static double ClampLambda(void* env) {
+    Scratch& w = Work();
+    if (!Numbers(env, 1, "vec-clamp-lambda", &w.a) ||
+        !Numbers(env, 2, "vec-clamp-lambda", &w.b) ||
+        !Numbers(env, 4, "vec-clamp-lambda", &w.c) ||
+        !Numbers(env, 5, "vec-clamp-lambda", &w.d) ||
+        !Numbers(env, 6, "vec-clamp-lambda", &w.e))
+      return 0.0;
+    if (w.c.size() != 1 || w.b.size() < w.a.size() || w.d.size() < w.a.size() ||
+        w.e.size() < w.a.size()) {
+      Fail(env,
+           "vec-clamp-lambda: expects ORIGIN, DIRECTION, FROM, TO, LOWER and "
+           "UPPER, the vectors of one length");
+      return 0.0;
+    }
+    double lambda = w.c[0];
+    for (size_t i = 0; i < w.a.size(); ++i) {
+      const double d = w.b[i], x = (0.0 + w.a[i]) + lambda * d;
+      if (x < w.d[i] && d != 0.0) lambda = (w.d[i] - w.a[i]) / d;
+      if (x > w.e[i] && d != 0.0) lambda = (w.e[i] - w.a[i]) / d;
+    }
+    return lambda;
+  }
+
   // (quadratic-model-step N RADIUS CENTER$ SCALE$ LOWER$ UPPER$ DATA$)
   //   -> (POINT$ PREDICTED LENGTH POINTS NEAR COVERAGE THINNEST$)
   // The model strategy's numerical step (engine/quadratic_model.h): DATA is
@@ -304,15 +504,7 @@ struct ClipsEnvironment::Impl {
                     {s.predicted, s.length, static_cast<double>(s.points),
                      static_cast<double>(s.near), s.coverage});
       values.insert(values.end(), s.thinnest.begin(), s.thinnest.end());
-      void* mf = EnvCreateMultifield(env, static_cast<long>(values.size()));
-      for (size_t i = 0; i < values.size(); ++i) {
-        SetMFType(mf, static_cast<long>(i + 1), FLOAT);
-        SetMFValue(mf, static_cast<long>(i + 1), EnvAddDouble(env, values[i]));
-      }
-      SetpType(ret, MULTIFIELD);
-      SetpValue(ret, mf);
-      SetpDOBegin(ret, 1);
-      SetpDOEnd(ret, static_cast<long>(values.size()));
+      ReturnNumbers(env, ret, values);
       return;
     } catch (const std::exception& e) {
       EnvPrintRouter(env, WERROR, "[ADAPTUNE] quadratic-model-step failed: ");
@@ -338,6 +530,21 @@ ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
                           PTIEF & Impl::CallModelStep, "adaptune_model_step",
                           nullptr))
     throw RuleError("CLIPS: cannot define quadratic-model-step");
+  const bool vectors =
+      EnvDefineFunction2(impl_->env, "vec-point-at", 'm', PTIEF & Impl::PointAt,
+                         "adaptune_point_at", "33") &&
+      EnvDefineFunction2(impl_->env, "vec-difference", 'm',
+                         PTIEF & Impl::Difference, "adaptune_difference",
+                         "22") &&
+      EnvDefineFunction2(impl_->env, "vec-all-zero", 'b', PTIEF & Impl::AllZero,
+                         "adaptune_all_zero", "11") &&
+      EnvDefineFunction2(impl_->env, "vec-relative-change", 'd',
+                         PTIEF & Impl::RelativeChange,
+                         "adaptune_relative_change", "33") &&
+      EnvDefineFunction2(impl_->env, "vec-clamp-lambda", 'd',
+                         PTIEF & Impl::ClampLambda, "adaptune_clamp_lambda",
+                         "66");
+  if (!vectors) throw RuleError("CLIPS: cannot define the vector helpers");
 }
 
 ClipsEnvironment::~ClipsEnvironment() {
@@ -793,18 +1000,25 @@ std::vector<ClipsFact> ClipsEnvironment::FactsOf(
   for (long i = GetDOBegin(names); i <= GetDOEnd(names); ++i) {
     slots.emplace_back(ValueToString(GetMFValue(GetValue(names), i)));
   }
+  // A template's facts are listed in the order asserted, so indices only grow
+  // along the list: the facts after `after_index` are its tail, found from the
+  // end (a session reads each new request once; walking from the start made
+  // that quadratic in the session's length).
+  const struct fact* first = static_cast<struct deftemplate*>(tmpl)->lastFact;
+  if (first == nullptr || first->factIndex <= after_index) return {};
+  while (first->previousTemplateFact != nullptr &&
+         first->previousTemplateFact->factIndex > after_index)
+    first = first->previousTemplateFact;
   std::vector<ClipsFact> out;
-  for (void* f = EnvGetNextFactInTemplate(env, tmpl, nullptr); f != nullptr;
-       f = EnvGetNextFactInTemplate(env, tmpl, f)) {
-    const long long index = EnvFactIndex(env, f);
-    if (index <= after_index)
-      continue;  // fact indices only grow: these were read before
+  for (const struct fact* f = first; f != nullptr; f = f->nextTemplateFact) {
+    const long long index = f->factIndex;
     ClipsFact fact;
     fact.index = index;
     fact.template_name = template_name;
     for (const auto& slot : slots) {
       DATA_OBJECT value;
-      if (EnvGetFactSlot(env, f, slot.c_str(), &value))
+      if (EnvGetFactSlot(env, const_cast<struct fact*>(f), slot.c_str(),
+                         &value))
         fact.slots[slot] = FromDataObject(value);
     }
     out.push_back(std::move(fact));

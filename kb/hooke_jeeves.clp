@@ -113,40 +113,22 @@
   (slot reason (type STRING)))                        ; for people
 
 ;;; ---- Vector arithmetic ---------------------------------------------------------------------------
-
-(deffunction point-at (?origin ?direction ?lambda)
-  (bind ?out (create$))
-  (loop-for-count (?i 1 (length$ ?origin)) do
-    (bind ?out (create$ ?out (+ (nth$ ?i ?origin) (* ?lambda (nth$ ?i ?direction))))))
-  ?out)
-
-(deffunction difference (?a ?b)
-  (bind ?out (create$))
-  (loop-for-count (?i 1 (length$ ?a)) do (bind ?out (create$ ?out (- (nth$ ?i ?a) (nth$ ?i ?b)))))
-  ?out)
-
-(deffunction all-zero (?v)
-  (loop-for-count (?i 1 (length$ ?v)) do (if (<> (nth$ ?i ?v) 0) then (return FALSE)))
-  TRUE)
-
-;; The largest relative parameter change of a move of |dlambda| along ?direction: max_i |dlambda d_i| / scale_i.
-(deffunction relative-change (?dlambda ?direction ?scale)
-  (bind ?m 0.0)
-  (loop-for-count (?i 1 (length$ ?direction)) do
-    (bind ?m (max ?m (/ (abs (* ?dlambda (nth$ ?i ?direction))) (nth$ ?i ?scale)))))
-  ?m)
-
-;; Guard: the lambda actually tried when the rules ask for ?to from ?from. A coordinate that would
-;; cross a declared bound stops on it: lambda is cut back to the largest value that keeps every
-;; coordinate inside, so no request ever leaves the bounds.
-(deffunction clamp-lambda (?origin ?direction ?from ?to ?lower ?upper)
-  (bind ?lam ?to)
-  (loop-for-count (?i 1 (length$ ?origin)) do
-    (bind ?d (nth$ ?i ?direction))
-    (bind ?x (+ (nth$ ?i ?origin) (* ?lam ?d)))
-    (if (and (< ?x (nth$ ?i ?lower)) (<> ?d 0)) then (bind ?lam (/ (- (nth$ ?i ?lower) (nth$ ?i ?origin)) ?d)))
-    (if (and (> ?x (nth$ ?i ?upper)) (<> ?d 0)) then (bind ?lam (/ (- (nth$ ?i ?upper) (nth$ ?i ?origin)) ?d))))
-  ?lam)
+;;
+;; adaptune's numerical helpers, defined in C++ in every environment (kb/README.md): each computes
+;; what it says, field by field, and is an evaluation error when its arguments are not numbers of one
+;; length. They are not deffunctions because the interpreted loops cost more than the rest of the
+;; rules together (BENCHMARKS.md, "Learning session").
+;;   (vec-point-at ORIGIN$ DIRECTION$ LAMBDA)     ORIGIN + LAMBDA x DIRECTION
+;;   (vec-difference A$ B$)                        A - B
+;;   (vec-all-zero V$)                             TRUE when every field is 0
+;;   (vec-relative-change DLAMBDA DIRECTION$ SCALE$)
+;;        the largest relative parameter change of a move of DLAMBDA along DIRECTION:
+;;        max_i |DLAMBDA d_i| / scale_i
+;;   (vec-clamp-lambda ORIGIN$ DIRECTION$ FROM TO LOWER$ UPPER$)
+;;        Guard: the lambda actually tried when the rules ask for TO from FROM. A coordinate that
+;;        would cross a declared bound stops on it: coordinate by coordinate in index order, each at
+;;        the lambda the ones before it left, lambda is cut back to the value that puts that
+;;        coordinate on its bound, so no request ever leaves the bounds. (FROM is not used.)
 
 ;;; ---- Start ---------------------------------------------------------------------------------------
 
@@ -238,11 +220,11 @@
   (not (parameter (index ?n&:(= ?n (+ ?c 1)))))
   (evaluation (id ?b) (values $?x1))
   (evaluation (id ?p) (values $?x0))
-  (test (not (all-zero (difference ?x1 ?x0))))
+  (test (not (vec-all-zero (vec-difference ?x1 ?x0))))
   (settings (initial-step ?h))
   =>
   (modify ?s (phase pattern) (previous ?b))
-  (assert (line (kind pattern) (origin ?x1) (direction (difference ?x1 ?x0)) (best ?b) (step ?h) (state propose))))
+  (assert (line (kind pattern) (origin ?x1) (direction (vec-difference ?x1 ?x0)) (best ?b) (step ?h) (state propose))))
 
 ;; No coordinate improved PI, and there is no pattern to follow: no move improves PI.
 (defrule exploratory-pass-without-progress-ends-the-search
@@ -251,7 +233,7 @@
   (not (parameter (index ?n&:(= ?n (+ ?c 1)))))
   (evaluation (id ?b) (values $?x1))
   (evaluation (id ?p) (values $?x0))
-  (test (all-zero (difference ?x1 ?x0)))
+  (test (vec-all-zero (vec-difference ?x1 ?x0)))
   =>
   (modify ?s (phase done))
   (assert (search-done (best ?b) (outcome converged) (reason "converged: no coordinate or pattern move improves PI"))))
@@ -300,11 +282,11 @@
   ?l <- (line (state propose) (kind ?k) (origin $?o) (direction $?d) (best-lambda ?bl) (step ?h))
   (bounds (lower $?lo) (upper $?hi))
   =>
-  (bind ?lam (clamp-lambda ?o ?d ?bl (+ ?bl ?h) ?lo ?hi))
+  (bind ?lam (vec-clamp-lambda ?o ?d ?bl (+ ?bl ?h) ?lo ?hi))
   (if (= ?lam ?bl)
    then ;; Guard: already on a bound in this direction; count it as a failed trial without an experiment.
         (modify ?l (state wait) (pending -1) (pending-lambda ?bl))
-   else (assert (request (id ?id) (values (point-at ?o ?d ?lam)) (purpose ?k)))
+   else (assert (request (id ?id) (values (vec-point-at ?o ?d ?lam)) (purpose ?k)))
         (modify ?s (next-id (+ ?id 1)))
         (modify ?l (state wait) (pending ?id) (pending-lambda ?lam))))
 
@@ -358,7 +340,7 @@
   (bind ?step ?h)
   (if (>= ?dec ?streak) then (bind ?step (* ?h ?growth)) (bind ?dec 0))
   (bind ?small (and (< (- ?fb ?f) (* ?pitol ?pref))
-                    (< (relative-change (abs (- ?lam ?bl)) ?d ?scale) ?steptol)))
+                    (< (vec-relative-change (abs (- ?lam ?bl)) ?d ?scale) ?steptol)))
   (modify ?l (best ?id) (best-lambda ?lam) (step ?step) (decreases ?dec) (failures 0) (improved TRUE)
              (trials (+ ?t 1)) (pending 0)
              (state (if (or ?small (>= (+ ?t 1) ?maxt)) then done else propose))))
@@ -389,22 +371,33 @@
    else (bind ?step (/ (- 0 ?h) ?shrink))
         (bind ?fails 0))
   (modify ?l (step ?step) (decreases 0) (failures ?fails) (trials (+ ?t 1)) (pending 0)
-             (state (if (or (< (relative-change (abs ?step) ?d ?scale) ?steptol) (>= (+ ?t 1) ?maxt))
+             (state (if (or (< (vec-relative-change (abs ?step) ?d ?scale) ?steptol) (>= (+ ?t 1) ?maxt))
                      then done else propose))))
 
 ;;; ---- The sensitivity table -----------------------------------------------------------------------
 
 ;; When the search ends: average the samples of each (parameter, metric) cell into the table, as
 ;; magnitude = mean |s| (nonnegative, Gao et al. Table 2) and signed-mean = mean s (the direction).
+(deffunction assert-sensitivity (?p ?m ?n ?sum ?sum-abs)
+  (assert (sensitivity (parameter ?p) (metric ?m) (samples ?n)
+                       (magnitude (if (> ?n 0) then (/ ?sum-abs ?n) else 0.0))
+                       (signed-mean (if (> ?n 0) then (/ ?sum ?n) else 0.0)))))
+
+;; One pass over the samples per parameter, the three metrics' counts and sums side by side.
 (defrule tabulate-the-sensitivity
   (search-done)
   (parameter (name ?p))
   (not (sensitivity (parameter ?p)))
   =>
-  (foreach ?m (create$ rms me st)
-    (bind ?n 0) (bind ?sum 0.0) (bind ?sum-abs 0.0)
-    (do-for-all-facts ((?s sensitivity-sample)) (and (eq ?s:parameter ?p) (eq ?s:metric ?m))
-      (bind ?n (+ ?n 1)) (bind ?sum (+ ?sum ?s:value)) (bind ?sum-abs (+ ?sum-abs (abs ?s:value))))
-    (assert (sensitivity (parameter ?p) (metric ?m) (samples ?n)
-                         (magnitude (if (> ?n 0) then (/ ?sum-abs ?n) else 0.0))
-                         (signed-mean (if (> ?n 0) then (/ ?sum ?n) else 0.0))))))
+  (bind ?n-rms 0) (bind ?sum-rms 0.0) (bind ?abs-rms 0.0)
+  (bind ?n-me 0) (bind ?sum-me 0.0) (bind ?abs-me 0.0)
+  (bind ?n-st 0) (bind ?sum-st 0.0) (bind ?abs-st 0.0)
+  (do-for-all-facts ((?s sensitivity-sample)) (eq ?s:parameter ?p)
+    (bind ?v ?s:value)
+    (switch ?s:metric
+      (case rms then (bind ?n-rms (+ ?n-rms 1)) (bind ?sum-rms (+ ?sum-rms ?v)) (bind ?abs-rms (+ ?abs-rms (abs ?v))))
+      (case me then (bind ?n-me (+ ?n-me 1)) (bind ?sum-me (+ ?sum-me ?v)) (bind ?abs-me (+ ?abs-me (abs ?v))))
+      (case st then (bind ?n-st (+ ?n-st 1)) (bind ?sum-st (+ ?sum-st ?v)) (bind ?abs-st (+ ?abs-st (abs ?v))))))
+  (assert-sensitivity ?p rms ?n-rms ?sum-rms ?abs-rms)
+  (assert-sensitivity ?p me ?n-me ?sum-me ?abs-me)
+  (assert-sensitivity ?p st ?n-st ?sum-st ?abs-st))

@@ -48,13 +48,13 @@
    then ;; still expanding: the old best falls behind, the step doubles
         (bind ?la2 ?bl) (bind ?fa2 ?fb) (bind ?lc2 ?lc) (bind ?fc2 ?fc)
         (bind ?step (* 2.0 (- ?lam ?bl)))
-        (bind ?small (and (< (- ?fb ?f) ?pitol) (< (relative-change (abs (- ?lam ?bl)) ?d ?scale) ?steptol)))
+        (bind ?small (and (< (- ?fb ?f) ?pitol) (< (vec-relative-change (abs (- ?lam ?bl)) ?d ?scale) ?steptol)))
    else ;; inside the bracket: the old best becomes the end on the far side, then the next vertex
         (if (same-side ?lam ?bl ?la)
          then (bind ?la2 ?la) (bind ?fa2 ?fa) (bind ?lc2 ?bl) (bind ?fc2 ?fb)
          else (bind ?la2 ?bl) (bind ?fa2 ?fb) (bind ?lc2 ?lc) (bind ?fc2 ?fc))
         (bind ?step (- (parabola-vertex ?la2 ?fa2 ?lam ?f ?lc2 ?fc2) ?lam))
-        (bind ?small (or (< (- ?fb ?f) ?pitol) (< (relative-change (abs ?step) ?d ?scale) ?steptol))))
+        (bind ?small (or (< (- ?fb ?f) ?pitol) (< (vec-relative-change (abs ?step) ?d ?scale) ?steptol))))
   (modify ?l (best ?id) (best-lambda ?lam) (step ?step) (improved TRUE) (failures 0) (trials (+ ?t 1))
              (pending 0) (lambda-a ?la2) (f-a ?fa2) (lambda-c ?lc2) (f-c ?fc2)
              (state (if (or ?small (>= (+ ?t 1) ?maxt)) then done else propose))))
@@ -84,7 +84,7 @@
                     (bind ?step (- (parabola-vertex ?la2 ?fa2 ?bl ?fb ?lc2 ?fc2) ?bl)))))
   (modify ?l (step ?step) (failures ?fails2) (trials (+ ?t 1)) (pending 0) (bracketed ?br2)
              (lambda-a ?la2) (f-a ?fa2) (lambda-c ?lc2) (f-c ?fc2)
-             (state (if (or (< (relative-change (abs ?step) ?d ?scale) ?steptol) (>= (+ ?t 1) ?maxt))
+             (state (if (or (< (vec-relative-change (abs ?step) ?d ?scale) ?steptol) (>= (+ ?t 1) ?maxt))
                      then done else propose))))
 
 (defrule line-rejects-a-worse-point

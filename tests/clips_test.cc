@@ -6,9 +6,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 
@@ -288,6 +291,99 @@ TEST(ClipsEnvironment, EvalAndWatchTranscript) {
   EXPECT_TRUE(env.EvalTrue("(any-factp ((?f a)) (= ?f:x 2))"));
   EXPECT_FALSE(env.EvalTrue("(any-factp ((?f a)) (= ?f:x 3))"));
   EXPECT_THAT(env.transcript(), HasSubstr("FIRE    1 seen: f-1"));
+}
+
+// The vector helpers the rules call (engine/clips.cc) against the
+// deffunctions the rules used before them, kept here as the reference: the
+// same values, to the bit and type (CLIPS's eq), on random vectors with
+// integer and float fields, zeros and bounds that cut lambda back.
+TEST(ClipsEnvironment, TheVectorHelpersAreTheRulesDeffunctions) {
+  ClipsEnvironment env;
+  env.LoadString(R"((deffunction ref-point-at (?origin ?direction ?lambda)
+  (bind ?out (create$))
+  (loop-for-count (?i 1 (length$ ?origin)) do
+    (bind ?out (create$ ?out (+ (nth$ ?i ?origin) (* ?lambda (nth$ ?i ?direction))))))
+  ?out)
+(deffunction ref-difference (?a ?b)
+  (bind ?out (create$))
+  (loop-for-count (?i 1 (length$ ?a)) do (bind ?out (create$ ?out (- (nth$ ?i ?a) (nth$ ?i ?b)))))
+  ?out)
+(deffunction ref-all-zero (?v)
+  (loop-for-count (?i 1 (length$ ?v)) do (if (<> (nth$ ?i ?v) 0) then (return FALSE)))
+  TRUE)
+(deffunction ref-relative-change (?dlambda ?direction ?scale)
+  (bind ?m 0.0)
+  (loop-for-count (?i 1 (length$ ?direction)) do
+    (bind ?m (max ?m (/ (abs (* ?dlambda (nth$ ?i ?direction))) (nth$ ?i ?scale)))))
+  ?m)
+(deffunction ref-clamp-lambda (?origin ?direction ?from ?to ?lower ?upper)
+  (bind ?lam ?to)
+  (loop-for-count (?i 1 (length$ ?origin)) do
+    (bind ?d (nth$ ?i ?direction))
+    (bind ?x (+ (nth$ ?i ?origin) (* ?lam ?d)))
+    (if (and (< ?x (nth$ ?i ?lower)) (<> ?d 0)) then (bind ?lam (/ (- (nth$ ?i ?lower) (nth$ ?i ?origin)) ?d)))
+    (if (and (> ?x (nth$ ?i ?upper)) (<> ?d 0)) then (bind ?lam (/ (- (nth$ ?i ?upper) (nth$ ?i ?origin)) ?d))))
+  ?lam))",
+                 "reference.clp");
+  std::mt19937 g(19);
+  std::uniform_int_distribution<int> kind(0, 3), length(1, 6);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  // A field: an integer, 0, a float or -0.0.
+  auto field = [&]() -> std::string {
+    switch (kind(g)) {
+      case 0:
+        return std::to_string(static_cast<int>(std::lround(3.0 * u(g))));
+      case 1:
+        return "0";
+      case 2:
+        return ClipsNumber(u(g));
+      default:
+        return "-0.0";
+    }
+  };
+  auto vector = [&](int n, const std::function<std::string()>& f) {
+    std::string v = "(create$";
+    for (int i = 0; i < n; ++i) v.append(" ").append(f());
+    return v.append(")");
+  };
+  auto positive = [&] { return ClipsNumber(0.1 + std::abs(u(g))); };
+  for (int trial = 0; trial < 300; ++trial) {
+    const int n = length(g);
+    const std::string a = vector(n, field), b = vector(n, field);
+    const std::string lower =
+        vector(n, [&] { return ClipsNumber(-std::abs(u(g))); });
+    const std::string upper =
+        vector(n, [&] { return ClipsNumber(std::abs(u(g))); });
+    const std::string lambda = ClipsNumber(2.0 * u(g));
+    const std::string scale = vector(n, positive);
+    for (const std::string& call :
+         {"point-at " + a + " " + b + " " + lambda, "difference " + a + " " + b,
+          "all-zero " + a,
+          "all-zero " + vector(n, [] { return std::string("-0.0"); }),
+          "relative-change " + lambda + " " + a + " " + scale,
+          "clamp-lambda " + a + " " + b + " 0.0 " + lambda + " " + lower + " " +
+              upper}) {
+      std::string same = "(eq (vec-";
+      same.append(call).append(") (ref-").append(call).append("))");
+      EXPECT_TRUE(env.EvalTrue(same)) << call;
+    }
+  }
+  // Wrong arguments: an error naming the function; the environment goes on.
+  for (const char* bad :
+       {"(vec-point-at (create$ 1 2) (create$ 1) 0.5)",
+        "(vec-difference (create$ 1 a) (create$ 1 2))",
+        "(vec-relative-change (create$ 1 2) (create$ 1) (create$ 1))",
+        "(vec-clamp-lambda (create$ 1) (create$ 1) 0 1 (create$) (create$))"}) {
+    try {
+      env.EvalTrue(bad);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const RuleError& e) {
+      const std::string name =
+          std::string(bad).substr(1, std::string(bad).find(' ') - 1);
+      EXPECT_THAT(e.what(), HasSubstr(name)) << bad;
+    }
+  }
+  EXPECT_TRUE(env.EvalTrue("(vec-all-zero (create$ 0 0.0))"));
 }
 
 TEST(ClipsNumber, RoundTripsThroughCLIPS) {
