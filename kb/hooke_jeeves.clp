@@ -101,7 +101,9 @@
   (slot lambda-c (type NUMBER) (default 0.0)) (slot f-c (type NUMBER) (default 1.0e300)))
 
 (deftemplate sensitivity-sample                       ; one coordinate step's normalised change
-  (slot parameter (type SYMBOL)) (slot metric (type SYMBOL)) (slot value (type NUMBER)))
+  (slot parameter (type SYMBOL)) (slot metric (type SYMBOL)) (slot value (type NUMBER))
+  (slot step (type INTEGER) (default 0)))             ; the step's evaluation id: two equal samples
+                                                      ; of two steps are two facts, not one
 
 (deftemplate sensitivity
   (slot parameter (type SYMBOL)) (slot metric (type SYMBOL))
@@ -292,19 +294,19 @@
 
 ;; Guard: a metric so close to zero that its relative change overflows (an evaluator's rms = 4.9e-324)
 ;; gives no sample, so the table stays finite and the frame can be stored.
-(deffunction sample-if-finite (?parameter ?metric ?value)
+(deffunction sample-if-finite (?step ?parameter ?metric ?value)
   (if (< (abs ?value) 1.0e300) then
-    (assert (sensitivity-sample (parameter ?parameter) (metric ?metric) (value ?value)))))
+    (assert (sensitivity-sample (step ?step) (parameter ?parameter) (metric ?metric) (value ?value)))))
 
-;; The samples of one coordinate step of parameter ?n (named ?name) from ?old to ?new, whose metrics
+;; The samples of coordinate step ?id, of parameter ?n (named ?name) from ?old to ?new, whose metrics
 ;; were ?r0 ?m0 ?t0 and are ?r1 ?m1 ?t1 (the formula below).
-(deffunction sample-coordinate-step (?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1)
+(deffunction sample-coordinate-step (?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1)
   (bind ?p0 (nth$ ?n ?old))
   (bind ?dp (/ (- (nth$ ?n ?new) ?p0) (if (= ?p0 0) then (nth$ ?n ?scale) else ?p0)))
   (if (<> ?dp 0) then
-    (if (<> ?r0 0) then (sample-if-finite ?name rms (/ (/ (- ?r1 ?r0) ?r0) ?dp)))
-    (if (<> ?m0 0) then (sample-if-finite ?name me (/ (/ (- ?m1 ?m0) ?m0) ?dp)))
-    (if (<> ?t0 0) then (sample-if-finite ?name st (/ (/ (- ?t1 ?t0) ?t0) ?dp)))))
+    (if (<> ?r0 0) then (sample-if-finite ?id ?name rms (/ (/ (- ?r1 ?r0) ?r0) ?dp)))
+    (if (<> ?m0 0) then (sample-if-finite ?id ?name me (/ (/ (- ?m1 ?m0) ?m0) ?dp)))
+    (if (<> ?t0 0) then (sample-if-finite ?id ?name st (/ (/ (- ?t1 ?t0) ?t0) ?dp)))))
 
 ;; Sensitivity at every coordinate step: for each metric m of RMS, ME, ST and the parameter p moved,
 ;;   s = ((m_new - m_old) / m_old) / ((p_new - p_old) / p_old)
@@ -321,7 +323,7 @@
   (not (sensitivity-sample-of ?id))
   =>
   (assert (sensitivity-sample-of ?id))
-  (sample-coordinate-step ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
+  (sample-coordinate-step ?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
 
 ;; PI decreased: keep the point. Three decreases in a row: the direction is right, step x10.
 ;; A decrease smaller than pi-tolerance x |PI(S0)| over a move smaller than step-tolerance ends the line

@@ -138,7 +138,7 @@
   (not (sensitivity-sample-of ?id))
   =>
   (assert (sensitivity-sample-of ?id))
-  (sample-coordinate-step ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
+  (sample-coordinate-step ?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
 
 ;;; ---- 1. The design -------------------------------------------------------------------------------
 
