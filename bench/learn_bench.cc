@@ -15,6 +15,7 @@
 #include "adaptive/region.h"
 #include "database/knowledge_base.h"
 #include "engine/clips.h"
+#include "engine/hooke_jeeves.h"
 #include "engine/learn_session.h"
 
 namespace {
@@ -97,7 +98,28 @@ void BM_LearnRuleLoadChecked(benchmark::State& state) {
   unsetenv("ADAPTUNE_CACHE_DIR");
 }
 
+// What every session pays before its first rule fires and after its last:
+// a CLIPS environment made (with adaptune's helpers), the rules loaded (the
+// crash-safe check's verdict kept, as after a process's first session), reset,
+// and destroyed (arg 1; arg 0: the environment made and destroyed alone). The
+// floor under a session's time in CLIPS.
+void BM_SessionRulesFixedCost(benchmark::State& state) {
+  const std::string rules = engine::DefaultRulesFile();
+  const bool load = state.range(0) != 0;
+  for (auto _ : state) {
+    engine::ClipsEnvironment env;
+    if (load) {
+      env.LoadFile(rules);
+      env.Reset();
+    }
+  }
+}
+
 BENCHMARK(BM_LearnBuiltInRegionRulesOnly)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SessionRulesFixedCost)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LearnRuleLoadChecked)
     ->Arg(0)
     ->Arg(1)
