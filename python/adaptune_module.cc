@@ -623,6 +623,7 @@ py::dict Ilc(py::object process,
              py::object p0,
              std::optional<double> p0_scale,
              std::optional<Eigen::MatrixXd> u0,
+             double rls_covariance,
              const py::dict& options) {
   ilc::IlcOptions o;
   ApplyIlcOptions(options, &o);
@@ -709,7 +710,8 @@ py::dict Ilc(py::object process,
   try {
     py::gil_scoped_release release;
     if (p0_text == "self-tuning") {
-      const auto st = ilc::SelfTuningRepetition(repeat, yd, scale);
+      const auto st =
+          ilc::SelfTuningRepetition(repeat, yd, scale, rls_covariance);
       start = st.u;
       P0 = st.P;
     }
@@ -1121,7 +1123,8 @@ PYBIND11_MODULE(_core, m) {
         py::arg("search"), py::arg("resume"), py::arg("progress"));
   m.def("ilc", &Ilc, py::arg("process"), py::arg("trajectory"),
         py::arg("inputs"), py::arg("horizon"), py::arg("p0"),
-        py::arg("p0_scale"), py::arg("u0"), py::arg("options"));
+        py::arg("p0_scale"), py::arg("u0"), py::arg("rls_covariance"),
+        py::arg("options"));
   m.def("default_trajectory", &ilc::DefaultTrajectory, py::arg("steps"),
         py::arg("horizon"));
   m.def("mnmv", &Mnmv, py::arg("data"), py::arg("source"),

@@ -321,7 +321,8 @@ def ilc(
         (the linear-msd lifted model), "identified" (from the first
         repetition), "self-tuning" (built-in plants: repetition 0 run by a
         self-tuning regulator, P0 its identified model, its b1 starting at
-        p0_scale or 0.05; docs/ilc.md), or a (q p, m p) array.
+        p0_scale or 0.05, its least-squares covariance rls_covariance x I,
+        default 1e6; docs/ilc.md), or a (q p, m p) array.
     method: secant, p-type, inverse, direct-search, bfgs-fd, powell,
         rosenbrock or era; options: max_repetitions, tolerance, rho,
         small_step, condition_limit, gain, reorthogonalise, probe, update.
@@ -358,7 +359,8 @@ def ilc(
         p0_arg = np.asarray(p0, dtype=float)
     u0_arg = None if u0 is None else np.asarray(u0, dtype=float).reshape(yd.shape[0], -1)
     scale = None if p0_scale is None else float(p0_scale)
-    r = _core.ilc(process, yd, int(inputs), float(horizon), p0_arg, scale, u0_arg, options)
+    rls_covariance = float(options.pop("rls_covariance", 1e6))
+    r = _core.ilc(process, yd, int(inputs), float(horizon), p0_arg, scale, u0_arg, rls_covariance, options)
     if r.get("interrupted"):
         raise Interrupted("ilc interrupted")
     return r

@@ -270,6 +270,12 @@ def test_ilc_self_tuning_start_equals_cli_and_is_for_built_in_plants():
     cli = cli_json("ilc", "--plant", "pendulum", "--p0", "self-tuning")
     assert py["sse"].tolist() == cli["sse"]
     assert py["converged_at"] == cli["converged_at"] == 9
+    # The regulator's covariance, as --rls-covariance (docs/ilc.md's grid: 9 at 1e4 from b1 = 0.01).
+    py = adaptune.ilc("pendulum", p0="self-tuning", p0_scale=0.01, rls_covariance=1e4)
+    cli = cli_json("ilc", "--plant", "pendulum", "--p0", "self-tuning", "--p0-scale", "0.01",
+                   "--rls-covariance", "1e4")
+    assert py["sse"].tolist() == cli["sse"]
+    assert py["converged_at"] == 9
     with pytest.raises(ValueError, match="self-tuning"):
         adaptune.ilc(lifted_plant.repeat, np.ones((4, 2)), inputs=2, p0="self-tuning")
 
