@@ -1074,6 +1074,11 @@ std::optional<SessionRecord> KnowledgeBase::GetSession(
       s, impl_->EffectiveStatus(s.Text(5), s.Text(10), s.Int(0), nullptr));
 }
 
+void KnowledgeBase::CheckReachable() const {
+  sql::Statement s(*impl_->db, "SELECT 1");
+  s.Step();
+}
+
 std::vector<SessionRecord> KnowledgeBase::ListSessions() const {
   sql::Statement s(*impl_->db,
                    (std::string(kSessionColumns) + "ORDER BY s.id").c_str());

@@ -203,6 +203,9 @@ class KnowledgeBase {
                         const FrameRecord& frame,
                         const std::string& message);
   std::optional<SessionRecord> GetSession(int64_t session_id) const;
+  /// One trivial query: throws DatabaseError when the knowledge base cannot
+  /// be reached (a PostgreSQL server gone away); does nothing otherwise.
+  void CheckReachable() const;
   std::vector<SessionRecord> ListSessions() const;
 
   /// Journals one trial in its own transaction (or in the open batch). Returns

@@ -641,7 +641,7 @@ std::vector<CampaignOutcome> RunWorker(const std::string& kb_path,
       }
       // A region that failed because the server went away: this worker stops
       // (exit 1, the reason said) instead of failing every region after it.
-      if (o.status == "failed") kb.GetSession(0);
+      if (o.status == "failed") kb.CheckReachable();
       kb.ReleaseClaim(r.name);
       if (o.status == "running") {  // a session outside the campaign's workers
         others = true;

@@ -95,6 +95,10 @@ SelfTuningStart SelfTuningRepetition(const Repetition& repeat,
           "ilc: the self-tuning regulator's estimate of b1 vanished at step " +
           std::to_string(t));
     u(t, 0) = (y_desired(t, 0) - regressor(t).dot(theta)) / theta(2);
+    if (!std::isfinite(u(t, 0)))
+      throw std::runtime_error(
+          "ilc: the self-tuning regulator's input is not finite at step " +
+          std::to_string(t));
   };
   choose(0);
   for (Eigen::Index t = 1; t <= p; ++t) {
