@@ -148,10 +148,14 @@ void Store(const GlobalOptions& g,
                       "\nhorizon = " + FormatNumber(horizon, 17) + "\n";
   auto batch = kb.BeginBatch();
   const int64_t region_id = kb.EnsureRegion(region);
-  const int64_t session = kb.BeginSession(
-      region_id, o.options.method + "-ilc",
-      Json{{"rho", o.options.rho}, {"tol", o.options.tolerance}, {"p0", o.p0}}
-          .dump());
+  // The settings that decide the repetitions, so the session can be rerun.
+  Json settings{{"rho", o.options.rho},
+                {"tol", o.options.tolerance},
+                {"p0", o.p0},
+                {"p0_scale", o.p0_scale}};
+  if (o.p0 == "self-tuning") settings["rls_covariance"] = o.rls_covariance;
+  const int64_t session =
+      kb.BeginSession(region_id, o.options.method + "-ilc", settings.dump());
   for (size_t k = 0; k < r.sse.size(); ++k) {
     database::TrialRecord t;
     t.session_id = session;

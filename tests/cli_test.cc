@@ -647,6 +647,16 @@ TEST_F(Cli, IlcLearnsTheLinearPlantAndStoresTheTask) {
           .out);
   EXPECT_EQ(frame[0]["ilc"]["u"].size(), 9u);
   EXPECT_EQ(frame[0]["ilc"]["P"].size(), 9u);
+  // The session keeps the settings that decide its repetitions.
+  const Result tuned =
+      Run("ilc --plant pendulum --p0 self-tuning --rls-covariance 1e4 --store "
+          "--json");
+  ASSERT_EQ(tuned.status, 0) << tuned.err;
+  const auto sessions = nlohmann::json::parse(Run("query sessions --json").out);
+  const auto& options = sessions.back()["options"];
+  EXPECT_EQ(options["p0"], "self-tuning");
+  EXPECT_EQ(options["p0_scale"], 0.05);
+  EXPECT_EQ(options["rls_covariance"], 1e4);
   EXPECT_EQ(Run("ilc --plant crane").status, 2);
   EXPECT_EQ(Run("ilc --rho 2").status, 2);
   EXPECT_EQ(Run("ilc --cond-limit -1").status, 2);
