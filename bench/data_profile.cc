@@ -4,6 +4,8 @@
 // unconstrained optimization software", ACM TOMS 7), n = 2 to 6, from their
 // published starting points, and on the antenna.
 //   build/bench/data_profile [BUDGET [METHOD]]     (default 1000, all)
+//   build/bench/data_profile antenna-steps [BUDGET]  (the antenna alone, from
+//                                                     four first steps)
 // With METHOD (a name of the tables' first column, e.g. "model (kb/)"), only
 // that method runs and f_L is the lower of f* and what it found.
 // ADAPTUNE_PROFILE_TRACE=1 prints the rule strategies' every experiment
@@ -256,7 +258,8 @@ Trace RunSession(const engine::LearningProblem& problem,
                  const std::function<double(const Vector&)>& f,
                  const std::string& strategy,
                  int budget,
-                 const ScratchDirectory& scratch) {
+                 const ScratchDirectory& scratch,
+                 double first_step = 0.1) {
   static int sessions = 0;
   auto kb = database::KnowledgeBase::Open(
       (scratch.path() / ("kb" + std::to_string(++sessions) + ".sqlite"))
@@ -264,6 +267,7 @@ Trace RunSession(const engine::LearningProblem& problem,
   engine::LearnOptions options;
   options.search.strategy = strategy;
   options.search.max_evaluations = budget;
+  options.search.initial_step = first_step;
   options.search.pi_tolerance = 1e-14;
   options.search.step_tolerance = 1e-10;
   const adaptive::PerformanceWeights weights{1.0, 0.0, 0.0};
@@ -312,12 +316,13 @@ Trace RunNlopt(const Problem& p,
                nlopt::algorithm algorithm,
                int budget,
                const Vector& lower = {},
-               Vector* best_x = nullptr) {
+               Vector* best_x = nullptr,
+               double first_step = 0.1) {
   const unsigned n = static_cast<unsigned>(p.x0.size());
   nlopt::opt opt(algorithm, n);
   if (!lower.empty()) opt.set_lower_bounds(lower);
   Vector step(n);
-  for (unsigned i = 0; i < n; ++i) step[i] = 0.1 * StepScale(p.x0[i]);
+  for (unsigned i = 0; i < n; ++i) step[i] = first_step * StepScale(p.x0[i]);
   opt.set_initial_step(step);
   opt.set_maxeval(budget);
   opt.set_xtol_rel(1e-12);
@@ -354,16 +359,94 @@ int ToSolve(const Trace& t, double f0, double fL, double tau) {
   return -1;
 }
 
+// `data_profile antenna-steps [BUDGET]`: the antenna from first steps of 0.1,
+// 0.3, 1 and 3 x each parameter's value, every method but NEWUOA (its own
+// work on this problem takes minutes per run): the best PI each finds within
+// the budget, and the experiments it used. The antenna's PI has many local
+// minima; which one a local method ends in depends on how far its first
+// steps reach.
+int AntennaSteps(int budget, const ScratchDirectory& scratch) {
+  const auto region = adaptive::DefaultAntennaRegion();
+  const auto experiment = engine::RegionExperimenter(region);
+  const auto problem = engine::RegionProblem(region);
+  Vector s0;
+  for (const auto& q : problem.parameters) s0.push_back(q.initial);
+  const Problem antenna{"antenna", s0, 0.0, [&](const Vector& x) {
+                          const auto o = experiment({0, x, ""});
+                          return o.ok ? o.pi
+                                      : std::numeric_limits<double>::infinity();
+                        }};
+  const Vector zero(s0.size(), 0.0);
+  const std::vector<double> steps = {0.1, 0.3, 1.0, 3.0};
+  const std::vector<std::pair<std::string, nlopt::algorithm>> nlopts = {
+      {"BOBYQA", nlopt::LN_BOBYQA},
+      {"Sbplx", nlopt::LN_SBPLX},
+      {"Nelder-Mead", nlopt::LN_NELDERMEAD},
+      {"PRAXIS", nlopt::LN_PRAXIS}};
+  std::vector<std::string> names = {"model (kb/)", "parabolic (kb/)",
+                                    "gao (kb/)"};
+  for (const auto& [name, a] : nlopts) names.push_back(name);
+  // best[m][s], used[m][s]
+  std::vector<std::vector<double>> best(names.size());
+  std::vector<std::vector<size_t>> used(names.size());
+  for (double step : steps) {
+    nlopt::srand(20261216);
+    size_t m = 0;
+    for (const char* strategy : {"model", "parabolic", "gao"}) {
+      const Trace t =
+          RunSession(problem, antenna.f, strategy, budget, scratch, step);
+      best[m].push_back(Best(t, t.size()));
+      used[m++].push_back(t.size());
+    }
+    for (const auto& [name, a] : nlopts) {
+      const Trace t = RunNlopt(antenna, a, budget, zero, nullptr, step);
+      best[m].push_back(Best(t, t.size()));
+      used[m++].push_back(t.size());
+    }
+  }
+  std::printf(
+      "The antenna (built-in region, S0 = Gao et al.'s, lower bounds 0), "
+      "first steps of s x each parameter's value, budget %d: best PI "
+      "(experiments used)\n\n| method |",
+      budget);
+  for (double step : steps) std::printf(" s = %g |", step);
+  std::printf("\n|---|");
+  for (size_t k = 0; k < steps.size(); ++k) std::printf("---|");
+  std::printf("\n");
+  std::vector<double> column_best(steps.size(),
+                                  std::numeric_limits<double>::infinity());
+  for (size_t m = 0; m < names.size(); ++m)
+    for (size_t k = 0; k < steps.size(); ++k)
+      column_best[k] = std::min(column_best[k], best[m][k]);
+  for (size_t m = 0; m < names.size(); ++m) {
+    std::printf("| %s |", names[m].c_str());
+    for (size_t k = 0; k < steps.size(); ++k)
+      std::printf(" %s%.6f%s (%zu) |", best[m][k] == column_best[k] ? "**" : "",
+                  best[m][k], best[m][k] == column_best[k] ? "**" : "",
+                  used[m][k]);
+    std::printf("\n");
+  }
+  std::printf("| model above the column's best |");
+  for (size_t k = 0; k < steps.size(); ++k)
+    std::printf(" %.2f %% |", 100.0 * (best[0][k] / column_best[k] - 1.0));
+  std::printf("\n");
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int budget = argc > 1 ? std::atoi(argv[1]) : 1000;
+  ScratchDirectory scratch;
+  const bool steps = argc > 1 && std::string(argv[1]) == "antenna-steps";
+  const int budget = argc > 1 + steps ? std::atoi(argv[1 + steps]) : 1000;
   if (budget < 1) {
-    std::fprintf(stderr, "usage: data_profile [BUDGET]\n");
+    std::fprintf(stderr,
+                 "usage: data_profile [BUDGET [METHOD]] | data_profile "
+                 "antenna-steps [BUDGET]\n");
     return 2;
   }
+  if (steps) return AntennaSteps(budget, scratch);
   nlopt::srand(20261216);  // PRAXIS draws random numbers: a repeatable table
-  ScratchDirectory scratch;
   struct Method {
     std::string name;
     std::function<Trace(const Problem&)> run;
