@@ -994,21 +994,21 @@ std::vector<ClipsFact> ClipsEnvironment::FactsOf(
   void* tmpl = EnvFindDeftemplate(env, template_name.c_str());
   if (tmpl == nullptr)
     throw RuleError("the rules define no template '" + template_name + "'");
+  // A template's facts are listed in the order asserted, so indices only grow
+  // along the list: the facts after `after_index` are its tail, found from the
+  // end (a session reads each new request once; walking from the start made
+  // that quadratic in the session's length). Most calls find none.
+  const struct fact* first = static_cast<struct deftemplate*>(tmpl)->lastFact;
+  if (first == nullptr || first->factIndex <= after_index) return {};
+  while (first->previousTemplateFact != nullptr &&
+         first->previousTemplateFact->factIndex > after_index)
+    first = first->previousTemplateFact;
   DATA_OBJECT names;
   EnvDeftemplateSlotNames(env, tmpl, &names);
   std::vector<std::string> slots;
   for (long i = GetDOBegin(names); i <= GetDOEnd(names); ++i) {
     slots.emplace_back(ValueToString(GetMFValue(GetValue(names), i)));
   }
-  // A template's facts are listed in the order asserted, so indices only grow
-  // along the list: the facts after `after_index` are its tail, found from the
-  // end (a session reads each new request once; walking from the start made
-  // that quadratic in the session's length).
-  const struct fact* first = static_cast<struct deftemplate*>(tmpl)->lastFact;
-  if (first == nullptr || first->factIndex <= after_index) return {};
-  while (first->previousTemplateFact != nullptr &&
-         first->previousTemplateFact->factIndex > after_index)
-    first = first->previousTemplateFact;
   std::vector<ClipsFact> out;
   for (const struct fact* f = first; f != nullptr; f = f->nextTemplateFact) {
     const long long index = f->factIndex;

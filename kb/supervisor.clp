@@ -173,9 +173,9 @@
 
 (defrule forget-the-window-proposals
   (declare (salience -20))
-  ?q <- (proposal)
+  (proposal)
   =>
-  (retract ?q))
+  (do-for-all-facts ((?q proposal)) TRUE (retract ?q)))
 
 (defrule forget-old-windows
   (declare (salience -30))
