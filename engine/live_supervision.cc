@@ -164,6 +164,9 @@ OnlineSupervisor::OnlineSupervisor(database::KnowledgeBase* kb,
   const size_t fired = m.supervisor->firings().size();
   m.Apply(m.supervisor->Start(&m.options.start));
   m.first = m.Now(fired);
+  // Each window's firings are read into its decision and journaled, then
+  // dropped: the supervisor's memory stays flat however long the loop runs.
+  m.supervisor->ForgetFirings();
   if (m.first.region.empty()) m.first.region = start.name;
 }
 
@@ -230,6 +233,7 @@ Decision OnlineSupervisor::Step(const WindowInput& in) {
   const size_t fired = m.supervisor->firings().size();
   m.Apply(m.supervisor->Cycle(w, m.in_force));
   Decision d = m.Now(fired);
+  m.supervisor->ForgetFirings();
   if (d.region.empty()) d.region = m.first.region;
   database::TrialRecord trial;
   trial.session_id = m.session;

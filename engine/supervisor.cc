@@ -521,6 +521,13 @@ const std::vector<TraceEntry>& Supervisor::trace() const {
 const std::vector<TraceEntry>& Supervisor::firings() const {
   return impl_->trace;
 }
+void Supervisor::ForgetFirings() {
+  impl_->trace.clear();
+  impl_->unrendered.clear();
+  impl_->snapshots.clear();
+  impl_->texts.clear();
+  impl_->rendered = 0;
+}
 const std::vector<RegionDecision>& Supervisor::decisions() const {
   return impl_->decisions;
 }

@@ -136,13 +136,18 @@ class Supervisor {
                                      const adaptive::Region* announced);
 
   /// Every firing with the text of the facts that matched it. The facts are
-  /// recorded as they match (kept alive in CLIPS, nothing printed) and their
-  /// text is rendered here, on the first call after the cycles that fired
-  /// them: printing them costs more than the cycle itself.
+  /// copied as they match (nothing printed) and their text is rendered here,
+  /// on the first call after the cycles that fired them: printing them costs
+  /// more than the cycle itself.
   const std::vector<TraceEntry>& trace() const;
   /// The same without rendering: the facts of firings not yet rendered are
   /// left empty.
   const std::vector<TraceEntry>& firings() const;
+  /// Drops the firings recorded so far (and the copies of their facts):
+  /// firings() and trace() start empty again. For a supervisor that runs as
+  /// long as its loop does and has journaled each window's firings, so that
+  /// its memory does not grow with the windows. Decisions are unaffected.
+  void ForgetFirings();
   const std::vector<RegionDecision>& decisions() const;
   const std::vector<std::string>& notes() const;
   /// The region of the frame in use ("" before any).

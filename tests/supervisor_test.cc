@@ -381,6 +381,50 @@ TEST_F(SupervisedScenario, StepInAProgramsOwnLoopDecidesAsTheScenarioRun) {
             static_cast<size_t>(scenario_->num_windows()));
 }
 
+// A supervisor that forgets its firings after every window (as the live loop
+// does, so that its memory stays flat) decides as one that keeps them all, and
+// its trace of a window is the other's trace of that window, facts included.
+TEST_F(SupervisedScenario, ForgettingTheFiringsChangesNoDecision) {
+  const adaptive::Region start = adaptive::ScenarioRegion(*scenario_, 0);
+  Supervisor keeps(*known_, scenario_->parameters, start.performance.weights);
+  Supervisor forgets(*known_, scenario_->parameters, start.performance.weights);
+  keeps.Start(&start);
+  forgets.Start(&start);
+  forgets.ForgetFirings();
+  EXPECT_TRUE(forgets.firings().empty());
+  adaptive::WindowReport w;
+  w.metrics = adaptive::Metrics{};
+  int changes = 0;
+  for (int k = 0; k < 40; ++k) {
+    // Every other window intolerable in RMS: proposals, vetoes and undos.
+    w.index = k;
+    w.t1 = 6.0 * (k + 1);
+    w.metrics->rms = k % 2 == 0 ? 0.002 : 0.0004;
+    w.metrics->me = 0.0015;
+    w.metrics->st = 2.9;
+    w.metrics->pi = 100 * w.metrics->rms + 10 * w.metrics->me + 0.29;
+    const size_t before = keeps.firings().size();
+    const auto a = keeps.Cycle(w, &start);
+    const auto b = forgets.Cycle(w, &start);
+    ASSERT_EQ(a.size(), b.size()) << "window " << k;
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].parameter, b[i].parameter);
+      EXPECT_EQ(a[i].new_value, b[i].new_value);
+    }
+    changes += static_cast<int>(a.size());
+    const auto& all = keeps.trace();
+    const auto& window = forgets.trace();
+    ASSERT_EQ(window.size(), all.size() - before) << "window " << k;
+    for (size_t i = 0; i < window.size(); ++i) {
+      EXPECT_EQ(window[i].rule, all[before + i].rule);
+      EXPECT_EQ(window[i].facts, all[before + i].facts);
+    }
+    forgets.ForgetFirings();
+  }
+  EXPECT_GT(changes, 0);
+  EXPECT_GT(keeps.firings().size(), 40u);
+}
+
 TEST_F(SupervisedScenario, ASupervisionAnExceptionEndsIsFailedNotFinished) {
   auto kb = database::KnowledgeBase::Open(path_.string());
   LiveSupervisionOptions options;
