@@ -118,20 +118,23 @@ struct OnlineSupervisor::Impl {
     return &regions.back();
   }
 
-  // The decision now: S, the frame in use, how it was chosen at this step.
-  Decision Now(size_t first_firing) {
+  // The decision now: S, the frame in use, how it was chosen at this step,
+  // and the changes of the firings since the last call, which are then
+  // dropped (they are this step's, read into its decision and journaled), so
+  // the supervisor's memory stays flat however long the loop runs.
+  Decision Now() {
     Decision d;
     d.params = S;
     d.region = supervisor->active_region();
     const auto& decisions = supervisor->decisions();
     d.how = decisions.size() > decisions_seen ? decisions.back().how : "kept";
     decisions_seen = decisions.size();
-    const auto& firings = supervisor->firings();
-    for (size_t i = first_firing; i < firings.size(); ++i) {
-      for (const auto& c : firings[i].changes)
+    for (const auto& f : supervisor->firings()) {
+      for (const auto& c : f.changes)
         d.changes.push_back(
-            {firings[i].rule, c.parameter, c.reason, c.old_value, c.new_value});
+            {f.rule, c.parameter, c.reason, c.old_value, c.new_value});
     }
+    supervisor->ForgetFirings();
     return d;
   }
 
@@ -161,12 +164,8 @@ OnlineSupervisor::OnlineSupervisor(database::KnowledgeBase* kb,
   m.session = kb->BeginSession(kb->EnsureRegion(region), "supervisor",
                                session_options_json);
   m.in_force = &m.options.start;
-  const size_t fired = m.supervisor->firings().size();
   m.Apply(m.supervisor->Start(&m.options.start));
-  m.first = m.Now(fired);
-  // Each window's firings are read into its decision and journaled, then
-  // dropped: the supervisor's memory stays flat however long the loop runs.
-  m.supervisor->ForgetFirings();
+  m.first = m.Now();
   if (m.first.region.empty()) m.first.region = start.name;
 }
 
@@ -230,10 +229,8 @@ Decision OnlineSupervisor::Step(const WindowInput& in) {
   } else if (in.signature) {
     m.in_force = nullptr;  // identify from the signature
   }
-  const size_t fired = m.supervisor->firings().size();
   m.Apply(m.supervisor->Cycle(w, m.in_force));
-  Decision d = m.Now(fired);
-  m.supervisor->ForgetFirings();
+  Decision d = m.Now();
   if (d.region.empty()) d.region = m.first.region;
   database::TrialRecord trial;
   trial.session_id = m.session;
