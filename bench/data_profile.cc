@@ -259,7 +259,8 @@ Trace RunSession(const engine::LearningProblem& problem,
                  const std::string& strategy,
                  int budget,
                  const ScratchDirectory& scratch,
-                 double first_step = 0.1) {
+                 double first_step = 0.1,
+                 int restarts = 0) {
   static int sessions = 0;
   auto kb = database::KnowledgeBase::Open(
       (scratch.path() / ("kb" + std::to_string(++sessions) + ".sqlite"))
@@ -270,6 +271,7 @@ Trace RunSession(const engine::LearningProblem& problem,
   options.search.initial_step = first_step;
   options.search.pi_tolerance = 1e-14;
   options.search.step_tolerance = 1e-10;
+  options.search.restarts = restarts;
   const adaptive::PerformanceWeights weights{1.0, 0.0, 0.0};
   Trace t;
   engine::RunLearningSession(
@@ -383,8 +385,15 @@ int AntennaSteps(int budget, const ScratchDirectory& scratch) {
       {"Sbplx", nlopt::LN_SBPLX},
       {"Nelder-Mead", nlopt::LN_NELDERMEAD},
       {"PRAXIS", nlopt::LN_PRAXIS}};
-  std::vector<std::string> names = {"model (kb/)", "parabolic (kb/)",
-                                    "gao (kb/)"};
+  // The rules' strategies: (name, strategy, restarts).
+  const std::vector<std::tuple<std::string, std::string, int>> rules = {
+      {"model (kb/)", "model", 0},
+      {"model, 2 restarts (kb/)", "model", 2},
+      {"model, 4 restarts (kb/)", "model", 4},
+      {"parabolic (kb/)", "parabolic", 0},
+      {"gao (kb/)", "gao", 0}};
+  std::vector<std::string> names;
+  for (const auto& r : rules) names.push_back(std::get<0>(r));
   for (const auto& [name, a] : nlopts) names.push_back(name);
   // best[m][s], used[m][s]
   std::vector<std::vector<double>> best(names.size());
@@ -392,9 +401,9 @@ int AntennaSteps(int budget, const ScratchDirectory& scratch) {
   for (double step : steps) {
     nlopt::srand(20261216);
     size_t m = 0;
-    for (const char* strategy : {"model", "parabolic", "gao"}) {
-      const Trace t =
-          RunSession(problem, antenna.f, strategy, budget, scratch, step);
+    for (const auto& [name, strategy, restarts] : rules) {
+      const Trace t = RunSession(problem, antenna.f, strategy, budget, scratch,
+                                 step, restarts);
       best[m].push_back(Best(t, t.size()));
       used[m++].push_back(t.size());
     }
@@ -426,10 +435,12 @@ int AntennaSteps(int budget, const ScratchDirectory& scratch) {
                   used[m][k]);
     std::printf("\n");
   }
-  std::printf("| model above the column's best |");
-  for (size_t k = 0; k < steps.size(); ++k)
-    std::printf(" %.2f %% |", 100.0 * (best[0][k] / column_best[k] - 1.0));
-  std::printf("\n");
+  for (size_t m = 0; m < 3; ++m) {
+    std::printf("| %s above the column's best |", names[m].c_str());
+    for (size_t k = 0; k < steps.size(); ++k)
+      std::printf(" %.2f %% |", 100.0 * (best[m][k] / column_best[k] - 1.0));
+    std::printf("\n");
+  }
   return 0;
 }
 
@@ -569,6 +580,9 @@ int main(int argc, char** argv) {
   for (const char* s : {"model", "parabolic", "gao"})
     timed(std::string(s) + " (kb/)",
           [&] { return RunSession(problem, antenna.f, s, budget, scratch); });
+  timed("model, 4 restarts (kb/)", [&] {
+    return RunSession(problem, antenna.f, "model", budget, scratch, 0.1, 4);
+  });
   const std::vector<std::pair<std::string, nlopt::algorithm>> nlopts = {
       {"BOBYQA", nlopt::LN_BOBYQA},
       {"NEWUOA (bound)", nlopt::LN_NEWUOA_BOUND},

@@ -42,6 +42,7 @@ struct LearnCliOptions {
   double initial_step = config::kDefaultInitialStep;
   double pi_tolerance = config::kDefaultPiTolerance;
   double step_tolerance = config::kDefaultStepTolerance;
+  int restarts = 0;
   std::string plot_file;
   std::string scenario;
   bool quiet = false;
@@ -104,6 +105,7 @@ engine::HookeJeevesOptions SearchOptionsOf(const LearnCliOptions& o,
   if (o.Given("--initial-step")) search.initial_step = o.initial_step;
   if (o.Given("--pi-tolerance")) search.pi_tolerance = o.pi_tolerance;
   if (o.Given("--step-tolerance")) search.step_tolerance = o.step_tolerance;
+  if (o.Given("--restarts")) search.restarts = o.restarts;
   std::string why;
   if (!search.IsValid(&why)) throw UsageError("learn: " + why);
   return search;
@@ -563,6 +565,13 @@ Action RegisterLearn(CLI::App* app, GlobalOptions* global) {
       app->add_option("--step-tolerance", o->step_tolerance,
                       "... over a step below this x the parameter's scale")
           ->check(CLI::PositiveNumber));
+  o->search_options.push_back(
+      app->add_option("--restarts", o->restarts,
+                      "model strategy: after converging, up to N new designs "
+                      "around the best point, at radii 2, 6, 18, ... x each "
+                      "parameter's model unit; given: overrides the region's "
+                      "[search]")
+          ->check(CLI::Range(0, config::kMaxRestarts)));
   app->add_option("--plot", o->plot_file, "draw PI against evaluation (SVG)");
   app->add_option("--scenario", o->scenario,
                   "learn every region of a scenario (TOML, or builtin) that "

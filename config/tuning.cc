@@ -76,11 +76,19 @@ void SearchSettings::Serialize(Archive* a) {
       "a line ends when PI improves by less than this x |PI at the start|");
   a->Visit("step_tolerance", &step_tolerance,
            "... over a step below this x the parameter's scale");
+  a->Visit("restarts", &restarts,
+           "model strategy: new designs around the best point after "
+           "converging, at radii 2, 6, 18, ... (0: none)");
   const auto& names = SearchStrategies();
   if (std::find(names.begin(), names.end(), strategy) == names.end())
     a->Fail("strategy", "must be " + SearchStrategyChoices("\"") + ", got \"" +
                             strategy + "\"");
   if (max_evals < 1) a->Fail("max_evals", "must be at least 1");
+  if (restarts < 0 || restarts > kMaxRestarts)
+    a->Fail("restarts", "must be 0 to " + std::to_string(kMaxRestarts));
+  else if (restarts > 0 && strategy != "model")
+    a->Fail("restarts",
+            "applies to the \"model\" strategy only, not \"" + strategy + "\"");
   for (const auto& [key, value] :
        {std::pair<const char*, double>{"initial_step", initial_step},
         {"pi_tolerance", pi_tolerance},

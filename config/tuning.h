@@ -69,6 +69,7 @@ inline constexpr int kDefaultMaxEvaluations = 500;
 inline constexpr double kDefaultInitialStep = 0.1;
 inline constexpr double kDefaultPiTolerance = 1e-4;
 inline constexpr double kDefaultStepTolerance = 1e-3;
+inline constexpr int kMaxRestarts = 20;
 
 /// The [search] table of a region file: how a learning session on it runs
 /// unless the command line says otherwise.
@@ -80,6 +81,9 @@ struct SearchSettings {
   // over a step smaller than step_tolerance x scale.
   double pi_tolerance = kDefaultPiTolerance;
   double step_tolerance = kDefaultStepTolerance;
+  // The model strategy only: new designs around the best point after it
+  // converges (radii 2, 6, 18, ... in model units; kb/model_search.clp).
+  int restarts = 0;
   bool operator==(const SearchSettings&) const = default;
   void Serialize(Archive* a);
 };

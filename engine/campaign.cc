@@ -236,7 +236,7 @@ Campaign ParseCampaign(const std::string& text,
   if (const auto* s = doc["search"].as_table()) {
     OnlyKeys(*s,
              {"strategy", "max_evals", "initial_step", "pi_tolerance",
-              "step_tolerance"},
+              "step_tolerance", "restarts"},
              "search", source);
   } else if (doc.contains("search")) {
     throw ConfigError(Where(source, doc["search"].node()->source()) +

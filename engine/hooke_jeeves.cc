@@ -61,6 +61,12 @@ bool HookeJeevesOptions::IsValid(std::string* why) const {
     return fail("pi_tolerance must be a positive number");
   if (!(step_tolerance > 0.0) || !std::isfinite(step_tolerance))
     return fail("step_tolerance must be a positive number");
+  if (restarts < 0 || restarts > config::kMaxRestarts)
+    return fail("restarts must be 0 to " +
+                std::to_string(config::kMaxRestarts));
+  if (restarts > 0 && strategy != "model")
+    return fail("restarts apply to the model strategy only, not '" + strategy +
+                "'");
   return true;
 }
 
@@ -70,6 +76,7 @@ void HookeJeevesOptions::Apply(const config::SearchSettings& settings) {
   initial_step = settings.initial_step;
   pi_tolerance = settings.pi_tolerance;
   step_tolerance = settings.step_tolerance;
+  restarts = settings.restarts;
 }
 
 std::string HookeJeevesOptions::SettingsFact() const {
@@ -285,6 +292,9 @@ HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
     env.LoadFile(more);
   env.Reset();
   env.AssertString(options.SettingsFact());
+  if (options.restarts > 0)
+    env.AssertString("(model-settings (restarts " +
+                     std::to_string(options.restarts) + "))");
   std::string start = "(start (values";
   for (size_t i = 0; i < parameters.size(); ++i) {
     const auto& p = parameters[i];

@@ -77,6 +77,9 @@ struct HookeJeevesOptions {
   double pi_tolerance = config::kDefaultPiTolerance;
   // ... over a step smaller than this x the parameter's scale.
   double step_tolerance = config::kDefaultStepTolerance;
+  // The model strategy only: new designs around the best point after it
+  // converges, at radii 2, 6, 18, ... model units (kb/model_search.clp).
+  int restarts = 0;
   bool IsValid(std::string* why) const;
   /// The (settings ...) fact these options assert.
   std::string SettingsFact() const;

@@ -146,6 +146,7 @@ std::string SessionOptionsJson(const HookeJeevesOptions& s,
       {"pi_tolerance", s.pi_tolerance},
       {"pi_tolerance_is", "relative"},
       {"step_tolerance", s.step_tolerance},
+      {"restarts", s.restarts},
       {"parameters", parameters}};
   if (!problem.directory.empty()) j["directory"] = problem.directory;
   return j.dump();
@@ -164,6 +165,7 @@ HookeJeevesOptions SearchOptionsFromJson(const std::string& text) {
     s.shrink = j.at("shrink").get<double>();
     s.pi_tolerance = j.at("pi_tolerance").get<double>();
     s.step_tolerance = j.at("step_tolerance").get<double>();
+    s.restarts = j.value("restarts", 0);  // absent before restarts existed
   } catch (const std::exception& e) {
     throw database::DatabaseError(
         database::ErrorKind::kBadInput,
@@ -219,6 +221,9 @@ std::string SearchOptionsBrief(const std::string& options_json) {
           number("pi_tolerance") +
           (j.contains("pi_tolerance_is") ? " x PI0" : "") + " / " +
           number("step_tolerance");
+  if (const int restarts = j.value("restarts", 0); restarts > 0)
+    text += ", " + std::to_string(restarts) +
+            (restarts == 1 ? " restart" : " restarts");
   return text;
 }
 

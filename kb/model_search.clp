@@ -18,7 +18,10 @@
 ;;;      worthwhile decrease anywhere in it);
 ;;;   4. the ratio of the decrease found to the decrease predicted sets the radius: above 0.7 on a step
 ;;;      to the edge it doubles (the third such step in a row: x10), below 0.1 the step failed;
-;;;   5. the search ends when the radius falls below step-tolerance, or when the budget is spent.
+;;;   5. the search ends when the radius falls below step-tolerance, or when the budget is spent;
+;;;      with restarts (model-settings, `learn --restarts N`), the first N times the radius falls below
+;;;      step-tolerance start a new design around the best point instead, at radii 2, 6, 18, ... model
+;;;      units, for a better valley than the first (a local method's minimum on a PI with many).
 ;;; Every decision is one of the rules below; the user function only computes.
 
 (deftemplate model-settings                           ; the trust region's constants
@@ -28,9 +31,12 @@
   (slot shrink (type NUMBER) (default 2.0))           ; after a failed step; by the settings' shrink
                                                       ; (10) when the model predicts nothing worthwhile
   (slot max-radius (type NUMBER) (default 1.0e12))    ; in model units
-  (slot min-coverage (type NUMBER) (default 0.5)))    ; how well the experiments within two radii must
+  (slot min-coverage (type NUMBER) (default 0.5))     ; how well the experiments within two radii must
                                                       ; surround the best point (quadratic-model-step's
                                                       ; coverage) for the model to be trusted
+  (slot restarts (type INTEGER) (default 0))          ; new designs after converging (learn --restarts)
+  (slot restart-radius (type NUMBER) (default 2.0))   ; the first one's radius, in model units ...
+  (slot restart-growth (type NUMBER) (default 3.0)))  ; ... x3 at each further one: 2, 6, 18, 54, ...
 
 (deftemplate model
   (slot state (type SYMBOL))                          ; design, fit, judge, shrink, wait, done
@@ -46,7 +52,8 @@
   (slot predicted (type NUMBER) (default 0.0))        ; the model's decrease at the pending point
   (slot length (type NUMBER) (default 0.0))           ; its step / radius
   (slot streak (type INTEGER) (default 0))            ; very successful steps to the edge in a row
-  (slot shrink-by (type NUMBER) (default 2.0)))       ; the factor of the radius's next cut
+  (slot shrink-by (type NUMBER) (default 2.0))        ; the factor of the radius's next cut
+  (slot restarted (type INTEGER) (default 0)))        ; restarts made so far
 
 (deftemplate model-proposal                           ; what quadratic-model-step returned
   (multislot point) (slot predicted (type NUMBER)) (slot length (type NUMBER))
@@ -144,13 +151,16 @@
 
 (defrule model-proposes-a-design-point
   ?s <- (search (phase model) (next-id ?id))
-  ?m <- (model (state design) (pending 0) (origin ?o) (coordinate ?c) (side ?side))
+  ?m <- (model (state design) (pending 0) (origin ?o) (coordinate ?c) (side ?side) (restarted ?k)
+               (radius ?r))
   (evaluation (id ?o) (values $?x))
   (bounds (lower $?lo) (upper $?hi) (scale $?scale))
   (settings (initial-step ?h) (max-evaluations ?max))
   (experiments (run ?n&:(< ?n ?max)))
   =>
-  (bind ?p (coordinate-point ?x ?c (* ?side ?h (nth$ ?c ?scale)) ?lo ?hi))
+  ;; The first design steps by the initial step x the scale; a restart's by its radius in model units.
+  (bind ?unit (if (= ?k 0) then (* ?h (nth$ ?c ?scale)) else (* ?r (nth$ ?c (model-units ?x ?scale)))))
+  (bind ?p (coordinate-point ?x ?c (* ?side ?unit) ?lo ?hi))
   (if (= (nth$ ?c ?p) (nth$ ?c ?x))
    then ;; Guard: a bound stops this side without an experiment
         (modify ?m (pending -1))
@@ -260,16 +270,41 @@
   (retract ?p)
   (modify ?m (state shrink) (failed FALSE) (shrink-by (if (eq ?failed TRUE) then ?halve else ?cut))))
 
-;; The radius is cut; below step-tolerance the search ends.
+;; The radius is cut while it stays above step-tolerance.
 (defrule model-shrinks-the-trust-region
-  ?s <- (search (phase model))
-  ?m <- (model (state shrink) (radius ?r) (best ?b) (shrink-by ?shrink))
+  ?m <- (model (state shrink) (radius ?r) (shrink-by ?shrink))
   (settings (step-tolerance ?steptol))
+  (test (>= (/ ?r ?shrink) ?steptol))
   =>
-  (if (< (/ ?r ?shrink) ?steptol)
-   then (model-ends ?s ?m ?b converged
-                    "converged: the model predicts no decrease of PI within the step tolerance")
-   else (modify ?m (state fit) (radius (/ ?r ?shrink)) (streak 0))))
+  (modify ?m (state fit) (radius (/ ?r ?shrink)) (streak 0)))
+
+;; Converged, with restarts left: a new design around the best point, each parameter stepped by the
+;; restart's radius in model units (2, then 6, 18, ...: x restart-growth each time), so that a minimum
+;; in another valley than the first one's can be found. Its experiments join the model's data and
+;; the sensitivity table, and the search goes on from whatever it finds.
+(defrule model-restarts-around-the-best-point
+  (search (phase model))
+  ?m <- (model (state shrink) (radius ?r) (best ?b) (shrink-by ?shrink) (restarted ?k))
+  (settings (step-tolerance ?steptol))
+  (model-settings (restarts ?n&:(< ?k ?n)) (restart-radius ?r0) (restart-growth ?g))
+  (test (< (/ ?r ?shrink) ?steptol))
+  =>
+  (modify ?m (state design) (origin ?b) (coordinate 1) (side 1.0) (pending 0) (failed FALSE)
+             (streak 0) (radius (* ?r0 (** ?g ?k))) (restarted (+ ?k 1))))
+
+;; Converged, with no restart left: the search ends.
+(defrule model-converges
+  ?s <- (search (phase model))
+  ?m <- (model (state shrink) (radius ?r) (best ?b) (shrink-by ?shrink) (restarted ?k))
+  (settings (step-tolerance ?steptol))
+  (model-settings (restarts ?n&:(>= ?k ?n)))
+  (test (< (/ ?r ?shrink) ?steptol))
+  =>
+  (model-ends ?s ?m ?b converged
+              (if (= ?k 0)
+               then "converged: the model predicts no decrease of PI within the step tolerance"
+               else (str-cat "converged: the model predicts no decrease of PI within the step "
+                             "tolerance, after " ?k (if (= ?k 1) then " restart" else " restarts")))))
 
 ;;; ---- 4. The ratio of actual to predicted decrease ------------------------------------------------
 
@@ -308,5 +343,16 @@
   ?m <- (model (state wait) (purpose geometry) (pending ?id&:(> ?id 0)) (best ?b))
   (evaluation (id ?id) (pi ?f))
   (evaluation (id ?b) (pi ?fb))
+  (result (id ?id) (cached FALSE))
   =>
   (modify ?m (state fit) (pending 0) (best (if (< ?f ?fb) then ?id else ?b))))
+
+;; Guard: the geometry point had been tried before (the cache answered it), so the model learns nothing
+;; new there and would propose the same again: the radius halves instead.
+(defrule model-geometry-point-was-known
+  ?m <- (model (state wait) (purpose geometry) (pending ?id&:(> ?id 0)))
+  (evaluation (id ?id))
+  (result (id ?id) (cached TRUE))
+  (model-settings (shrink ?halve))
+  =>
+  (modify ?m (state shrink) (pending 0) (shrink-by ?halve)))

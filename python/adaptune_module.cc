@@ -331,6 +331,8 @@ void ApplySearch(const py::dict& search, engine::HookeJeevesOptions* o) {
       o->pi_tolerance = Cast<double>(v, what);
     } else if (key == "step_tolerance") {
       o->step_tolerance = Cast<double>(v, what);
+    } else if (key == "restarts") {
+      o->restarts = Cast<int>(v, what);
     } else if (key == "rules") {
       o->rules_file = Cast<std::string>(v, what);
     } else {

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -17,6 +18,7 @@
 #include "adaptive/closed_loop.h"
 #include "database/knowledge_base.h"
 #include "engine/learn_session.h"
+#include "engine/process_evaluator.h"
 #include "test_utilities/temp_dir.h"
 
 namespace adaptune::engine {
@@ -288,6 +290,112 @@ TEST_F(Learn, AResumedSessionWhoseEndWasLostKeepsOneFrame) {
   EXPECT_EQ(frames, 1);
   EXPECT_EQ(kb.GetSession(session)->status, database::SessionStatus::kFinished);
   EXPECT_EQ(resumed.replayed, 30 + resumed.summary.cached);
+}
+
+// Two valleys in x: f = g(x) + (y - 1)^2, g(x) = min((x - 1)^2 + 1/4,
+// (x - 7)^2 / 10): a local minimum 1/4 at (1, 1) and the global minimum 0 at
+// (7, 1). From (1.2, 0.9), unit scales, the model search ends in the near
+// valley. With two restarts, the first's design (radius 2: x = 3 or -1, y = 3
+// or -1) finds nothing better; the second's (radius 6) steps x to 7, the far
+// minimum itself, and the search converges there.
+TEST(ModelSearch, RestartsFindTheFarValleyAtTheirRadii) {
+  auto g = [](double t) {
+    return std::min((t - 1.0) * (t - 1.0) + 0.25, 0.1 * (t - 7.0) * (t - 7.0));
+  };
+  std::vector<ParameterSpec> parameters(2);
+  parameters[0].name = "x";
+  parameters[0].initial = 1.2;
+  parameters[0].limits.scale = 1.0;
+  parameters[1].name = "y";
+  parameters[1].initial = 0.9;
+  parameters[1].limits.scale = 1.0;
+  const adaptive::PerformanceWeights weights{1.0, 0.0, 0.0};
+  std::vector<std::vector<double>> requests;
+  const Experimenter f = [&](const Experiment& e) {
+    requests.push_back(e.values);
+    const double y = e.values[1] - 1.0;
+    return MetricsOutcome(g(e.values[0]) + y * y, 0.0, 0.0, weights);
+  };
+  HookeJeevesOptions options;
+  options.strategy = "model";
+  options.max_evaluations = 400;
+  options.pi_tolerance = 1e-12;
+  options.step_tolerance = 1e-8;
+
+  const auto local = RunHookeJeeves(parameters, options, f);
+  EXPECT_EQ(local.termination, SearchTermination::kConverged);
+  EXPECT_NEAR(local.best.pi, 0.25, 1e-9);
+  EXPECT_NEAR(local.best_values[0], 1.0, 1e-4);
+  EXPECT_NEAR(local.best_values[1], 1.0, 1e-4);
+  const size_t first = requests.size();
+
+  options.restarts = 2;
+  const auto global = RunHookeJeeves(parameters, options, f);
+  EXPECT_EQ(global.termination, SearchTermination::kConverged);
+  EXPECT_THAT(global.message, ::testing::HasSubstr("after 2 restarts"));
+  EXPECT_NEAR(global.best.pi, 0.0, 1e-9);
+  EXPECT_NEAR(global.best_values[0], 7.0, 1e-4);
+  EXPECT_NEAR(global.best_values[1], 1.0, 1e-4);
+  // Without restarts the same requests, in the same order, until it
+  // converged; then the first restart's design: x stepped from the best
+  // point by 2 model units (the larger of the scale, 1, and |x|).
+  ASSERT_GT(requests.size(), 2 * first);
+  for (size_t i = 0; i < first; ++i)
+    EXPECT_EQ(requests[first + i], requests[i]) << "request " << i + 1;
+  const double x = local.best_values[0];
+  EXPECT_NEAR(requests[2 * first][0], x + 2.0 * std::max(1.0, std::abs(x)),
+              1e-12);
+  EXPECT_EQ(requests[2 * first][1], local.best_values[1]);
+  // The sensitivity table still comes out of the session.
+  EXPECT_EQ(global.sensitivity.size(), 6u);
+}
+
+class ModelSearchOnTheAntenna : public testing::TempDirTest {};
+
+// A geometry point the session had already run (the cache answers it) gives
+// the model nothing new: the radius halves. Before that guard, the antenna
+// with restarts at radii 1, 3, 9, 27 (restart-radius 1 in a copy of the rules)
+// asked for the same model and geometry points in turn, answered from the
+// cache, until the request guard stopped the session with a rule error.
+TEST_F(ModelSearchOnTheAntenna, AKnownGeometryPointShrinksTheRadius) {
+  namespace fs = std::filesystem;
+  const fs::path shipped = fs::path(DefaultRulesFile()).parent_path();
+  const fs::path kb = dir_ / "kb";
+  fs::create_directories(kb);
+  fs::copy_file(shipped / "hooke_jeeves.clp", kb / "hooke_jeeves.clp");
+  std::ifstream in(shipped / "model_search.clp");
+  std::string text((std::istreambuf_iterator<char>(in)),
+                   std::istreambuf_iterator<char>());
+  const std::string from = "(slot restart-radius (type NUMBER) (default 2.0))";
+  ASSERT_NE(text.find(from), std::string::npos);
+  text.replace(text.find(from), from.size(),
+               "(slot restart-radius (type NUMBER) (default 1.0))");
+  std::ofstream(kb / "model_search.clp") << text;
+  ASSERT_EQ(setenv("ADAPTUNE_KB", kb.c_str(), 1), 0);
+
+  const auto region = adaptive::DefaultAntennaRegion();
+  HookeJeevesOptions options;
+  options.rules_file = (kb / "hooke_jeeves.clp").string();
+  options.strategy = "model";
+  options.max_evaluations = 1000;
+  options.pi_tolerance = 1e-14;
+  options.step_tolerance = 1e-10;
+  options.restarts = 4;
+  HookeJeevesSummary s;
+  EXPECT_NO_THROW(s = RunHookeJeeves(RegionProblem(region).parameters, options,
+                                     RegionExperimenter(region)));
+  unsetenv("ADAPTUNE_KB");
+  EXPECT_EQ(s.evaluations, 1000);
+  EXPECT_GT(s.cached, 0);
+  EXPECT_LT(s.cached, 20);
+  for (size_t i = 0; i + 1 < s.history.size(); ++i) {
+    const auto& [e, o] = s.history[i];
+    // A known geometry point is followed by a fit at half the radius, never
+    // by the same geometry point again.
+    if (o.cached && e.purpose == "geometry") {
+      EXPECT_NE(s.history[i + 1].first.values, e.values) << "request " << e.id;
+    }
+  }
 }
 
 }  // namespace

@@ -514,6 +514,19 @@ TEST_F(OwnSystem, AnUnknownKeyIsReportedBeforeAMissingOne) {
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.err, HasSubstr("strategy.toml:7:"));
   EXPECT_THAT(r.err, HasSubstr("must be \"gao\", \"parabolic\" or \"model\""));
+  // Restarts are the model strategy's: with another, in the file or on the
+  // command line, a usage error that names the key.
+  Write("restarts.toml",
+        "name = \"s\"\n[parameters]\nkp = 1.0\n[evaluator]\ncommand = "
+        "\"true\"\n[search]\nstrategy = \"gao\"\nrestarts = 2\n");
+  r = Run("learn --region restarts.toml --db k.sqlite");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("restarts.toml:8:"));
+  EXPECT_THAT(r.err, HasSubstr("'search.restarts' applies to the \"model\" "
+                               "strategy only, not \"gao\""));
+  r = Run("learn --strategy parabolic --restarts 1 --db k.sqlite");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("restarts apply to the model strategy only"));
   EXPECT_FALSE(fs::exists(dir_ / "k.sqlite"));
 }
 
@@ -548,7 +561,8 @@ TEST_F(OwnSystem, EveryHelpDefaultIsTheCodesDefault) {
            {"--max-evals", search.max_evaluations},
            {"--initial-step", search.initial_step},
            {"--pi-tolerance", search.pi_tolerance},
-           {"--step-tolerance", search.step_tolerance}}) {
+           {"--step-tolerance", search.step_tolerance},
+           {"--restarts", search.restarts}}) {
     EXPECT_DOUBLE_EQ(std::stod(HelpDefault(learn_help, option)), value)
         << option;
   }

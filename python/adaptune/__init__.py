@@ -219,6 +219,7 @@ def learn(
     initial_step: Optional[float] = None,
     pi_tolerance: Optional[float] = None,
     step_tolerance: Optional[float] = None,
+    restarts: Optional[int] = None,
     rules: Optional[str] = None,
     resume: Optional[int] = None,
     progress: Optional[Callable[[dict], None]] = None,
@@ -235,8 +236,8 @@ def learn(
         with the reason; the search goes on. KeyboardInterrupt ends the
         session ``interrupted`` (resumable) and raises ``Interrupted``.
     strategy: "gao" (the 10 % / x10 line search), "parabolic" or "model";
-    max_evals, initial_step, pi_tolerance, step_tolerance, rules: as the
-        command line's options (they override the region's [search]).
+    max_evals, initial_step, pi_tolerance, step_tolerance, restarts, rules: as
+        the command line's options (they override the region's [search]).
     resume: continue session N from its journal: no region (the session has
         its own), the same evaluator again for a callable's session; only
         max_evals may change.
@@ -271,7 +272,8 @@ def learn(
     search = {}
     for name, value in (("strategy", strategy), ("max_evals", max_evals),
                         ("initial_step", initial_step), ("pi_tolerance", pi_tolerance),
-                        ("step_tolerance", step_tolerance), ("rules", rules)):
+                        ("step_tolerance", step_tolerance), ("restarts", restarts),
+                        ("rules", rules)):
         if value is not None:
             search[name] = value
     text, trials, names = _core.learn(ri, evaluator, os.fspath(db), search, int(resume or 0),

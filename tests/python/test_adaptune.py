@@ -163,6 +163,21 @@ def test_the_model_strategy_from_python_is_the_clis(tmp_path):
     assert {t["purpose"] for t in py["trials"]} <= {"initial", "coordinate", "model", "geometry"}
 
 
+def test_restarts_from_python_are_the_clis(tmp_path):
+    """restarts=2 with the model strategy on the built-in antenna region: the
+    same trials and S_opt as `learn --strategy model --restarts 2`, and the
+    closing message says the restarts were made."""
+    cli = cli_json("learn", "--strategy", "model", "--restarts", "2",
+                   "--db", str(tmp_path / "cli.sqlite"))
+    py = adaptune.learn(db=str(tmp_path / "py.sqlite"), strategy="model", restarts=2)
+    assert py["optimal"] == cli["optimal"]
+    assert py["evaluations"] == cli["evaluations"]
+    assert py["message"].endswith("after 2 restarts") and cli["message"] == py["message"]
+    with pytest.raises(ValueError, match="restarts apply to the model strategy only"):
+        adaptune.learn(db=str(tmp_path / "gao.sqlite"), restarts=1)
+    assert not os.path.exists(tmp_path / "gao.sqlite")
+
+
 def test_region_file_without_evaluator_table_takes_the_callable(tmp_path):
     path = tmp_path / "quad.toml"
     path.write_text('name = "quad"\n[parameters]\nkp = {initial = 1.0, lower = 0.1, upper = 10.0}\nki = 1.0\n')
