@@ -361,6 +361,28 @@ int ToSolve(const Trace& t, double f0, double fL, double tau) {
   return -1;
 }
 
+// The antenna as the rules see it (the built-in region, Gao et al.'s S0,
+// every parameter's declared lower bound 0) and as a function for NLopt.
+struct Antenna {
+  engine::LearningProblem problem =
+      engine::RegionProblem(adaptive::DefaultAntennaRegion());
+  engine::Experimenter experiment =
+      engine::RegionExperimenter(adaptive::DefaultAntennaRegion());
+  Problem f{"antenna", Start(problem), 0.0, [this](const Vector& x) {
+              const auto o = experiment({0, x, ""});
+              return o.ok ? o.pi : std::numeric_limits<double>::infinity();
+            }};
+  Antenna() = default;
+  Antenna(const Antenna&) = delete;  // f calls this one's experiment
+
+ private:
+  static Vector Start(const engine::LearningProblem& p) {
+    Vector s0;
+    for (const auto& q : p.parameters) s0.push_back(q.initial);
+    return s0;
+  }
+};
+
 // `data_profile antenna-steps [BUDGET]`: the antenna from first steps of 0.1,
 // 0.3, 1 and 3 x each parameter's value, every method but NEWUOA (its own
 // work on this problem takes minutes per run): the best PI each finds within
@@ -368,17 +390,10 @@ int ToSolve(const Trace& t, double f0, double fL, double tau) {
 // minima; which one a local method ends in depends on how far its first
 // steps reach.
 int AntennaSteps(int budget, const ScratchDirectory& scratch) {
-  const auto region = adaptive::DefaultAntennaRegion();
-  const auto experiment = engine::RegionExperimenter(region);
-  const auto problem = engine::RegionProblem(region);
-  Vector s0;
-  for (const auto& q : problem.parameters) s0.push_back(q.initial);
-  const Problem antenna{"antenna", s0, 0.0, [&](const Vector& x) {
-                          const auto o = experiment({0, x, ""});
-                          return o.ok ? o.pi
-                                      : std::numeric_limits<double>::infinity();
-                        }};
-  const Vector zero(s0.size(), 0.0);
+  const Antenna a;
+  const auto& problem = a.problem;
+  const Problem& antenna = a.f;
+  const Vector zero(antenna.x0.size(), 0.0);
   const std::vector<double> steps = {0.1, 0.3, 1.0, 3.0};
   const std::vector<std::pair<std::string, nlopt::algorithm>> nlopts = {
       {"BOBYQA", nlopt::LN_BOBYQA},
@@ -550,18 +565,10 @@ int main(int argc, char** argv) {
   }
 
   if (only) return 0;
-  // The antenna (the built-in region, Gao et al.'s S0, every parameter's
-  // declared lower bound 0): the best PI each method finds within the budget.
-  const auto region = adaptive::DefaultAntennaRegion();
-  const auto experiment = engine::RegionExperimenter(region);
-  const auto problem = engine::RegionProblem(region);
-  Vector s0;
-  for (const auto& q : problem.parameters) s0.push_back(q.initial);
-  Problem antenna{"antenna", s0, 0.0, [&](const Vector& x) {
-                    const auto o = experiment({0, x, ""});
-                    return o.ok ? o.pi
-                                : std::numeric_limits<double>::infinity();
-                  }};
+  // The antenna: the best PI each method finds within the budget.
+  const Antenna a;
+  const auto& problem = a.problem;
+  const Problem& antenna = a.f;
   const Vector zero(antenna.x0.size(), 0.0);
   struct Row {
     std::string name;
