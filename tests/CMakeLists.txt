@@ -70,7 +70,8 @@ target_compile_definitions(examples_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:
 add_dependencies(examples_test adaptune)
 adaptune_test(campaign_test nlohmann_json::nlohmann_json)
 target_compile_definitions(campaign_test PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>"
-  EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
+  EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples"
+  $<$<OR:$<BOOL:${ADAPTUNE_SANITIZE}>,$<BOOL:${ADAPTUNE_FUZZ}>>:ADAPTUNE_CHECKING_BUILD>)
 add_dependencies(campaign_test adaptune)
 # The PostgreSQL knowledge base against a throwaway server (tests/pg_server.sh, the fixture "postgres",
 # started before these tests and stopped after them); without the server installed they skip and say so.
@@ -93,6 +94,9 @@ endif()
 # The reliability drill: faults thrown at the binary, about a minute (tests/drill.sh, TESTING.md).
 add_test(NAME drill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/drill.sh $<TARGET_FILE:adaptune>)
 set_tests_properties(drill PROPERTIES TIMEOUT 600 COST 200)
+if(ADAPTUNE_SANITIZE OR ADAPTUNE_FUZZ)
+  set_tests_properties(drill PROPERTIES ENVIRONMENT "ADAPTUNE_DRILL_QUICK=1")
+endif()
 # Installed and embedded (tests/install_test.sh): not in the checking build, whose libraries need the
 # sanitizers' runtime in every program that links them.
 if(NOT ADAPTUNE_SANITIZE AND NOT ADAPTUNE_FUZZ)

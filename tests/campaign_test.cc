@@ -189,7 +189,13 @@ TEST_F(Campaign, BadCampaignsAreExit2NamingTheKeyAndWriteNothing) {
 TEST_F(Campaign, AKilledWorkerLosesNothing) {
   Write("c.toml",
         "name = \"ant\"\nbase = \"builtin\"\n[grid]\n"
-        "\"plant.modes[0].frequency\" = [1.1, 1.2, 1.3, 1.4]\n");
+        "\"plant.modes[0].frequency\" = [1.1, 1.2, 1.3, 1.4]\n"
+#ifdef ADAPTUNE_CHECKING_BUILD
+        // The sanitizers make a session some twenty times slower: shorter
+        // sessions, the same kill between journaled trials.
+        "[search]\nmax_evals = 120\n"
+#endif
+  );
   const Json whole = RunJson("campaign c.toml --db whole.sqlite");
   // Both workers are killed once one region is learned and a session is
   // running (a kill between two sessions would interrupt nothing).

@@ -12,8 +12,13 @@
 #   processes       an evaluator that closes its output, one that leaves a child behind, one that floods
 #                   a line: each a failed trial with its reason, in time, nothing left running
 # Usage: tests/drill.sh ADAPTUNE_BINARY [SEED]
+# ADAPTUNE_DRILL_QUICK=1 (the checking build, where each run is some twenty times slower): the same
+# families with fewer tries of the repeated ones (6 kills of a session, 3 of an evaluator, 4 rounds of
+# writers), so that the sanitizers still see every fault path.
 set -uo pipefail
 A="$(realpath "${1:?usage: drill.sh ADAPTUNE_BINARY [SEED]}")"
+kills=20 evaluator_kills=8 writer_rounds=10
+if [ "${ADAPTUNE_DRILL_QUICK:-0}" = 1 ]; then kills=6 evaluator_kills=3 writer_rounds=4; fi
 RANDOM=${2:-20261216}
 here="$(cd "$(dirname "$0")" && pwd)"
 work=$(mktemp -d)
@@ -98,7 +103,7 @@ reference() {  # family region_args...
 }
 
 reference kill-builtin --max-evals 200
-for _ in $(seq 20); do kill_and_resume kill-builtin 200 --max-evals 200; done
+for _ in $(seq "$kills"); do kill_and_resume kill-builtin 200 --max-evals 200; done
 
 cat >slow.toml <<EOF
 name = "slow-rig"
@@ -113,10 +118,10 @@ me = 0.0
 st = 0.0
 EOF
 reference kill-evaluator --region slow.toml
-for _ in $(seq 8); do kill_and_resume kill-evaluator 900 --region slow.toml; done
+for _ in $(seq "$evaluator_kills"); do kill_and_resume kill-evaluator 900 --region slow.toml; done
 
 # ---- concurrent writers on a new knowledge base -----------------------------------------------------
-for round in $(seq 10); do
+for round in $(seq "$writer_rounds"); do
   db="race-$round.sqlite"
   pids=()
   for _ in 1 2 3 4; do

@@ -377,7 +377,7 @@ TEST_F(ModelSearchOnTheAntenna, AKnownGeometryPointShrinksTheRadius) {
   HookeJeevesOptions options;
   options.rules_file = (kb / "hooke_jeeves.clp").string();
   options.strategy = "model";
-  options.max_evaluations = 1000;
+  options.max_evaluations = 600;  // the first known geometry point: at 552
   options.pi_tolerance = 1e-14;
   options.step_tolerance = 1e-10;
   options.restarts = 4;
@@ -385,17 +385,19 @@ TEST_F(ModelSearchOnTheAntenna, AKnownGeometryPointShrinksTheRadius) {
   EXPECT_NO_THROW(s = RunHookeJeeves(RegionProblem(region).parameters, options,
                                      RegionExperimenter(region)));
   unsetenv("ADAPTUNE_KB");
-  EXPECT_EQ(s.evaluations, 1000);
-  EXPECT_GT(s.cached, 0);
+  EXPECT_EQ(s.evaluations, 600);
   EXPECT_LT(s.cached, 20);
+  int known_geometry = 0;
   for (size_t i = 0; i + 1 < s.history.size(); ++i) {
     const auto& [e, o] = s.history[i];
     // A known geometry point is followed by a fit at half the radius, never
     // by the same geometry point again.
     if (o.cached && e.purpose == "geometry") {
+      ++known_geometry;
       EXPECT_NE(s.history[i + 1].first.values, e.values) << "request " << e.id;
     }
   }
+  EXPECT_GT(known_geometry, 0);
 }
 
 }  // namespace
