@@ -525,13 +525,14 @@ std::map<std::string, Json> Frames(const Json& doc) {
 
 // The acceptance grid: four first-mode frequencies times three reference
 // frequencies, 12 regions. The checking build (sanitizers and coverage make a
-// learning session some twenty times slower) learns a 2 x 2 corner of it: the
-// same code paths, a fifth of the time.
+// learning session some twenty times slower) learns a 2 x 2 corner of it in
+// sessions of 120 experiments: the same code paths, a tenth of the time.
 #ifdef ADAPTUNE_CHECKING_BUILD
 const char* kGrid =
     "name = \"ant\"\nbase = \"builtin\"\n[grid]\n"
     "\"plant.modes[0].frequency\" = [1.1, 1.2]\n"
-    "\"reference.omega\" = [1.3, 1.5]\n";
+    "\"reference.omega\" = [1.3, 1.5]\n"
+    "[search]\nmax_evals = 120\n";
 constexpr size_t kRegions = 4;
 #else
 const char* kGrid =
