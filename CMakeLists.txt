@@ -14,6 +14,15 @@ option(ADAPTUNE_BUILD_TESTS "Build the tests" ON)
 option(ADAPTUNE_BUILD_BENCH "Build the benchmarks" ON)
 option(ADAPTUNE_FUZZ "Build the libFuzzer targets (clang; scripts/fuzz.sh)" OFF)
 option(ADAPTUNE_PYTHON "Build the Python module (pybind11) into build/python/adaptune" ON)
+# cli/, engine/ and uncertainty/ compiled as one translation unit each: their files share heavy headers
+# (CLI11, nlohmann/json, Eigen), parsed once instead of once per file (TESTING.md has the figures). OFF
+# for quick rebuilds while editing one of their files.
+option(ADAPTUNE_UNITY_BUILD "Compile cli/, engine/ and uncertainty/ as one translation unit each" ON)
+function(adaptune_unity_build target)
+  if(ADAPTUNE_UNITY_BUILD)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+  endif()
+endfunction()
 if(ADAPTUNE_SANITIZE OR ADAPTUNE_FUZZ)
   # The checking build tests the C++; an instrumented extension would need the sanitizer runtime preloaded
   # into the interpreter.

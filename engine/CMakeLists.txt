@@ -6,3 +6,6 @@ target_include_directories(adaptune_engine PUBLIC $<BUILD_INTERFACE:${PROJECT_SO
 target_link_libraries(adaptune_engine PUBLIC adaptune_adaptive adaptune_database adaptune_uncertainty adaptune_ilc PRIVATE nlohmann_json::nlohmann_json CLIPS::clips)
 target_include_directories(adaptune_engine SYSTEM PRIVATE ${ADAPTUNE_TOML_INCLUDE})
 target_compile_definitions(adaptune_engine PRIVATE TOML_HEADER_ONLY=0)
+adaptune_unity_build(adaptune_engine)
+# clips.h's macros stay inside clips.cc: it is compiled on its own.
+set_source_files_properties(clips.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

@@ -300,7 +300,8 @@ Campaign ParseCampaign(const std::string& text,
     while (true) {
       Variation v{"g", {}, grid->source()};
       for (size_t i = 0; i < keys.size(); ++i) {
-        v.suffix += (i ? "-" : "") + std::to_string(index[i]);
+        if (i > 0) v.suffix += '-';  // appended: GCC 12 warns (-Wrestrict)
+        v.suffix += std::to_string(index[i]);  // on "-" + std::string&&
         v.keys.emplace_back(keys[i], axes[i][index[i]]);
       }
       variations.push_back(std::move(v));

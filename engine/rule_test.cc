@@ -68,7 +68,7 @@ struct RuleTestFile {
   }
 };
 
-std::string Values(const std::vector<double>& v) {
+std::string ValuesText(const std::vector<double>& v) {
   std::ostringstream out;
   out << "[";
   for (size_t i = 0; i < v.size(); ++i) out << (i ? ", " : "") << v[i];
@@ -137,12 +137,11 @@ RuleTestReport RunRuleTest(const std::string& path) {
       // A repeated point is answered from the earlier reply (as in a
       // session): it is a request, but takes no reply of the script.
       const int limit = static_cast<int>(test.replies.size()) + 1000;
-      RunRequestLoop(
-          &env, scripted, RequestLimits{limit, 100 * limit}, &rules_seconds,
-          &answer_seconds, nullptr,
-          [&](const Experiment& e, const ExperimentOutcome&) {
-            asked.push_back(e);
-          });
+      RunRequestLoop(&env, scripted, RequestLimits{limit, 100 * limit},
+                     &rules_seconds, &answer_seconds, nullptr,
+                     [&](const Experiment& e, const ExperimentOutcome&) {
+                       asked.push_back(e);
+                     });
     } catch (const RepliesExhausted&) {
     }
   }
@@ -152,15 +151,16 @@ RuleTestReport RunRuleTest(const std::string& path) {
     const auto& want = test.requests[i];
     if (i >= asked.size()) {
       report.failures.push_back("request " + std::to_string(i + 1) +
-                                ": expected " + Values(want.values) +
+                                ": expected " + ValuesText(want.values) +
                                 ", but the rules made only " +
                                 std::to_string(asked.size()) + " requests");
       break;
     }
     if (!Close(asked[i].values, want.values)) {
-      report.failures.push_back(
-          "request " + std::to_string(i + 1) + ": the rules asked for " +
-          Values(asked[i].values) + ", expected " + Values(want.values));
+      report.failures.push_back("request " + std::to_string(i + 1) +
+                                ": the rules asked for " +
+                                ValuesText(asked[i].values) + ", expected " +
+                                ValuesText(want.values));
     }
     if (!want.purpose.empty() && asked[i].purpose != want.purpose) {
       report.failures.push_back("request " + std::to_string(i + 1) +
@@ -171,8 +171,8 @@ RuleTestReport RunRuleTest(const std::string& path) {
   if (test.exact_requests && asked.size() > test.requests.size()) {
     report.failures.push_back(
         "the rules made " + std::to_string(asked.size()) + " requests, " +
-        std::to_string(test.requests.size()) +
-        " expected (next: " + Values(asked[test.requests.size()].values) + ")");
+        std::to_string(test.requests.size()) + " expected (next: " +
+        ValuesText(asked[test.requests.size()].values) + ")");
   }
   for (const auto& expression : test.expect) {
     try {

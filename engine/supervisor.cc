@@ -21,7 +21,7 @@ double L(double x, double y, double eps = 1e-12) {
   return std::abs(std::log((std::abs(x) + eps) / (std::abs(y) + eps)));
 }
 
-double Seconds(std::chrono::steady_clock::time_point since) {
+double SecondsSince(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since)
       .count();
 }
@@ -569,20 +569,20 @@ SupervisedScenario RunSupervisedScenario(const adaptive::Scenario& scenario,
   };
   auto s0 = std::chrono::steady_clock::now();
   apply(supervisor.Start(announced_for(0)));
-  supervising += Seconds(s0);
+  supervising += SecondsSince(s0);
   while (!supervised.done()) {
     auto r0 = std::chrono::steady_clock::now();
     auto w = supervised.NextWindow();
-    simulation += Seconds(r0);
+    simulation += SecondsSince(r0);
     auto c0 = std::chrono::steady_clock::now();
     apply(supervisor.Cycle(w, announced_for(w.index + 1)));
-    supervising += Seconds(c0);
+    supervising += SecondsSince(c0);
     out.supervised.push_back(std::move(w));
   }
   auto f0 = std::chrono::steady_clock::now();
   adaptive::ScenarioRun fixed(scenario, scenario.parameters, record_samples);
   while (!fixed.done()) out.fixed.push_back(fixed.NextWindow());
-  simulation += Seconds(f0);
+  simulation += SecondsSince(f0);
   out.trace = supervisor.trace();  // facts rendered when explain_facts
   out.decisions = supervisor.decisions();
   out.notes = supervisor.notes();
