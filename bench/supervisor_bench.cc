@@ -17,6 +17,7 @@
 
 #include "engine/learn_session.h"
 #include "engine/supervisor.h"
+#include "tests/test_utilities/supervisor_windows.h"
 
 namespace {
 
@@ -61,20 +62,11 @@ void BM_SupervisorCycle(benchmark::State& state) {
   engine::Supervisor supervisor(Known(), s.parameters,
                                 s.base.performance.weights);
   supervisor.Start(&nominal);
-  adaptive::WindowReport w;
-  w.metrics = adaptive::Metrics{};
   std::vector<double> micros;
   int k = 0;
   for (auto _ : state) {
-    // Every other window is intolerable in RMS, so the generated rules, the
-    // vetoes, the choice and the undo all get their turn.
-    w.index = k;
-    w.t1 = 6.0 * (k + 1);
-    w.metrics->rms = k % 2 == 0 ? 0.002 : 0.0004;
-    w.metrics->me = 0.0015;
-    w.metrics->st = 2.9;
-    w.metrics->pi = 100 * w.metrics->rms + 10 * w.metrics->me + 0.29;
-    ++k;
+    // The supervisor tests' window stream: every other window intolerable.
+    const adaptive::WindowReport w = adaptune::testing::AlternatingWindow(k++);
     const auto t0 = std::chrono::steady_clock::now();
     auto changes = supervisor.Cycle(w, &nominal);
     micros.push_back(std::chrono::duration<double, std::micro>(

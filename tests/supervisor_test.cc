@@ -15,6 +15,7 @@
 #include "engine/clips.h"
 #include "engine/learn_session.h"
 #include "engine/live_supervision.h"
+#include "test_utilities/supervisor_windows.h"
 
 namespace adaptune::engine {
 namespace {
@@ -392,17 +393,10 @@ TEST_F(SupervisedScenario, ForgettingTheFiringsChangesNoDecision) {
   forgets.Start(&start);
   forgets.ForgetFirings();
   EXPECT_TRUE(forgets.firings().empty());
-  adaptive::WindowReport w;
-  w.metrics = adaptive::Metrics{};
   int changes = 0;
   for (int k = 0; k < 40; ++k) {
     // Every other window intolerable in RMS: proposals, vetoes and undos.
-    w.index = k;
-    w.t1 = 6.0 * (k + 1);
-    w.metrics->rms = k % 2 == 0 ? 0.002 : 0.0004;
-    w.metrics->me = 0.0015;
-    w.metrics->st = 2.9;
-    w.metrics->pi = 100 * w.metrics->rms + 10 * w.metrics->me + 0.29;
+    const adaptive::WindowReport w = adaptune::testing::AlternatingWindow(k);
     const size_t before = keeps.firings().size();
     const auto a = keeps.Cycle(w, &start);
     const auto b = forgets.Cycle(w, &start);
