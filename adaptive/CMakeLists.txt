@@ -3,6 +3,7 @@
 add_library(adaptune_adaptive
   closed_loop.cc
   disturbance.cc
+  fused_loop.cc
   scenario.cc
   metrics.cc
   mrac.cc

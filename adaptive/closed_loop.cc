@@ -99,9 +99,13 @@ ClosedLoop::ClosedLoop(const Region& region,
     output_block = "output";
   };
   std::vector<std::pair<std::string, std::string>> plant_inputs;  // fed by u
+  // The same plant for the fused loop: its channels, its direct term.
+  InputChannels channels, direct_channels;
+  Eigen::MatrixXd direct_term;
   if (plant.kind == "modal") {
     builder.AddBlock<plants::FlexibleStructure>("plant", plant.modal);
     plant_inputs.emplace_back("plant", "u");
+    channels = {{0}, {0}};
   } else if (plant.kind == "state-space") {
     const int n = static_cast<int>(plant.A.size());
     plants::LinearModel lm{Rows(plant.A, n, n), Rows(plant.B, n, m),
@@ -113,12 +117,18 @@ ClosedLoop::ClosedLoop(const Region& region,
       x0[i] = plant.x0[static_cast<size_t>(i)];
     builder.AddBlock<plants::LinearSystem>("plant", lm, x0);
     plant_inputs.emplace_back("plant", "u");
+    for (int j = 0; j < m; ++j) {
+      channels.columns.push_back(j);
+      channels.delays.push_back(0);
+    }
     if (!AllZero(D)) {
       std::vector<int> columns, delays;
       for (int j = 0; j < m; ++j) {
         columns.push_back(j);
         delays.push_back(1);
       }
+      direct_channels = {columns, delays};
+      direct_term = D;
       add_direct(D, columns, delays);
       plant_inputs.emplace_back("direct_delay", "u");
     }
@@ -144,11 +154,14 @@ ClosedLoop::ClosedLoop(const Region& region,
     builder.Connect("delay", "v", "plant", "u");
     plant_inputs.emplace_back("delay", "u");
     (void)delayed;
+    channels = {columns, delays};
     if (!AllZero(D)) {
       // With a dead time of a sample or more the direct term is already
       // late enough: only entries without one are a sample late.
       std::vector<int> late = delays;
       for (int& d : late) d = std::max(d, 1);
+      direct_channels = {columns, late};
+      direct_term = D;
       add_direct(D, columns, late);
       plant_inputs.emplace_back("direct_delay", "u");
     }
@@ -237,6 +250,12 @@ ClosedLoop::ClosedLoop(const Region& region,
     u_p_ = diagram_->Signal("controller", "u_p");
     if (has_gains_) K_ = diagram_->Signal("controller", "K");
   }
+  std::string why;
+  if (!open_loop_ && !signals_ && simulator_options().IsValid(&why)) {
+    fused_ =
+        std::make_unique<FusedLoop>(region_, *diagram_, channels, direct_term,
+                                    direct_channels, simulator_options());
+  }
 }
 
 plants::SimulatorOptions ClosedLoop::simulator_options() const {
@@ -301,39 +320,65 @@ RunResult ClosedLoop::Run(
     const ControllerParameters& S,
     bool record_trace,
     std::optional<plants::SimulationMethod> method) const {
+  return RunWith(S, record_trace, method, true);
+}
+
+RunResult ClosedLoop::RunOnDiagram(
+    const ControllerParameters& S,
+    bool record_trace,
+    std::optional<plants::SimulationMethod> method) const {
+  return RunWith(S, record_trace, method, false);
+}
+
+RunResult ClosedLoop::RunWith(const ControllerParameters& S,
+                              bool record_trace,
+                              std::optional<plants::SimulationMethod> method,
+                              bool allow_fused) const {
   RunResult result;
   result.params = S;
-  plants::Context context = Start(S);
   auto options = simulator_options();
   if (method) options.method = *method;
 
   const int q = region_.plant.outputs();
-  std::vector<ErrorHistory> history(static_cast<size_t>(q));
+  // The error histories, kept from run to run on this thread: a run's four
+  // vectors per output (157 KB for two outputs over 24.5 s at 10 ms) allocated
+  // and freed every run had the allocator hand the memory back to the system
+  // and fault it in again, which cost a third of a dense plant's run.
+  thread_local std::vector<ErrorHistory> kept;
+  std::vector<ErrorHistory>& history = kept;
+  history.resize(static_cast<size_t>(q));
   const auto expected =
       static_cast<size_t>(options.t_final / region_.controller.sample_period) +
       2;
   for (auto& h : history) {
-    h.t.reserve(expected);
-    h.e.reserve(expected);
-    h.y_m.reserve(expected);
-    h.y_p.reserve(expected);
-  }
-  const double measure_from = region_.performance.measure_from - 1e-9;
-  auto observer = [&](const plants::Diagram&, const plants::Context& c) {
-    if (c.time >= measure_from) {
-      for (int i = 0; i < q; ++i) {
-        const double yp = c.signals[y_p_.offset + i];
-        const double ym = c.signals[y_m_.offset + i];
-        auto& h = history[static_cast<size_t>(i)];
-        h.t.push_back(c.time);
-        h.e.push_back(ym - yp);
-        h.y_m.push_back(ym);
-        h.y_p.push_back(yp);
-      }
+    for (auto* v : {&h.t, &h.e, &h.y_m, &h.y_p}) {
+      v->clear();
+      v->reserve(expected);
     }
-    if (record_trace) result.trace.push_back(Sample(c));
-  };
-  result.summary = plants::Simulate(*diagram_, options, &context, observer);
+    h.y_final = 0.0;
+  }
+  if (allow_fused && fused_ && !record_trace &&
+      options.method != plants::SimulationMethod::kCvode) {
+    result.summary = fused_->Run(S, &history);
+  } else {
+    plants::Context context = Start(S);
+    const double measure_from = region_.performance.measure_from - 1e-9;
+    auto observer = [&](const plants::Diagram&, const plants::Context& c) {
+      if (c.time >= measure_from) {
+        for (int i = 0; i < q; ++i) {
+          const double yp = c.signals[y_p_.offset + i];
+          const double ym = c.signals[y_m_.offset + i];
+          auto& h = history[static_cast<size_t>(i)];
+          h.t.push_back(c.time);
+          h.e.push_back(ym - yp);
+          h.y_m.push_back(ym);
+          h.y_p.push_back(yp);
+        }
+      }
+      if (record_trace) result.trace.push_back(Sample(c));
+    };
+    result.summary = plants::Simulate(*diagram_, options, &context, observer);
+  }
   if (result.summary.ok() && history[0].t.size() >= 2) {
     // The reference model has unit DC gain: each output settles on its last
     // command.

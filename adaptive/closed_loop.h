@@ -17,6 +17,7 @@
 #include <optional>
 #include <vector>
 
+#include "adaptive/fused_loop.h"
 #include "adaptive/metrics.h"
 #include "adaptive/region.h"
 #include "plants/diagram.h"
@@ -73,11 +74,21 @@ class ClosedLoop {
   plants::SimulatorOptions simulator_options() const;
 
   /// Runs one experiment with the parameters S. `method` overrides the region's
-  /// simulation method.
+  /// simulation method. A run without a trace on the exact path takes the
+  /// fused loop when it applies (fused()); the numbers are the diagram's.
   RunResult Run(
       const ControllerParameters& S,
       bool record_trace = false,
       std::optional<plants::SimulationMethod> method = std::nullopt) const;
+  /// The same run through the block diagram, always (what the fused loop is
+  /// checked against, and the benchmark's before).
+  RunResult RunOnDiagram(
+      const ControllerParameters& S,
+      bool record_trace = false,
+      std::optional<plants::SimulationMethod> method = std::nullopt) const;
+  /// True when Run can take the fused loop (adaptive/fused_loop.h): a closed
+  /// loop with no disturbance or scenario signal.
+  bool fused() const { return fused_ != nullptr; }
 
   /// A context at t = 0 with the parameters S (for stepping a long run).
   plants::Context Start(const ControllerParameters& S) const;
@@ -97,12 +108,17 @@ class ClosedLoop {
 
  private:
   TraceSample Sample(const plants::Context& c) const;
+  RunResult RunWith(const ControllerParameters& S,
+                    bool record_trace,
+                    std::optional<plants::SimulationMethod> method,
+                    bool allow_fused) const;
   Region region_;
   bool open_loop_;
   std::shared_ptr<const LoopSignals> signals_;
   std::unique_ptr<plants::Diagram> diagram_;
   plants::SignalRef y_p_, y_m_, u_p_, deflection_, K_;
   bool has_deflection_ = false, has_gains_ = false;
+  std::unique_ptr<const FusedLoop> fused_;
 };
 
 }  // namespace adaptune::adaptive

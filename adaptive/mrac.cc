@@ -66,22 +66,26 @@ DirectMrac::DirectMrac(std::string name,
 
 bool DirectMrac::HasDirectFeedthrough(int /*input_port*/) const { return true; }
 
-void DirectMrac::CalcOutputs(const plants::BlockContext& context,
-                             Eigen::Ref<Eigen::VectorXd> y) const {
-  const auto& p = context.parameters();
+void DirectMrac::Step(const double* p,
+                      const double* y_p,
+                      const double* y_m,
+                      const double* x_m,
+                      const double* u_m,
+                      const double* __restrict K_old,
+                      double* __restrict K,
+                      double* u_p,
+                      double* e_y) const {
   const double sigma1 = p[0], sigma2 = p[1], L = p[2], Ltilde = p[3];
   const double h = period();
-  const auto y_p = context.input(0), y_m = context.input(1);
-  const auto x_m = context.input(2), u_m = context.input(3);
   // r~ = [e_y; x_m; u_m]
   double r[kMaxRegressor], e[kMaxOutputs];
   int k = 0;
   for (int i = 0; i < q_; ++i) r[k++] = e[i] = y_m[i] - y_p[i];
-  for (int i = 0; i < x_m.size(); ++i) r[k++] = x_m[i];
+  for (int i = 0; i < n_ - 2 * q_; ++i) r[k++] = x_m[i];
   for (int i = 0; i < q_; ++i) r[k++] = u_m[i];
-  const double* KI_old = context.discrete_state().data();
+  const double* KI_old = K_old;
   const double* KP_old = KI_old + q_ * n_;
-  double* KI = y.data() + 2 * q_;  // the K output: this sample's gains
+  double* KI = K;
   double* KP = KI + q_ * n_;
   const double ci = 1.0 / (1.0 + h * sigma1), cp = 1.0 / (1.0 + h * sigma2);
   for (int i = 0; i < q_; ++i) {
@@ -98,9 +102,18 @@ void DirectMrac::CalcOutputs(const plants::BlockContext& context,
     KP_old += n_;
     KI += n_;
     KP += n_;
-    y[i] = u;
-    y[q_ + i] = e[i];
+    u_p[i] = u;
+    e_y[i] = e[i];
   }
+}
+
+void DirectMrac::CalcOutputs(const plants::BlockContext& context,
+                             Eigen::Ref<Eigen::VectorXd> y) const {
+  // y = [u_p; e_y; K]
+  Step(context.parameters().data(), context.input(0).data(),
+       context.input(1).data(), context.input(2).data(),
+       context.input(3).data(), context.discrete_state().data(),
+       y.data() + 2 * q_, y.data(), y.data() + q_);
 }
 
 void DirectMrac::CalcOutput(const plants::BlockContext& context,

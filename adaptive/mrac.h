@@ -66,6 +66,21 @@ class DirectMrac final : public plants::Block {
   void CalcUpdate(const plants::BlockContext& context,
                   Eigen::Ref<Eigen::VectorXd> xd_next) const override;
 
+  /// One sample of the law on flat arrays (the block and a region's fused
+  /// loop share it): `p` = {sigma1, sigma2, L, Ltilde}, `K_old` the gains
+  /// [K_I; K_P] of the sample before. Writes this sample's gains to K (2 q N
+  /// entries, not aliasing K_old), the control to u_p and the error to e_y
+  /// (q each).
+  void Step(const double* p,
+            const double* y_p,
+            const double* y_m,
+            const double* x_m,
+            const double* u_m,
+            const double* K_old,
+            double* K,
+            double* u_p,
+            double* e_y) const;
+
  private:
   int q_;  // outputs = inputs
   int n_;  // regressor entries, N

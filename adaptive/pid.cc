@@ -50,14 +50,15 @@ Pid::Pid(std::string name,
 
 bool Pid::HasDirectFeedthrough(int /*input_port*/) const { return true; }
 
-Pid::Loop Pid::Compute(const plants::BlockContext& context, int i) const {
-  const auto& p = context.parameters();
+Pid::Loop Pid::Compute(const double* p,
+                       const double* xd,
+                       double e,
+                       int i) const {
   const double kp = p[3 * i], ki = p[3 * i + 1], kd = p[3 * i + 2];
   const double h = period(), Tf = settings_.derivative_filter;
-  const auto xd = context.discrete_state();
   const double I_prev = xd[4 * i], D_prev = xd[4 * i + 1];
   Loop l;
-  l.e = context.input(1)[i] - context.input(0)[i];
+  l.e = e;
   const double e_prev = xd[4 * i + 3] != 0.0 ? xd[4 * i + 2] : l.e;
   l.I = I_prev + ki * h * l.e;
   l.D = (Tf * D_prev + kd * (l.e - e_prev)) / (Tf + h);
@@ -67,10 +68,29 @@ Pid::Loop Pid::Compute(const plants::BlockContext& context, int i) const {
   return l;
 }
 
+void Pid::Step(const double* p,
+               const double* xd,
+               const double* y_p,
+               const double* y_m,
+               double* u_p,
+               double* xd_next) const {
+  for (int i = 0; i < loops_; ++i) {
+    const Loop l = Compute(p, xd, y_m[i] - y_p[i], i);
+    if (u_p != nullptr) u_p[settings_.pairing[i]] = l.u;
+    xd_next[4 * i] = l.I;
+    xd_next[4 * i + 1] = l.D;
+    xd_next[4 * i + 2] = l.e;
+    xd_next[4 * i + 3] = 1.0;
+  }
+}
+
 void Pid::CalcOutputs(const plants::BlockContext& context,
                       Eigen::Ref<Eigen::VectorXd> y) const {
+  const double* p = context.parameters().data();
+  const double* xd = context.discrete_state().data();
+  const auto y_p = context.input(0), y_m = context.input(1);
   for (int i = 0; i < loops_; ++i) {
-    const Loop l = Compute(context, i);
+    const Loop l = Compute(p, xd, y_m[i] - y_p[i], i);
     y[settings_.pairing[i]] = l.u;
     y[loops_ + i] = l.e;
   }
@@ -86,13 +106,9 @@ void Pid::CalcOutput(const plants::BlockContext& context,
 
 void Pid::CalcUpdate(const plants::BlockContext& context,
                      Eigen::Ref<Eigen::VectorXd> xd_next) const {
-  for (int i = 0; i < loops_; ++i) {
-    const Loop l = Compute(context, i);
-    xd_next[4 * i] = l.I;
-    xd_next[4 * i + 1] = l.D;
-    xd_next[4 * i + 2] = l.e;
-    xd_next[4 * i + 3] = 1.0;
-  }
+  Step(context.parameters().data(), context.discrete_state().data(),
+       context.input(0).data(), context.input(1).data(), nullptr,
+       xd_next.data());
 }
 
 }  // namespace adaptune::adaptive

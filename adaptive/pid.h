@@ -48,11 +48,25 @@ class Pid final : public plants::Block {
   void CalcUpdate(const plants::BlockContext& context,
                   Eigen::Ref<Eigen::VectorXd> xd_next) const override;
 
+  int loops() const { return loops_; }
+  const PidSettings& settings() const { return settings_; }
+
+  /// One sample on flat arrays (the block and a region's fused loop share
+  /// it): `p` the parameters, `xd` the discrete state, `y_p` and `y_m` the
+  /// sampled outputs. Writes the control to u_p (by the pairing; skipped when
+  /// null) and the new discrete state to xd_next (which may not alias xd).
+  void Step(const double* p,
+            const double* xd,
+            const double* y_p,
+            const double* y_m,
+            double* u_p,
+            double* xd_next) const;
+
  private:
   struct Loop {
     double e, I, D, v, u;
   };
-  Loop Compute(const plants::BlockContext& context, int i) const;
+  Loop Compute(const double* p, const double* xd, double e, int i) const;
   int loops_;
   PidSettings settings_;
 };

@@ -1,6 +1,7 @@
 // The closed loop's core: one experiment per simulation path, and the cost
-// per controller sample on the exact path beside independent references
-// measured in the same run.
+// per controller sample on the exact path (the fused loop, and the block
+// diagram it replaced for such runs) beside independent references measured
+// in the same run.
 //   build/bench/simulate_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
 // Counters: rhs = CVODE right-hand-side evaluations per run, steps =
@@ -34,13 +35,17 @@ void PerSample(benchmark::State& state, long samples) {
       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
+// `diagram`: through the block diagram (ClosedLoop::RunOnDiagram), the path
+// every run took before the fused loop (adaptive/fused_loop.h).
 void RunRegion(benchmark::State& state,
                const Region& region,
-               SimulationMethod method) {
+               SimulationMethod method,
+               bool diagram = false) {
   ClosedLoop loop(region);
   long rhs = 0, steps = 0, samples = 0;
   for (auto _ : state) {
-    auto r = loop.Run(region.parameters, false, method);
+    auto r = diagram ? loop.RunOnDiagram(region.parameters, false, method)
+                     : loop.Run(region.parameters, false, method);
     benchmark::DoNotOptimize(r.metrics);
     if (!r.ok()) state.SkipWithError("the run did not finish");
     rhs = r.summary.rhs_evaluations;
@@ -60,6 +65,9 @@ Region Antenna(const char* integrator) {
 
 void BM_ClosedLoopExactZoh(benchmark::State& state) {
   RunRegion(state, Antenna("bdf"), SimulationMethod::kExactZoh);
+}
+void BM_ClosedLoopExactZohDiagram(benchmark::State& state) {
+  RunRegion(state, Antenna("bdf"), SimulationMethod::kExactZoh, true);
 }
 void BM_ClosedLoopCvodeBdf(benchmark::State& state) {
   RunRegion(state, Antenna("bdf"), SimulationMethod::kCvode);
@@ -172,25 +180,31 @@ std::string DenseRegion(const std::string& controller) {
   return toml.str();
 }
 
-void RunDense(benchmark::State& state, const std::string& controller) {
+void RunDense(benchmark::State& state,
+              const std::string& controller,
+              bool diagram = false) {
   const Region region = adaptune::adaptive::ParseRegion(
       DenseRegion("[controller]\nsample_period = 0.01\n" + controller),
       "dense-20");
-  RunRegion(state, region, SimulationMethod::kExactZoh);
+  RunRegion(state, region, SimulationMethod::kExactZoh, diagram);
 }
 
-void BM_Dense20Mrac(benchmark::State& state) {
-  RunDense(state,
-           "kind = \"mrac\"\nT = [1, 1, 1, 1, 1, 1, 1, 1]\n"
-           "Tbar = [1, 1, 1, 1, 1, 1, 1, 1]\n[parameters]\nsigma1 = 0.1\n"
-           "sigma2 = 0.1\nL = 1.0\nLtilde = 1.0\n");
-}
+const char* kDenseMrac =
+    "kind = \"mrac\"\nT = [1, 1, 1, 1, 1, 1, 1, 1]\n"
+    "Tbar = [1, 1, 1, 1, 1, 1, 1, 1]\n[parameters]\nsigma1 = 0.1\n"
+    "sigma2 = 0.1\nL = 1.0\nLtilde = 1.0\n";
+const char* kDensePid =
+    "kind = \"pid\"\nderivative_filter = 0.05\n[parameters]\n"
+    "kp_1 = 0.5\nki_1 = 0.2\nkd_1 = 0.01\nkp_2 = 0.5\nki_2 = 0.2\n"
+    "kd_2 = 0.01\n";
 
-void BM_Dense20Pid(benchmark::State& state) {
-  RunDense(state,
-           "kind = \"pid\"\nderivative_filter = 0.05\n[parameters]\n"
-           "kp_1 = 0.5\nki_1 = 0.2\nkd_1 = 0.01\nkp_2 = 0.5\nki_2 = 0.2\n"
-           "kd_2 = 0.01\n");
+void BM_Dense20Mrac(benchmark::State& state) { RunDense(state, kDenseMrac); }
+void BM_Dense20Pid(benchmark::State& state) { RunDense(state, kDensePid); }
+void BM_Dense20MracDiagram(benchmark::State& state) {
+  RunDense(state, kDenseMrac, true);
+}
+void BM_Dense20PidDiagram(benchmark::State& state) {
+  RunDense(state, kDensePid, true);
 }
 
 // One dense 20 x 20 matrix-vector product (Eigen, dynamic size), the unit the
@@ -212,9 +226,12 @@ void BM_DenseMatVec20(benchmark::State& state) {
 }
 
 BENCHMARK(BM_ClosedLoopExactZoh)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ClosedLoopExactZohDiagram)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_IndependentAntennaLoop)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Dense20Mrac)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Dense20MracDiagram)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Dense20Pid)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Dense20PidDiagram)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_DenseMatVec20)->Unit(benchmark::kNanosecond);
 BENCHMARK(BM_ClosedLoopCvodeBdf)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ClosedLoopCvodeAdams)->Unit(benchmark::kMillisecond);

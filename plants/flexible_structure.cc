@@ -59,30 +59,32 @@ bool FlexibleStructure::HasDirectFeedthrough(int /*input_port*/) const {
   return false;
 }
 
+double FlexibleStructure::Sensed(const double* p, const double* x) const {
+  const double blend = p[3 * num_modes_];
+  double sum = 0.0;
+  for (int i = 0; i < num_modes_; ++i)
+    sum += p[3 * i + 2] * (x[2 * i] + blend * x[2 * i + 1]);
+  return sum;
+}
+
 void FlexibleStructure::CalcOutput(const BlockContext& context,
                                    int port,
                                    Eigen::Ref<Eigen::VectorXd> y) const {
   const auto& p = context.parameters();
   const auto x = context.continuous_state();
-  const double blend = port == 0 ? p[3 * num_modes_] : 0.0;
+  if (port == 0) {
+    y[0] = Sensed(p.data(), x.data());
+    return;
+  }
   double sum = 0.0;
-  for (int i = 0; i < num_modes_; ++i)
-    sum += p[3 * i + 2] * (x[2 * i] + blend * x[2 * i + 1]);
+  for (int i = 0; i < num_modes_; ++i) sum += p[3 * i + 2] * x[2 * i];
   y[0] = sum;
 }
 
 void FlexibleStructure::CalcOutputs(const BlockContext& context,
                                     Eigen::Ref<Eigen::VectorXd> y) const {
-  const auto& p = context.parameters();
-  const auto x = context.continuous_state();
-  const double blend = p[3 * num_modes_];
-  double sensed = 0.0, deflection = 0.0;
-  for (int i = 0; i < num_modes_; ++i) {
-    sensed += p[3 * i + 2] * (x[2 * i] + blend * x[2 * i + 1]);
-    deflection += p[3 * i + 2] * x[2 * i];
-  }
-  y[0] = sensed;
-  y[1] = deflection;
+  CalcOutput(context, 0, y.segment(0, 1));
+  CalcOutput(context, 1, y.segment(1, 1));
 }
 
 void FlexibleStructure::CalcDerivatives(

@@ -60,6 +60,11 @@ class FlexibleStructure final : public Block {
   bool GetLinearModel(const Eigen::VectorXd& parameters,
                       LinearModel* model) const override;
 
+  /// The sensed output y = sum_i b_i (q_i + rate_blend qdot_i) of the
+  /// parameters `p` and the state `x` (the block's "y", and a region's fused
+  /// loop's, computed alike).
+  double Sensed(const double* p, const double* x) const;
+
  private:
   int num_modes_;
 };

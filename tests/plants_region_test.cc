@@ -256,5 +256,163 @@ TEST(PlantRegion,
   }
 }
 
+// Run takes the fused loop (adaptive/fused_loop.h) where it applies; its
+// summary and metrics must be the block diagram's, which the tests above
+// check against exact solutions and independent simulations: to the last bit
+// (relative_tolerance 0), or to rounding for a plant the fused loop steps by
+// its dense product.
+void ExpectTheDiagramsNumbers(const Region& r,
+                              const ControllerParameters& S,
+                              double relative_tolerance = 0.0) {
+  SCOPED_TRACE(r.name);
+  const ClosedLoop loop(r);
+  ASSERT_TRUE(loop.fused());
+  const auto fused = loop.Run(S);
+  const auto diagram = loop.RunOnDiagram(S);
+  EXPECT_EQ(fused.summary.termination, diagram.summary.termination);
+  EXPECT_EQ(fused.summary.message, diagram.summary.message);
+  EXPECT_EQ(fused.summary.method, diagram.summary.method);
+  EXPECT_EQ(fused.summary.t_end, diagram.summary.t_end);
+  EXPECT_EQ(fused.summary.sample_hits, diagram.summary.sample_hits);
+  EXPECT_EQ(fused.summary.steps, diagram.summary.steps);
+  ASSERT_EQ(fused.ok(), diagram.ok());
+  if (!fused.ok()) return;
+  const Metrics &a = *fused.metrics, &b = *diagram.metrics;
+  for (auto field : {&Metrics::rms, &Metrics::me, &Metrics::st, &Metrics::pi,
+                     &Metrics::band}) {
+    if (relative_tolerance == 0.0) {
+      EXPECT_EQ(a.*field, b.*field);
+    } else {
+      EXPECT_NEAR(a.*field, b.*field, relative_tolerance * std::abs(b.*field));
+    }
+  }
+  EXPECT_EQ(a.settled, b.settled);
+}
+
+// A stable 7-state plant of 2 inputs and 2 outputs (every
+// state coupled, so the fused loop's dense product steps it), with a direct
+// term, under `controller`.
+std::string DensePlantRegion(const std::string& controller,
+                             const std::string& extra) {
+  std::string A = "[", B = "[", C = "[";
+  for (int i = 0; i < 7; ++i) {
+    A += i ? ", [" : "[";
+    B += i ? ", [" : "[";
+    for (int j = 0; j < 7; ++j) {
+      const double v = 0.3 * std::sin(1.7 * i + 2.3 * j + 0.4) -
+                       (i == j ? 2.0 + 0.1 * i : 0.0);
+      A += (j ? ", " : "") + std::to_string(v);
+    }
+    // The first two states driven and sensed most (C B near I, as the MRAC
+    // needs).
+    B += std::to_string(i == 0 ? 1.0 : 0.2 * std::cos(0.9 * i)) + ", " +
+         std::to_string(i == 1 ? 1.0 : 0.2 * std::sin(1.3 * i + 0.2));
+    A += "]";
+    B += "]";
+  }
+  for (int i = 0; i < 2; ++i) {
+    C += i ? ", [" : "[";
+    for (int j = 0; j < 7; ++j)
+      C += (j ? ", " : "") +
+           std::to_string(j == i ? 1.0 : 0.1 * std::cos(0.7 * i * j + j));
+    C += "]";
+  }
+  return "name = \"dense-7\"\n[plant]\nkind = \"state-space\"\nA = " + A +
+         "]\nB = " + B + "]\nC = " + C +
+         "]\nD = [[0.05, 0.0], [0.0, 0.02]]\nx0 = [0.1, 0, 0, 0, 0, 0, "
+         "-0.1]\n" +
+         controller +
+         "[reference]\nomega = [1.0, 1.5]\nzeta = [0.9, 1.0]\n"
+         "command = [{t = 0.0, value = [1.0, -0.5]}, {t = 4.0, value = [0.0, "
+         "1.0]}]\n[simulation]\nhorizon = 9.987\n" +
+         extra;
+}
+
+TEST(FusedLoop, GivesTheDiagramsNumbersForEveryPlantAndController) {
+  // The antenna (a modal plant, grouped by mode), at S0 and elsewhere.
+  Region antenna = DefaultAntennaRegion();
+  ExpectTheDiagramsNumbers(antenna, antenna.parameters);
+  ControllerParameters S = antenna.parameters;
+  S.Set("sigma1", 0.2);
+  S.Set("L", 80.0);
+  ExpectTheDiagramsNumbers(antenna, S);
+  antenna.performance.measure_from = 2.0;
+  ExpectTheDiagramsNumbers(antenna, antenna.parameters);
+
+  // A plant without states (a pure dead time), transfer matrices with dead
+  // times (Wood-Berry), a biproper entry with and without one (a direct term
+  // a sample or the dead time late).
+  const Region dead_time = ParseRegion(
+      PidRegion("kind = \"transfer-function\"\nnum = [1.0]\nden = [1.0]\n"
+                "delay = 0.35"),
+      "delay.toml");
+  ExpectTheDiagramsNumbers(dead_time, dead_time.parameters);
+  const Region wood_berry = ParseRegion(kWoodBerry, "wood-berry.toml");
+  ASSERT_TRUE(ClosedLoop(wood_berry).Run(wood_berry.parameters).ok());
+  ExpectTheDiagramsNumbers(wood_berry, wood_berry.parameters);
+  for (const char* delay : {"0.0", "0.1"}) {
+    const Region r = ParseRegion(
+        PidRegion(std::string("kind = \"transfer-function\"\nnum = [2.0, "
+                              "1.0]\nden = [1.0, 1.0]\ndelay = ") +
+                  delay),
+        "biproper.toml");
+    ExpectTheDiagramsNumbers(r, r.parameters);  // diverges: kp 1.5 too high
+    ControllerParameters gentle = r.parameters;
+    gentle.Set("kp", 0.3);
+    gentle.Set("kd", 0.0);
+    ASSERT_TRUE(ClosedLoop(r).Run(gentle).ok()) << delay;
+    ExpectTheDiagramsNumbers(r, gentle);
+  }
+
+  // A dense plant with a direct term, a command schedule and a horizon that
+  // is not a whole number of samples: under the 2x2 MRAC, and under two PID
+  // loops crossed, limited and filtered.
+  const Region mrac = ParseRegion(
+      DensePlantRegion("[controller]\nkind = \"mrac\"\nsample_period = 0.01\n"
+                       "T = [1, 1, 1, 1, 1, 1, 1, 1]\n"
+                       "Tbar = [2, 2, 2, 2, 2, 2, 2, 2]\n[parameters]\n"
+                       "sigma1 = 0.1\nsigma2 = 0.2\nL = 3.0\nLtilde = 2.0\n",
+                       ""),
+      "dense-mrac.toml");
+  ASSERT_TRUE(ClosedLoop(mrac).Run(mrac.parameters).ok());
+  ExpectTheDiagramsNumbers(mrac, mrac.parameters, 1e-12);
+  const Region pid =
+      ParseRegion(DensePlantRegion(
+                      "[controller]\nkind = \"pid\"\nsample_period = 0.01\n"
+                      "derivative_filter = 0.05\nu_min = -0.8\nu_max = 0.8\n"
+                      "pairing = [2, 1]\n[parameters]\nkp_1 = 1.2\nki_1 = 0.9\n"
+                      "kd_1 = 0.05\nkp_2 = -0.7\nki_2 = -0.4\nkd_2 = 0.0\n",
+                      "[performance]\nmeasure_from = 0.5\n"),
+                  "dense-pid.toml");
+  ASSERT_TRUE(ClosedLoop(pid).Run(pid.parameters).ok());
+  ExpectTheDiagramsNumbers(pid, pid.parameters, 1e-12);
+
+  // A run that diverges ends at the same sample with the same message.
+  ControllerParameters wild = mrac.parameters;
+  wild.Set("L", 1e9);
+  wild.Set("Ltilde", 1e9);
+  wild.Set("sigma1", 0.0);
+  wild.Set("sigma2", 0.0);
+  const auto diverged = ClosedLoop(mrac).Run(wild);
+  ASSERT_FALSE(diverged.ok());
+  EXPECT_EQ(diverged.summary.termination, plants::Termination::kDiverged);
+  ExpectTheDiagramsNumbers(mrac, wild, 1e-12);
+}
+
+TEST(FusedLoop, IsNotTakenWhereItDoesNotApply) {
+  Region disturbed = DefaultAntennaRegion();
+  disturbed.disturbance = "step";
+  EXPECT_FALSE(ClosedLoop(disturbed).fused());
+  EXPECT_FALSE(ClosedLoop(DefaultAntennaRegion(), /*open_loop=*/true).fused());
+  // A trace and CVODE take the diagram: their runs carry what only it
+  // produces (the samples; the integrator's steps).
+  const Region r = DefaultAntennaRegion();
+  const ClosedLoop loop(r);
+  EXPECT_FALSE(loop.Run(r.parameters, /*record_trace=*/true).trace.empty());
+  EXPECT_GT(loop.Run(r.parameters, false, plants::SimulationMethod::kCvode)
+                .summary.rhs_evaluations,
+            0);
+}
+
 }  // namespace
 }  // namespace adaptune::adaptive

@@ -1,0 +1,333 @@
+#include "adaptive/fused_loop.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "adaptive/mrac.h"
+#include "adaptive/pid.h"
+#include "plants/flexible_structure.h"
+#include "plants/primitives.h"
+
+namespace adaptune::adaptive {
+
+namespace {
+
+std::vector<int> Range(int from, int count) {
+  std::vector<int> v(static_cast<size_t>(count));
+  for (int i = 0; i < count; ++i) v[static_cast<size_t>(i)] = from + i;
+  return v;
+}
+
+// out = M z, M column-major (rows x cols): four columns a pass over `out`
+// (the loop vectorises over rows), the first pass assigning, the last taking
+// the one to three columns left.
+void Product(const double* __restrict m,
+             int rows,
+             int cols,
+             const double* __restrict z,
+             double* __restrict out) {
+  int j = 0;
+  for (; j + 4 <= cols; j += 4) {
+    const double* c0 = m + static_cast<size_t>(j) * rows;
+    const double *c1 = c0 + rows, *c2 = c1 + rows, *c3 = c2 + rows;
+    const double z0 = z[j], z1 = z[j + 1], z2 = z[j + 2], z3 = z[j + 3];
+    if (j == 0) {
+      for (int i = 0; i < rows; ++i)
+        out[i] = (c0[i] * z0 + c1[i] * z1) + (c2[i] * z2 + c3[i] * z3);
+    } else {
+      for (int i = 0; i < rows; ++i)
+        out[i] += (c0[i] * z0 + c1[i] * z1) + (c2[i] * z2 + c3[i] * z3);
+    }
+  }
+  const double* c0 = m + static_cast<size_t>(j) * rows;
+  const double *c1 = c0 + rows, *c2 = c1 + rows;
+  switch (cols - j) {
+    case 1:
+      for (int i = 0; i < rows; ++i) out[i] += c0[i] * z[j];
+      break;
+    case 2:
+      for (int i = 0; i < rows; ++i) out[i] += c0[i] * z[j] + c1[i] * z[j + 1];
+      break;
+    case 3:
+      for (int i = 0; i < rows; ++i)
+        out[i] += (c0[i] * z[j] + c1[i] * z[j + 1]) + c2[i] * z[j + 2];
+      break;
+    default:
+      break;
+  }
+}
+
+// The sum of magnitudes, in four partial sums (NaN or infinite when an entry
+// is).
+double AbsSum(const double* v, int n) {
+  double s[4] = {0.0, 0.0, 0.0, 0.0};
+  int i = 0;
+  for (; i + 4 <= n; i += 4) {
+    for (int j = 0; j < 4; ++j) s[j] += std::abs(v[i + j]);
+  }
+  for (; i < n; ++i) s[0] += std::abs(v[i]);
+  return (s[0] + s[1]) + (s[2] + s[3]);
+}
+
+bool AllFinite(const double* v, size_t n) {
+  bool finite = true;
+  for (size_t i = 0; i < n; ++i) finite = finite && std::isfinite(v[i]);
+  return finite;
+}
+
+}  // namespace
+
+FusedLoop::FusedLoop(const Region& region,
+                     const plants::Diagram& diagram,
+                     const InputChannels& plant_inputs,
+                     const Eigen::MatrixXd& D,
+                     const InputChannels& direct,
+                     const plants::SimulatorOptions& options)
+    : controller_(&diagram.block(diagram.BlockIndex("controller"))),
+      plant_inputs_(plant_inputs),
+      direct_(direct),
+      reference_(region.reference) {
+  mrac_ = dynamic_cast<const DirectMrac*>(controller_);
+  pid_ = dynamic_cast<const Pid*>(controller_);
+  const Eigen::VectorXd& p0 = controller_->default_parameters();
+  params0_.assign(p0.data(), p0.data() + p0.size());
+  discrete_size_ =
+      static_cast<int>(controller_->default_discrete_state().size());
+  q_ = region.plant.outputs();
+  m_ = region.plant.inputs();
+
+  const plants::Block& plant = diagram.block(diagram.BlockIndex("plant"));
+  const plants::Block& reference =
+      diagram.block(diagram.BlockIndex("reference"));
+  plants::LinearModel pm, rm;
+  plant.GetLinearModel(plant.default_parameters(), &pm);
+  reference.GetLinearModel(reference.default_parameters(), &rm);
+  n_ = static_cast<int>(pm.A.rows());
+  C_ = pm.C.topRows(q_);  // a modal plant's second row: its deflection
+  modal_ = dynamic_cast<const plants::FlexibleStructure*>(&plant);
+  plant_params_.assign(
+      plant.default_parameters().data(),
+      plant.default_parameters().data() + plant.default_parameters().size());
+  x0_.assign(plant.default_continuous_state().data(),
+             plant.default_continuous_state().data() + n_);
+  const Eigen::VectorXd& r0 = reference.default_continuous_state();
+  x0_.insert(x0_.end(), r0.data(), r0.data() + r0.size());
+  D_ = D;
+
+  int longest = 0;
+  std::vector<bool> registered(static_cast<size_t>(m_), false);
+  for (const InputChannels* c : {&plant_inputs_, &direct_}) {
+    for (size_t e = 0; e < c->delays.size(); ++e) {
+      longest = std::max(longest, c->delays[e]);
+      if (c->delays[e] > 0)
+        registered[static_cast<size_t>(c->columns[e])] = true;
+    }
+  }
+  ring_ = longest + 1;
+  for (int j = 0; j < m_; ++j) {
+    if (registered[static_cast<size_t>(j)]) registered_.push_back(j);
+  }
+
+  // The simulator's sample grid (plants/simulator.cc) from t = 0.
+  h_ = region.controller.sample_period;
+  t_final_ = options.t_final;
+  intervals_ = std::max(0L, static_cast<long>(std::ceil(t_final_ / h_ - 1e-9)));
+  last_h_ = t_final_ - (intervals_ - 1) * h_;
+  measure_from_ = region.performance.measure_from - 1e-9;
+  limit_ = options.divergence_limit;
+
+  // The signals the step reads: the plant's channels, then the command.
+  const int channels = static_cast<int>(plant_inputs_.columns.size());
+  dense_ = n_ > 4 && plants::StateGroups(pm.A).size() == 1;
+  if (dense_) {
+    // One product a sample gives the next state and the next sensed output:
+    // [x; y] <- [Bd Ad; C Bd C Ad] [w; x], over h and over the last interval
+    // (w first, so that the product writes [x; y] after the next w).
+    const Eigen::MatrixXd& C = C_;
+    auto stacked = [&](double interval) {
+      const plants::DiscretizedModel d =
+          plants::DiscretizeZeroOrderHold(pm, interval);
+      Eigen::MatrixXd M(n_ + q_, n_ + channels);
+      M << d.Bd, d.Ad, C * d.Bd, C * d.Ad;
+      return std::vector<double>(M.data(), M.data() + M.size());
+    };
+    dense_full_ = stacked(h_);
+    // As the simulator: a last interval within 1e-12 h of h is a full one.
+    dense_last_ =
+        std::abs(last_h_ - h_) > 1e-12 * h_ ? stacked(last_h_) : dense_full_;
+  } else {
+    plan_.Add(pm, h_, last_h_, 0, Range(0, channels));
+  }
+  plan_.Add(rm, h_, last_h_, n_, Range(channels, q_));
+
+  const auto& ref = region.reference;
+  constant_command_ = ref.schedule.empty() && !(ref.alternate > 0.0);
+  for (int i = 0; i < q_; ++i)
+    command_.push_back(ReferenceSettings::Of(ref.command, i));
+}
+
+double FusedLoop::Delayed(const double* registers,
+                          const double* u,
+                          long k,
+                          int column,
+                          int delay) const {
+  if (delay == 0) return u[column];
+  if (k < delay) return 0.0;  // the input before t = 0
+  return registers[((k - delay) % ring_) * m_ + column];
+}
+
+plants::SimulatorSummary FusedLoop::Run(
+    const ControllerParameters& S, std::vector<ErrorHistory>* history) const {
+  std::vector<double> p = params0_;
+  for (const auto& name : S.names())
+    p[static_cast<size_t>(controller_->ParameterIndex(name))] = S.Get(name);
+
+  plants::SimulatorSummary summary;
+  summary.method = plants::SimulationMethod::kExactZoh;
+  const int channels = static_cast<int>(plant_inputs_.columns.size());
+  const int direct = static_cast<int>(direct_.columns.size());
+  // x: the plant's states (the group path's; the dense path keeps them in z),
+  // then the reference model's. signals: the plant's channels, then u_m.
+  std::vector<double> x = x0_;
+  std::vector<double> signals(static_cast<size_t>(channels + q_));
+  std::vector<double> work(plan_.work_size());
+  std::vector<double> registers(static_cast<size_t>(ring_ * m_), 0.0);
+  std::vector<double> discrete(2 * static_cast<size_t>(discrete_size_), 0.0);
+  double* xd = discrete.data();  // the sample before's
+  double* xd_next = xd + discrete_size_;
+  std::vector<double> y_p(static_cast<size_t>(q_)), y_m(y_p), u_m(command_),
+      e(y_p), u(static_cast<size_t>(m_), 0.0);
+  double* command = signals.data() + channels;
+  const double* x_m = x.data() + n_;
+  // The dense path's two buffers [w; x; y], the product reading one and
+  // writing the other's [x; y].
+  const size_t width = static_cast<size_t>(channels + n_ + q_);
+  std::vector<double> dense(dense_ ? 2 * width : 0);
+  double* z = dense.data();
+  double* z_next = z + width;
+  double* w = dense_ ? z : signals.data();
+  if (dense_) {
+    std::copy(x0_.begin(), x0_.begin() + n_, z + channels);
+    Eigen::Map<Eigen::VectorXd>(z + channels + n_, q_).noalias() =
+        C_ * Eigen::Map<const Eigen::VectorXd>(z + channels, n_);
+  }
+  Eigen::VectorXd v(direct), dv(q_);  // the direct term's inputs, D v
+  const double* plant_state = dense_ ? z + channels : x.data();
+
+  // Samples before measure_from are not recorded.
+  long first = 0;
+  while (first <= intervals_ &&
+         !((first < intervals_ ? static_cast<double>(first) * h_ : t_final_) >=
+           measure_from_))
+    ++first;
+  const size_t recorded = static_cast<size_t>(intervals_ + 1 - first);
+  for (auto& h : *history) {
+    for (auto* v : {&h.t, &h.e, &h.y_m, &h.y_p}) v->resize(recorded);
+  }
+
+  for (long k = 0;; ++k) {
+    const double t = k < intervals_ ? static_cast<double>(k) * h_ : t_final_;
+    // This sample's outputs: y_p = C x (the dense product gave it with the
+    // state; a modal plant by its own formula), then the direct term.
+    if (dense_) {
+      for (int i = 0; i < q_; ++i)
+        y_p[static_cast<size_t>(i)] = plant_state[n_ + i];
+    } else if (modal_ != nullptr) {
+      y_p[0] = modal_->Sensed(plant_params_.data(), plant_state);
+    } else {
+      Eigen::Map<Eigen::VectorXd>(y_p.data(), q_).noalias() =
+          C_ * Eigen::Map<const Eigen::VectorXd>(plant_state, n_);
+    }
+    if (direct > 0) {
+      for (int f = 0; f < direct; ++f) {
+        v[f] = Delayed(registers.data(), u.data(), k, direct_.columns[f],
+                       direct_.delays[f]);
+      }
+      dv.noalias() = D_ * v;
+      for (int i = 0; i < q_; ++i) y_p[static_cast<size_t>(i)] += dv[i];
+    }
+    for (int i = 0; i < q_; ++i) y_m[static_cast<size_t>(i)] = x_m[2 * i];
+    if (!constant_command_) {
+      for (int i = 0; i < q_; ++i)
+        u_m[static_cast<size_t>(i)] = reference_.CommandAt(t, i);
+    }
+    if (k >= first) {
+      const auto at = static_cast<size_t>(k - first);
+      for (int i = 0; i < q_; ++i) {
+        auto& h = (*history)[static_cast<size_t>(i)];
+        const double ym = y_m[static_cast<size_t>(i)],
+                     yp = y_p[static_cast<size_t>(i)];
+        h.t[at] = t;
+        h.e[at] = ym - yp;
+        h.y_m[at] = ym;
+        h.y_p[at] = yp;
+      }
+    }
+    ++summary.sample_hits;
+    summary.t_end = t;
+    if (k >= intervals_) {
+      summary.termination = plants::Termination::kFinished;
+      summary.message = "reached t_final";
+      break;
+    }
+
+    // The controller, then what the delays hold.
+    if (mrac_ != nullptr) {
+      mrac_->Step(p.data(), y_p.data(), y_m.data(), x_m, u_m.data(), xd,
+                  xd_next, u.data(), e.data());
+    } else {
+      pid_->Step(p.data(), xd, y_p.data(), y_m.data(), u.data(), xd_next);
+    }
+    std::swap(xd, xd_next);
+    bool discrete_ok =
+        plants::WithinLimit(xd, static_cast<size_t>(discrete_size_), limit_);
+    double* slot = registers.data() + (k % ring_) * m_;
+    for (int j : registered_) {
+      slot[j] = u[static_cast<size_t>(j)];
+      discrete_ok = discrete_ok && std::abs(slot[j]) <= limit_;
+    }
+    for (int c = 0; c < channels; ++c) {
+      w[c] = Delayed(registers.data(), u.data(), k, plant_inputs_.columns[c],
+                     plant_inputs_.delays[c]);
+    }
+    for (int i = 0; i < q_; ++i) command[i] = u_m[static_cast<size_t>(i)];
+
+    // One interval on.
+    const bool last = k + 1 == intervals_;
+    double continuous = plan_.Step(last, x.data(), signals.data(), work.data());
+    if (dense_) {
+      Product(last ? dense_last_.data() : dense_full_.data(), n_ + q_,
+              channels + n_, z, z_next + channels);
+      std::swap(z, z_next);
+      w = z;
+      plant_state = z + channels;
+      continuous += AbsSum(plant_state, n_);
+    }
+    ++summary.steps;
+    const double t_next =
+        k + 1 < intervals_ ? static_cast<double>(k + 1) * h_ : t_final_;
+    const bool continuous_ok =
+        continuous <= limit_ ||
+        (plants::WithinLimit(x.data(), x.size(), limit_) &&
+         plants::WithinLimit(plant_state, static_cast<size_t>(n_), limit_));
+    if (!continuous_ok || !discrete_ok) {
+      bool finite = AllFinite(x.data(), x.size()) &&
+                    AllFinite(plant_state, static_cast<size_t>(n_)) &&
+                    AllFinite(xd, static_cast<size_t>(discrete_size_));
+      for (int j : registered_) finite = finite && std::isfinite(slot[j]);
+      summary.termination = plants::Termination::kDiverged;
+      summary.t_end = t_next;
+      char at[32];
+      std::snprintf(at, sizeof(at), "%g s", t_next);
+      summary.message =
+          std::string(finite ? "a state exceeded the divergence limit at t = "
+                             : "a state became NaN or infinite at t = ") +
+          at;
+      break;
+    }
+  }
+  return summary;
+}
+
+}  // namespace adaptune::adaptive

@@ -1,0 +1,95 @@
+#pragma once
+// A region's closed loop compiled into one pass per sample: the same loop as
+// the block diagram ClosedLoop builds (adaptive/closed_loop.h), for the runs
+// that need nothing but the metrics (a learning session's experiments), on the
+// exact zero-order-hold path, without the diagram's per-block bookkeeping.
+//
+// Per sample k: the sensed output y_p = C x (+ D times the inputs of its
+// delayed direct term, or a modal plant's own formula), the reference output
+// y_m, the command u_m, the error history, the controller (the MRAC's or PID's
+// own Step, shared with its block), the input delay registers, then one exact
+// ZOH step of the plant and reference model together (plants/exact_plan.h) and
+// the divergence check of every state, continuous and discrete, as the
+// simulator makes it. The numbers are the diagram's to the last bit, the same
+// operations in the same order, except for a plant of one group of more than
+// four states: its state and output come from one product a sample, [x; y] <-
+// [Bd Ad; C Bd C Ad] [u; x], equal to the diagram's to rounding
+// (tests/plants_region_test.cc).
+//
+// It applies to a closed loop with no disturbance or scenario signal; a trace,
+// the open loop, a disturbed run and CVODE take the diagram.
+
+#include <vector>
+
+#include "adaptive/metrics.h"
+#include "adaptive/region.h"
+#include "plants/diagram.h"
+#include "plants/exact_plan.h"
+#include "plants/simulator.h"
+
+namespace adaptune::plants {
+class FlexibleStructure;
+}
+
+namespace adaptune::adaptive {
+
+class DirectMrac;
+class Pid;
+
+/// Which input feeds each channel of a linear block, and how many samples
+/// late: channel e carries u[columns[e]] from `delays[e]` samples before.
+struct InputChannels {
+  std::vector<int> columns, delays;
+};
+
+class FusedLoop {
+ public:
+  /// From the closed loop's diagram (its blocks "plant", "reference" and
+  /// "controller"), the plant's input channels, and, when the plant has a
+  /// direct term, D over `direct` channels (each a sample late or more).
+  FusedLoop(const Region& region,
+            const plants::Diagram& diagram,
+            const InputChannels& plant_inputs,
+            const Eigen::MatrixXd& D,
+            const InputChannels& direct,
+            const plants::SimulatorOptions& options);
+
+  /// One run with the parameters S from t = 0: the summary, and each output's
+  /// error history from the region's measure_from on.
+  plants::SimulatorSummary Run(const ControllerParameters& S,
+                               std::vector<ErrorHistory>* history) const;
+
+ private:
+  double Delayed(const double* registers,
+                 const double* u,
+                 long k,
+                 int column,
+                 int delay) const;
+
+  const plants::Block* controller_;
+  const DirectMrac* mrac_ = nullptr;
+  const Pid* pid_ = nullptr;
+  std::vector<double> params0_;  // the controller's default parameters
+  int n_ = 0, q_ = 0, m_ = 0;    // plant states, outputs, inputs
+  Eigen::MatrixXd C_;            // q x n
+  const plants::FlexibleStructure* modal_ = nullptr;  // its own sensed output
+  std::vector<double> plant_params_;                  // a modal plant's
+  std::vector<double> x0_;  // plant states, then the reference model's
+  InputChannels plant_inputs_, direct_;
+  Eigen::MatrixXd D_;            // q x direct channels
+  std::vector<int> registered_;  // inputs that some delay holds
+  int ring_ = 1;                 // samples of u kept: the longest delay + 1
+  int discrete_size_ = 0;        // the controller's discrete state
+  plants::ExactPlan plan_;       // the reference model, and a plant in groups
+  bool dense_ = false;  // one group of more than four states: the product below
+  std::vector<double> dense_full_,
+      dense_last_;  // column-major, (n + q) x (n + channels)
+  ReferenceSettings reference_;
+  bool constant_command_ = true;
+  std::vector<double> command_;  // u_m when constant
+  double h_ = 0.0, t_final_ = 0.0, last_h_ = 0.0, measure_from_ = 0.0;
+  double limit_ = 0.0;
+  long intervals_ = 0;
+};
+
+}  // namespace adaptune::adaptive
