@@ -66,44 +66,79 @@ DirectMrac::DirectMrac(std::string name,
 
 bool DirectMrac::HasDirectFeedthrough(int /*input_port*/) const { return true; }
 
+namespace {
+
+// The law's sample for Q outputs known at compile time (N = 4 Q: a
+// second-order reference model per output), or, for Q = 0, q and n at run
+// time: one body, so every size does the same operations in the same order.
+template <int Q>
+void Law(int q,
+         int n,
+         const double* T,
+         const double* Tbar,
+         double h,
+         const double* p,
+         const double* y_p,
+         const double* y_m,
+         const double* x_m,
+         const double* u_m,
+         const double* __restrict K_old,
+         double* __restrict K,
+         double* u_p,
+         double* e_y) {
+  if constexpr (Q > 0) {
+    q = Q;
+    n = 4 * Q;
+  }
+  const double sigma1 = p[0], sigma2 = p[1], L = p[2], Ltilde = p[3];
+  // r~ = [e_y; x_m; u_m]
+  double r[DirectMrac::kMaxRegressor], e[DirectMrac::kMaxOutputs];
+  int k = 0;
+  for (int i = 0; i < q; ++i) r[k++] = e[i] = y_m[i] - y_p[i];
+  for (int i = 0; i < n - 2 * q; ++i) r[k++] = x_m[i];
+  for (int i = 0; i < q; ++i) r[k++] = u_m[i];
+  const double* KI_old = K_old;
+  const double* KP_old = KI_old + q * n;
+  double* KI = K;
+  double* KP = KI + q * n;
+  const double ci = 1.0 / (1.0 + h * sigma1), cp = 1.0 / (1.0 + h * sigma2);
+  for (int i = 0; i < q; ++i) {
+    const double a = h * L * e[i], b = h * Ltilde * e[i];
+    double u = 0.0;
+    for (int j = 0; j < n; ++j) {
+      const double ki = (KI_old[j] + a * r[j] * T[j]) * ci;
+      const double kp = (KP_old[j] + b * r[j] * Tbar[j]) * cp;
+      KI[j] = ki;
+      KP[j] = kp;
+      u += (ki + kp) * r[j];
+    }
+    KI_old += n;
+    KP_old += n;
+    KI += n;
+    KP += n;
+    u_p[i] = u;
+    e_y[i] = e[i];
+  }
+}
+
+}  // namespace
+
 void DirectMrac::Step(const double* p,
                       const double* y_p,
                       const double* y_m,
                       const double* x_m,
                       const double* u_m,
-                      const double* __restrict K_old,
-                      double* __restrict K,
+                      const double* K_old,
+                      double* K,
                       double* u_p,
                       double* e_y) const {
-  const double sigma1 = p[0], sigma2 = p[1], L = p[2], Ltilde = p[3];
   const double h = period();
-  // r~ = [e_y; x_m; u_m]
-  double r[kMaxRegressor], e[kMaxOutputs];
-  int k = 0;
-  for (int i = 0; i < q_; ++i) r[k++] = e[i] = y_m[i] - y_p[i];
-  for (int i = 0; i < n_ - 2 * q_; ++i) r[k++] = x_m[i];
-  for (int i = 0; i < q_; ++i) r[k++] = u_m[i];
-  const double* KI_old = K_old;
-  const double* KP_old = KI_old + q_ * n_;
-  double* KI = K;
-  double* KP = KI + q_ * n_;
-  const double ci = 1.0 / (1.0 + h * sigma1), cp = 1.0 / (1.0 + h * sigma2);
-  for (int i = 0; i < q_; ++i) {
-    const double a = h * L * e[i], b = h * Ltilde * e[i];
-    double u = 0.0;
-    for (int j = 0; j < n_; ++j) {
-      const double ki = (KI_old[j] + a * r[j] * T_[j]) * ci;
-      const double kp = (KP_old[j] + b * r[j] * Tbar_[j]) * cp;
-      KI[j] = ki;
-      KP[j] = kp;
-      u += (ki + kp) * r[j];
-    }
-    KI_old += n_;
-    KP_old += n_;
-    KI += n_;
-    KP += n_;
-    u_p[i] = u;
-    e_y[i] = e[i];
+  if (n_ == 4 * q_ && q_ == 1) {
+    Law<1>(q_, n_, T_, Tbar_, h, p, y_p, y_m, x_m, u_m, K_old, K, u_p, e_y);
+  } else if (n_ == 4 * q_ && q_ == 2) {
+    Law<2>(q_, n_, T_, Tbar_, h, p, y_p, y_m, x_m, u_m, K_old, K, u_p, e_y);
+  } else {
+    Law<0>(q_, n_, T_, Tbar_, h, p, y_p, y_m, x_m, u_m, K_old, K, u_p, e_y);
   }
 }
 
