@@ -251,10 +251,10 @@ ClosedLoop::ClosedLoop(const Region& region,
     if (has_gains_) K_ = diagram_->Signal("controller", "K");
   }
   std::string why;
-  if (!open_loop_ && !signals_ && simulator_options().IsValid(&why)) {
-    fused_ =
-        std::make_unique<FusedLoop>(region_, *diagram_, channels, direct_term,
-                                    direct_channels, simulator_options());
+  if (!open_loop_ && simulator_options().IsValid(&why)) {
+    fused_ = std::make_unique<FusedLoop>(region_, *diagram_, channels,
+                                         direct_term, direct_channels,
+                                         simulator_options(), signals_);
   }
 }
 

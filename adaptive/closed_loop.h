@@ -86,8 +86,8 @@ class ClosedLoop {
       const ControllerParameters& S,
       bool record_trace = false,
       std::optional<plants::SimulationMethod> method = std::nullopt) const;
-  /// True when Run can take the fused loop (adaptive/fused_loop.h): a closed
-  /// loop with no disturbance or scenario signal.
+  /// True when Run can take the fused loop (adaptive/fused_loop.h): every
+  /// closed loop (not the open loop).
   bool fused() const { return fused_ != nullptr; }
 
   /// A context at t = 0 with the parameters S (for stepping a long run).

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "adaptive/closed_loop.h"
 #include "adaptive/mrac.h"
 #include "adaptive/pid.h"
 #include "plants/flexible_structure.h"
@@ -83,11 +84,13 @@ FusedLoop::FusedLoop(const Region& region,
                      const InputChannels& plant_inputs,
                      const Eigen::MatrixXd& D,
                      const InputChannels& direct,
-                     const plants::SimulatorOptions& options)
+                     const plants::SimulatorOptions& options,
+                     std::shared_ptr<const LoopSignals> signals)
     : controller_(&diagram.block(diagram.BlockIndex("controller"))),
       plant_inputs_(plant_inputs),
       direct_(direct),
-      reference_(region.reference) {
+      reference_(region.reference),
+      signals_(std::move(signals)) {
   mrac_ = dynamic_cast<const DirectMrac*>(controller_);
   pid_ = dynamic_cast<const Pid*>(controller_);
   const Eigen::VectorXd& p0 = controller_->default_parameters();
@@ -162,7 +165,8 @@ FusedLoop::FusedLoop(const Region& region,
   plan_.Add(rm, h_, last_h_, n_, Range(channels, q_));
 
   const auto& ref = region.reference;
-  constant_command_ = ref.schedule.empty() && !(ref.alternate > 0.0);
+  constant_command_ = ref.schedule.empty() && !(ref.alternate > 0.0) &&
+                      !(signals_ && signals_->command);
   for (int i = 0; i < q_; ++i)
     command_.push_back(ReferenceSettings::Of(ref.command, i));
 }
@@ -215,6 +219,13 @@ plants::SimulatorSummary FusedLoop::Run(
   Eigen::VectorXd v(direct), dv(q_);  // the direct term's inputs, D v
   const double* plant_state = dense_ ? z + channels : x.data();
 
+  // The signals from outside the loop, as the diagram's blocks give them.
+  static const std::function<double(double)> kNoSignal;
+  static const std::function<double(long, double)> kNoNoise;
+  const auto& command_signal = signals_ ? signals_->command : kNoSignal;
+  const auto& actuator = signals_ ? signals_->actuator : kNoSignal;
+  const auto& sensor = signals_ ? signals_->sensor : kNoNoise;
+
   // Samples before measure_from are not recorded.
   long first = 0;
   while (first <= intervals_ &&
@@ -248,7 +259,11 @@ plants::SimulatorSummary FusedLoop::Run(
       for (int i = 0; i < q_; ++i) y_p[static_cast<size_t>(i)] += dv[i];
     }
     for (int i = 0; i < q_; ++i) y_m[static_cast<size_t>(i)] = x_m[2 * i];
-    if (!constant_command_) {
+    if (sensor) y_p[0] += sensor(std::lround(t / h_), t);
+    if (command_signal) {
+      const double c = command_signal(t);
+      for (int i = 0; i < q_; ++i) u_m[static_cast<size_t>(i)] = c;
+    } else if (!constant_command_) {
       for (int i = 0; i < q_; ++i)
         u_m[static_cast<size_t>(i)] = reference_.CommandAt(t, i);
     }
@@ -282,6 +297,7 @@ plants::SimulatorSummary FusedLoop::Run(
     std::swap(xd, xd_next);
     bool discrete_ok =
         plants::WithinLimit(xd, static_cast<size_t>(discrete_size_), limit_);
+    if (actuator) u[0] += actuator(t);  // u is the plant's input from here
     double* slot = registers.data() + (k % ring_) * m_;
     for (int j : registered_) {
       slot[j] = u[static_cast<size_t>(j)];

@@ -16,9 +16,12 @@
 // [Bd Ad; C Bd C Ad] [u; x], equal to the diagram's to rounding
 // (tests/plants_region_test.cc).
 //
-// It applies to a closed loop with no disturbance or scenario signal; a trace,
-// the open loop, a disturbed run and CVODE take the diagram.
+// It applies to every closed loop, with the region's or a scenario's signals
+// (the command, the force added to the first input, the noise added to the
+// first sensed output, each sampled at the controller's hits as the diagram's
+// blocks sample them); a trace, the open loop and CVODE take the diagram.
 
+#include <memory>
 #include <vector>
 
 #include "adaptive/metrics.h"
@@ -35,6 +38,7 @@ namespace adaptune::adaptive {
 
 class DirectMrac;
 class Pid;
+struct LoopSignals;
 
 /// Which input feeds each channel of a linear block, and how many samples
 /// late: channel e carries u[columns[e]] from `delays[e]` samples before.
@@ -52,7 +56,8 @@ class FusedLoop {
             const InputChannels& plant_inputs,
             const Eigen::MatrixXd& D,
             const InputChannels& direct,
-            const plants::SimulatorOptions& options);
+            const plants::SimulatorOptions& options,
+            std::shared_ptr<const LoopSignals> signals);
 
   /// One run with the parameters S from t = 0: the summary, and each output's
   /// error history from the region's measure_from on.
@@ -85,6 +90,7 @@ class FusedLoop {
   std::vector<double> dense_full_,
       dense_last_;  // column-major, (n + q) x (n + channels)
   ReferenceSettings reference_;
+  std::shared_ptr<const LoopSignals> signals_;  // null: none
   bool constant_command_ = true;
   std::vector<double> command_;  // u_m when constant
   double h_ = 0.0, t_final_ = 0.0, last_h_ = 0.0, measure_from_ = 0.0;

@@ -399,10 +399,41 @@ TEST(FusedLoop, GivesTheDiagramsNumbersForEveryPlantAndController) {
   ExpectTheDiagramsNumbers(mrac, wild, 1e-12);
 }
 
+TEST(FusedLoop, GivesTheDiagramsNumbersUnderDisturbancesAndScenarioSignals) {
+  // The region's own disturbances: a force on the actuator (step, sinusoid)
+  // and noise on the sensed output.
+  for (const char* kind : {"step", "sinusoid", "noise"}) {
+    Region r = DefaultAntennaRegion();
+    r.name = kind;
+    r.disturbance = kind;
+    // (noise of 0.05 makes the antenna's loop diverge, on both paths alike)
+    r.disturbance_model.amplitude = std::string(kind) == "noise" ? 0.002 : 0.05;
+    r.disturbance_model.frequency = 2.0;
+    r.disturbance_model.start = 3.0;
+    r.disturbance_model.seed = 7;
+    ASSERT_TRUE(ClosedLoop(r).Run(r.parameters).ok()) << kind;
+    ExpectTheDiagramsNumbers(r, r.parameters);
+  }
+  // A scenario's signals on a plant with a dead time and two inputs (the
+  // force reaches the first input's delay register).
+  auto signals = std::make_shared<LoopSignals>();
+  signals->command = [](double t) { return t < 5.0 ? 1.0 : -0.5; };
+  signals->actuator = [](double t) { return t > 2.0 ? 0.1 : 0.0; };
+  signals->sensor = [](long k, double) { return 0.01 * std::sin(0.7 * k); };
+  const Region wood_berry = ParseRegion(kWoodBerry, "wood-berry.toml");
+  const ClosedLoop loop(wood_berry, false, signals);
+  ASSERT_TRUE(loop.fused());
+  const auto fused = loop.Run(wood_berry.parameters);
+  const auto diagram = loop.RunOnDiagram(wood_berry.parameters);
+  ASSERT_TRUE(fused.ok() && diagram.ok());
+  EXPECT_EQ(fused.metrics->pi, diagram.metrics->pi);
+  EXPECT_EQ(fused.metrics->st, diagram.metrics->st);
+  // ... and the signals count: without them the PI is another.
+  EXPECT_NE(fused.metrics->pi,
+            ClosedLoop(wood_berry).Run(wood_berry.parameters).metrics->pi);
+}
+
 TEST(FusedLoop, IsNotTakenWhereItDoesNotApply) {
-  Region disturbed = DefaultAntennaRegion();
-  disturbed.disturbance = "step";
-  EXPECT_FALSE(ClosedLoop(disturbed).fused());
   EXPECT_FALSE(ClosedLoop(DefaultAntennaRegion(), /*open_loop=*/true).fused());
   // A trace and CVODE take the diagram: their runs carry what only it
   // produces (the samples; the integrator's steps).
