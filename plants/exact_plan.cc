@@ -154,6 +154,15 @@ void ExactPlan::Add(const LinearModel& model,
                     int x_offset,
                     const std::vector<int>& input_signal) {
   for (const ExactGroup& g : CachedGroupsOf(model, h, last_h)) {
+    const int x0 = x_offset + g.states[0];
+    if (g.states.size() == 2 && g.inputs.size() == 1 &&
+        g.states[1] == g.states[0] + 1) {
+      pairs_.push_back({x0, input_signal[static_cast<size_t>(g.inputs[0])]});
+      pair_matrix_.insert(pair_matrix_.end(), g.full.begin(), g.full.end());
+      const auto& last = g.last.empty() ? g.full : g.last;
+      pair_matrix_.insert(pair_matrix_.end(), last.begin(), last.end());
+      continue;
+    }
     Group f;
     f.n = static_cast<int>(g.states.size());
     f.m = static_cast<int>(g.inputs.size());
@@ -181,6 +190,23 @@ double ExactPlan::Step(bool last,
                        const double* signals,
                        double* work) const {
   double sum = 0.0;
+  const double* pm = pair_matrix_.data() + (last ? 6 : 0);
+  for (const Pair& p : pairs_) {
+    double* z = x + p.state;
+    const double z0 = z[0], z1 = z[1], u = signals[p.input];
+    double n0 = pm[0] * z0, n1 = pm[1] * z0;
+    n0 += pm[2] * z1;
+    n1 += pm[3] * z1;
+    n0 += pm[4] * u;
+    n1 += pm[5] * u;
+    z[0] = n0;
+    z[1] = n1;
+    double s = 0.0;
+    s += std::abs(n0);
+    s += std::abs(n1);
+    sum += s;
+    pm += 12;
+  }
   for (const Group& g : groups_) {
     const double* matrix = matrix_.data() + (last ? g.last : g.full);
     const int* states = index_.data() + g.at;
@@ -240,17 +266,8 @@ double ExactPlan::StepAny(const Group& g,
   return result.cwiseAbs().sum();  // vectorised, in several partial sums
 }
 
-// The sum of magnitudes (four running sums) is NaN or infinite when an entry
-// is, and bounds each one; only a sum above the limit needs a closer look.
-bool WithinLimit(const double* p, size_t n, double limit) {
-  double s[4] = {0.0, 0.0, 0.0, 0.0};
-  size_t i = 0;
-  for (; i + 4 <= n; i += 4) {
-    for (size_t j = 0; j < 4; ++j) s[j] += std::abs(p[i + j]);
-  }
-  for (; i < n; ++i) s[0] += std::abs(p[i]);
-  if ((s[0] + s[1]) + (s[2] + s[3]) <= limit) return true;
-  for (i = 0; i < n; ++i) {
+bool EveryEntryWithinLimit(const double* p, size_t n, double limit) {
+  for (size_t i = 0; i < n; ++i) {
     if (!(std::abs(p[i]) <= limit)) return false;
   }
   return true;

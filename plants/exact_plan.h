@@ -7,6 +7,7 @@
 // size squared instead of the block's. The simulator's exact path and a
 // region's fused loop (adaptive/fused_loop.h) both step with it.
 
+#include <cmath>
 #include <cstddef>
 #include <vector>
 
@@ -50,6 +51,14 @@ class ExactPlan {
                         const double* signals,
                         double* work);
 
+  // The commonest group, two contiguous states driven by one input (a mode,
+  // a second-order reference model), stepped by its own loop: same operations
+  // as StepFixed<2>, without the dispatch.
+  struct Pair {
+    int state = 0, input = 0;  // x[state], x[state + 1]; signals[input]
+  };
+  std::vector<Pair> pairs_;
+  std::vector<double> pair_matrix_;  // per pair [Ad Bd] over h, then last_h
   std::vector<Group> groups_;
   std::vector<int> index_;
   std::vector<double> matrix_;
@@ -60,7 +69,22 @@ class ExactPlan {
 /// state's indices in increasing order.
 std::vector<std::vector<int>> StateGroups(const Eigen::MatrixXd& A);
 
-/// False when some entry is NaN, infinite or above `limit` in magnitude.
-bool WithinLimit(const double* v, size_t n, double limit);
+/// The entry-by-entry check behind WithinLimit.
+bool EveryEntryWithinLimit(const double* v, size_t n, double limit);
+
+/// False when some entry is NaN, infinite or above `limit` in magnitude. The
+/// sum of magnitudes (four running sums) is NaN or infinite when an entry is,
+/// and bounds each one; only a sum above the limit needs a closer look.
+/// Inline: it runs every sample on a few gains or states.
+inline bool WithinLimit(const double* v, size_t n, double limit) {
+  double s[4] = {0.0, 0.0, 0.0, 0.0};
+  size_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    for (size_t j = 0; j < 4; ++j) s[j] += std::abs(v[i + j]);
+  }
+  for (; i < n; ++i) s[0] += std::abs(v[i]);
+  if ((s[0] + s[1]) + (s[2] + s[3]) <= limit) return true;
+  return EveryEntryWithinLimit(v, n, limit);
+}
 
 }  // namespace adaptune::plants
