@@ -209,7 +209,7 @@ plants::SimulatorSummary FusedLoop::Run(
   const size_t width = static_cast<size_t>(channels + n_ + q_);
   std::vector<double> dense(dense_ ? 2 * width : 0);
   double* z = dense.data();
-  double* z_next = z + width;
+  double* z_next = dense_ ? z + width : nullptr;  // (no offset on null)
   double* w = dense_ ? z : signals.data();
   if (dense_) {
     std::copy(x0_.begin(), x0_.begin() + n_, z + channels);

@@ -190,8 +190,9 @@ double ExactPlan::Step(bool last,
                        const double* signals,
                        double* work) const {
   double sum = 0.0;
-  const double* pm = pair_matrix_.data() + (last ? 6 : 0);
-  for (const Pair& p : pairs_) {
+  for (size_t i = 0; i < pairs_.size(); ++i) {
+    const Pair& p = pairs_[i];
+    const double* pm = pair_matrix_.data() + 12 * i + (last ? 6 : 0);
     double* z = x + p.state;
     const double z0 = z[0], z1 = z[1], u = signals[p.input];
     double n0 = pm[0] * z0, n1 = pm[1] * z0;
@@ -205,7 +206,6 @@ double ExactPlan::Step(bool last,
     s += std::abs(n0);
     s += std::abs(n1);
     sum += s;
-    pm += 12;
   }
   for (const Group& g : groups_) {
     const double* matrix = matrix_.data() + (last ? g.last : g.full);
