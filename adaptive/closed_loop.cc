@@ -287,21 +287,28 @@ void ClosedLoop::SetParameter(plants::Context* context,
 
 TraceSample ClosedLoop::Sample(const plants::Context& c) const {
   TraceSample s;
-  s.t = c.time;
-  s.y_p_all = c.signals.segment(y_p_.offset, y_p_.size);
-  s.y_m_all = c.signals.segment(y_m_.offset, y_m_.size);
-  s.y_p = s.y_p_all[0];
-  s.y_m = s.y_m_all[0];
-  s.e_y = s.y_m - s.y_p;
-  if (!open_loop_) {
-    s.u_p_all = c.signals.segment(u_p_.offset, u_p_.size);
-    s.u_p = s.u_p_all[0];
-  } else {
-    s.u_p_all = Eigen::VectorXd::Zero(region_.plant.inputs());
-  }
-  if (has_deflection_) s.deflection = c.signals[deflection_.offset];
-  if (has_gains_ && !open_loop_) s.K = c.signals.segment(K_.offset, K_.size);
+  Fill(c, &s);
   return s;
+}
+
+void ClosedLoop::Fill(const plants::Context& c, TraceSample* s) const {
+  // Assigned in place: a sample of the same loop has the same sizes, so a
+  // reused TraceSample allocates nothing.
+  s->t = c.time;
+  s->y_p_all = c.signals.segment(y_p_.offset, y_p_.size);
+  s->y_m_all = c.signals.segment(y_m_.offset, y_m_.size);
+  s->y_p = s->y_p_all[0];
+  s->y_m = s->y_m_all[0];
+  s->e_y = s->y_m - s->y_p;
+  if (!open_loop_) {
+    s->u_p_all = c.signals.segment(u_p_.offset, u_p_.size);
+    s->u_p = s->u_p_all[0];
+  } else {
+    s->u_p_all.setZero(region_.plant.inputs());
+    s->u_p = 0.0;
+  }
+  if (has_deflection_) s->deflection = c.signals[deflection_.offset];
+  if (has_gains_ && !open_loop_) s->K = c.signals.segment(K_.offset, K_.size);
 }
 
 plants::SimulatorSummary ClosedLoop::Advance(
@@ -310,8 +317,10 @@ plants::SimulatorSummary ClosedLoop::Advance(
     const std::function<void(const TraceSample&)>& sample) const {
   auto options = simulator_options();
   options.t_final = t_end;
+  TraceSample s;  // one, refilled at every sample
   auto observer = [&](const plants::Diagram&, const plants::Context& c) {
-    sample(Sample(c));
+    Fill(c, &s);
+    sample(s);
   };
   return plants::Simulate(*diagram_, options, context, observer);
 }

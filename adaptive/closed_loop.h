@@ -108,6 +108,7 @@ class ClosedLoop {
 
  private:
   TraceSample Sample(const plants::Context& c) const;
+  void Fill(const plants::Context& c, TraceSample* s) const;
   RunResult RunWith(const ControllerParameters& S,
                     bool record_trace,
                     std::optional<plants::SimulationMethod> method,

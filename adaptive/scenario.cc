@@ -461,15 +461,42 @@ Signature EffortSignature(const std::vector<double>& t,
   power /= static_cast<double>(n);
   s.effort_rms = std::sqrt(power);
   if (!(power > 0.0)) return s;
-  // Amplitude spectrum on a logarithmic grid from 0.2 to 50 rad/s.
+  // Amplitude spectrum on a logarithmic grid from 0.2 to 50 rad/s. On
+  // equally spaced samples the phasor e^{-i omega t_k} is rotated from sample
+  // to sample by e^{-i omega dt} and set exactly (cos, sin) every kAnchor
+  // samples, so rounding cannot build up: 1/kAnchor of the calls to sincos
+  // (which were most of a supervised scenario's time), the same spectrum to
+  // about 1e-14 (tests/scenario_test.cc checks it against the direct sums).
+  constexpr size_t kAnchor = 32;
+  const double dt = (t[n - 1] - t[0]) / static_cast<double>(n - 1);
+  bool uniform = dt > 0.0;
+  for (size_t k = 0; k < n && uniform; ++k)
+    uniform =
+        std::abs(t[k] - (t[0] + static_cast<double>(k) * dt)) <= 1e-9 * dt;
   const int grid = 120;
   double best = 0.0;
   for (int i = 0; i < grid; ++i) {
     const double omega = 0.2 * std::pow(250.0, i / (grid - 1.0));
     double re = 0.0, im = 0.0;
-    for (size_t k = 0; k < n; ++k) {
-      re += (u[k] - mean) * std::cos(omega * t[k]);
-      im -= (u[k] - mean) * std::sin(omega * t[k]);
+    if (uniform) {
+      const double c1 = std::cos(omega * dt), s1 = std::sin(omega * dt);
+      double c = 0.0, s = 0.0;
+      for (size_t k = 0; k < n; ++k) {
+        if (k % kAnchor == 0) {
+          c = std::cos(omega * t[k]);
+          s = std::sin(omega * t[k]);
+        }
+        re += (u[k] - mean) * c;
+        im -= (u[k] - mean) * s;
+        const double c_next = c * c1 - s * s1;
+        s = s * c1 + c * s1;
+        c = c_next;
+      }
+    } else {
+      for (size_t k = 0; k < n; ++k) {
+        re += (u[k] - mean) * std::cos(omega * t[k]);
+        im -= (u[k] - mean) * std::sin(omega * t[k]);
+      }
     }
     const double amplitude = 2.0 * std::hypot(re, im) / static_cast<double>(n);
     if (amplitude > best) {

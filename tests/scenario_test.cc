@@ -162,5 +162,59 @@ TEST(Signature, APureSinusoidIsOneLineAtItsFrequency) {
   EXPECT_GT(s.effort_line_share, 0.9);
 }
 
+// The spectrum's sums written directly (a cos and a sin per sample and
+// frequency), as EffortSignature computed them before its rotating phasor.
+Signature DirectSignature(const std::vector<double>& t,
+                          const std::vector<double>& u) {
+  Signature s;
+  const size_t n = u.size();
+  double mean = 0.0, power = 0.0;
+  for (double x : u) mean += x;
+  mean /= static_cast<double>(n);
+  for (double x : u) power += (x - mean) * (x - mean);
+  power /= static_cast<double>(n);
+  s.effort_rms = std::sqrt(power);
+  double best = 0.0;
+  for (int i = 0; i < 120; ++i) {
+    const double omega = 0.2 * std::pow(250.0, i / 119.0);
+    double re = 0.0, im = 0.0;
+    for (size_t k = 0; k < n; ++k) {
+      re += (u[k] - mean) * std::cos(omega * t[k]);
+      im -= (u[k] - mean) * std::sin(omega * t[k]);
+    }
+    const double amplitude = 2.0 * std::hypot(re, im) / static_cast<double>(n);
+    if (amplitude > best) {
+      best = amplitude;
+      s.effort_frequency = omega;
+    }
+  }
+  s.effort_line_share = std::min(1.0, 0.5 * best * best / power);
+  return s;
+}
+
+TEST(Signature, EqualsTheDirectSumsOfItsSpectrum) {
+  // A window of a supervised scenario's length (600 samples at 10 ms, from
+  // t = 42 s) and a long one, each a mix of lines and noise; and a sampling
+  // that is not uniform, which takes the direct sums.
+  for (int n : {600, 5000}) {
+    std::vector<double> t, u;
+    for (int k = 0; k < n; ++k) {
+      t.push_back(42.0 + 0.01 * k);
+      u.push_back(0.3 * std::sin(3.1 * t.back()) +
+                  0.1 * std::cos(17.0 * t.back() + 0.4) +
+                  0.02 * GaussianAt(5, k));
+    }
+    const Signature a = EffortSignature(t, u), b = DirectSignature(t, u);
+    EXPECT_EQ(a.effort_frequency, b.effort_frequency) << n;
+    EXPECT_NEAR(a.effort_line_share, b.effort_line_share,
+                1e-13 * b.effort_line_share)
+        << n;
+    EXPECT_EQ(a.effort_rms, b.effort_rms);
+    t[n / 2] += 0.003;
+    const Signature c = EffortSignature(t, u), d = DirectSignature(t, u);
+    EXPECT_EQ(c.effort_line_share, d.effort_line_share);
+  }
+}
+
 }  // namespace
 }  // namespace adaptune::adaptive
