@@ -473,35 +473,52 @@ Signature EffortSignature(const std::vector<double>& t,
   for (size_t k = 0; k < n && uniform; ++k)
     uniform =
         std::abs(t[k] - (t[0] + static_cast<double>(k) * dt)) <= 1e-9 * dt;
-  const int grid = 120;
+  constexpr int kGrid = 120, kLanes = 4;  // frequencies turned side by side
+  static_assert(kGrid % kLanes == 0);
   double best = 0.0;
-  for (int i = 0; i < grid; ++i) {
-    const double omega = 0.2 * std::pow(250.0, i / (grid - 1.0));
-    double re = 0.0, im = 0.0;
+  for (int i0 = 0; i0 < kGrid; i0 += kLanes) {
+    double omega[kLanes], re[kLanes] = {}, im[kLanes] = {};
+    for (int l = 0; l < kLanes; ++l)
+      omega[l] = 0.2 * std::pow(250.0, (i0 + l) / (kGrid - 1.0));
     if (uniform) {
-      const double c1 = std::cos(omega * dt), s1 = std::sin(omega * dt);
-      double c = 0.0, s = 0.0;
+      // Independent recurrences, one per lane: each lane's operations are
+      // those of one frequency alone, in the same order.
+      double c1[kLanes], s1[kLanes], c[kLanes] = {}, sn[kLanes] = {};
+      for (int l = 0; l < kLanes; ++l) {
+        c1[l] = std::cos(omega[l] * dt);
+        s1[l] = std::sin(omega[l] * dt);
+      }
       for (size_t k = 0; k < n; ++k) {
         if (k % kAnchor == 0) {
-          c = std::cos(omega * t[k]);
-          s = std::sin(omega * t[k]);
+          for (int l = 0; l < kLanes; ++l) {
+            c[l] = std::cos(omega[l] * t[k]);
+            sn[l] = std::sin(omega[l] * t[k]);
+          }
         }
-        re += (u[k] - mean) * c;
-        im -= (u[k] - mean) * s;
-        const double c_next = c * c1 - s * s1;
-        s = s * c1 + c * s1;
-        c = c_next;
+        const double d = u[k] - mean;
+        for (int l = 0; l < kLanes; ++l) {
+          re[l] += d * c[l];
+          im[l] -= d * sn[l];
+          const double c_next = c[l] * c1[l] - sn[l] * s1[l];
+          sn[l] = sn[l] * c1[l] + c[l] * s1[l];
+          c[l] = c_next;
+        }
       }
     } else {
-      for (size_t k = 0; k < n; ++k) {
-        re += (u[k] - mean) * std::cos(omega * t[k]);
-        im -= (u[k] - mean) * std::sin(omega * t[k]);
+      for (int l = 0; l < kLanes; ++l) {
+        for (size_t k = 0; k < n; ++k) {
+          re[l] += (u[k] - mean) * std::cos(omega[l] * t[k]);
+          im[l] -= (u[k] - mean) * std::sin(omega[l] * t[k]);
+        }
       }
     }
-    const double amplitude = 2.0 * std::hypot(re, im) / static_cast<double>(n);
-    if (amplitude > best) {
-      best = amplitude;
-      s.effort_frequency = omega;
+    for (int l = 0; l < kLanes; ++l) {
+      const double amplitude =
+          2.0 * std::hypot(re[l], im[l]) / static_cast<double>(n);
+      if (amplitude > best) {
+        best = amplitude;
+        s.effort_frequency = omega[l];
+      }
     }
   }
   s.effort_line_share = std::min(1.0, 0.5 * best * best / power);
