@@ -588,29 +588,35 @@ TEST_F(Postgres, AKilledWorkersRegionIsResumedByTheOther) {
   std::ofstream(dir_ / "c.toml") << kGrid;
   const Json whole = Parse(Run("campaign c.toml --db whole.sqlite --json"));
   // Worker 1 is killed once it has journaled 50 trials of a region; worker
-  // 2, started beside it, takes the rest and the killed one's region.
+  // 2, started once worker 1 holds a region (else, its experiments being
+  // fast, it can take every region before worker 1 holds one), takes the
+  // rest and the killed one's region.
   const test::Result r = Shell(
       "db='" + Url() +
       "'\n"
       "\"$ADAPTUNE\" campaign c.toml --worker --db \"$db\" >/dev/null 2>w1.err "
       "&\n"
       "w1=$!\n"
-      "\"$ADAPTUNE\" campaign c.toml --worker --db \"$db\" --json >w2.json "
-      "2>w2.err &\n"
-      "w2=$!\n"
+      "w2=\n"
       // Stopped, the worker's state holds still while it is looked at.
-      "for i in $(seq 500); do\n"
+      "for i in $(seq 1000); do\n"
       "  kill -STOP $w1\n"
       "  v=$(\"$ADAPTUNE\" query sessions --db \"$db\" --json 2>/dev/null | "
       "/usr/bin/python3 -c 'import json,sys\n"
-      "print(\" \".join(s[\"region\"] for s in json.load(sys.stdin) if "
-      "s[\"status\"] == \"running\" and s[\"trials\"] >= 50 and "
+      "print(\" \".join(s[\"region\"] + \" \" + str(s[\"trials\"]) for s in "
+      "json.load(sys.stdin) if s[\"status\"] == \"running\" and "
       "s[\"owner\"].endswith(\":'$w1'\")))' 2>/dev/null)\n"
-      "  [ -n \"$v\" ] && break\n"
+      "  set -- $v\n"
+      "  if [ -n \"$v\" ] && [ -z \"$w2\" ]; then\n"
+      "    \"$ADAPTUNE\" campaign c.toml --worker --db \"$db\" --json >w2.json "
+      "2>w2.err &\n"
+      "    w2=$!\n"
+      "  fi\n"
+      "  [ -n \"$v\" ] && [ \"$2\" -ge 50 ] && break\n"
       "  kill -CONT $w1\n"
       "  sleep 0.02\n"
       "done\n"
-      "kill -9 $w1; wait $w1; echo \"killed $? in $v\"\n"
+      "kill -9 $w1; wait $w1; echo \"killed $? in $1\"\n"
       "wait $w2; echo \"survivor $?\"\n");
   EXPECT_THAT(r.out, HasSubstr("killed 137 in ant-")) << r.err;
   const std::string victim = r.out.substr(
