@@ -399,6 +399,19 @@ TEST(FusedLoop, GivesTheDiagramsNumbersForEveryPlantAndController) {
   ExpectTheDiagramsNumbers(mrac, wild, 1e-12);
 }
 
+TEST(FusedLoop, GivesTheDiagramsNumbersOnTheShippedExamples) {
+  // docs/plants.md's examples: a DC motor and two thermal zones under the
+  // MRAC, a first-order process with dead time, a fourth-order lag and the
+  // Wood-Berry column under PID.
+  for (const char* name : {"dc-motor-mrac", "two-zone-mrac", "fopdt-pid",
+                           "high-order-lag-pid", "wood-berry-pi"}) {
+    const Region r =
+        LoadRegionFile(std::string(EXAMPLES_DIR) + "/" + name + ".toml");
+    ASSERT_TRUE(ClosedLoop(r).Run(r.parameters).ok()) << name;
+    ExpectTheDiagramsNumbers(r, r.parameters);
+  }
+}
+
 TEST(FusedLoop, GivesTheDiagramsNumbersUnderDisturbancesAndScenarioSignals) {
   // The region's own disturbances: a force on the actuator (step, sinusoid)
   // and noise on the sensed output.
