@@ -250,8 +250,7 @@ ClosedLoop::ClosedLoop(const Region& region,
     u_p_ = diagram_->Signal("controller", "u_p");
     if (has_gains_) K_ = diagram_->Signal("controller", "K");
   }
-  std::string why;
-  if (!open_loop_ && simulator_options().IsValid(&why)) {
+  if (!open_loop_ && simulator_options().IsValid(nullptr)) {
     fused_ = std::make_unique<FusedLoop>(region_, *diagram_, channels,
                                          direct_term, direct_channels,
                                          simulator_options(), signals_);

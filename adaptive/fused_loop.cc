@@ -59,18 +59,6 @@ void Product(const double* __restrict m,
   }
 }
 
-// The sum of magnitudes, in four partial sums (NaN or infinite when an entry
-// is).
-double AbsSum(const double* v, int n) {
-  double s[4] = {0.0, 0.0, 0.0, 0.0};
-  int i = 0;
-  for (; i + 4 <= n; i += 4) {
-    for (int j = 0; j < 4; ++j) s[j] += std::abs(v[i + j]);
-  }
-  for (; i < n; ++i) s[0] += std::abs(v[i]);
-  return (s[0] + s[1]) + (s[2] + s[3]);
-}
-
 bool AllFinite(const double* v, size_t n) {
   bool finite = true;
   for (size_t i = 0; i < n; ++i) finite = finite && std::isfinite(v[i]);
@@ -318,7 +306,7 @@ plants::SimulatorSummary FusedLoop::Run(
       std::swap(z, z_next);
       w = z;
       plant_state = z + channels;
-      continuous += AbsSum(plant_state, n_);
+      continuous += plants::MagnitudeSum(plant_state, static_cast<size_t>(n_));
     }
     ++summary.steps;
     const double t_next =

@@ -69,22 +69,26 @@ class ExactPlan {
 /// state's indices in increasing order.
 std::vector<std::vector<int>> StateGroups(const Eigen::MatrixXd& A);
 
-/// The entry-by-entry check behind WithinLimit.
-bool EveryEntryWithinLimit(const double* v, size_t n, double limit);
-
-/// False when some entry is NaN, infinite or above `limit` in magnitude. The
-/// sum of magnitudes (four running sums) is NaN or infinite when an entry is,
-/// and bounds each one; only a sum above the limit needs a closer look.
-/// Inline: it runs every sample on a few gains or states.
-inline bool WithinLimit(const double* v, size_t n, double limit) {
+/// The sum of the entries' magnitudes, in four running sums: NaN or infinite
+/// when an entry is, and a bound on each one.
+inline double MagnitudeSum(const double* v, size_t n) {
   double s[4] = {0.0, 0.0, 0.0, 0.0};
   size_t i = 0;
   for (; i + 4 <= n; i += 4) {
     for (size_t j = 0; j < 4; ++j) s[j] += std::abs(v[i + j]);
   }
   for (; i < n; ++i) s[0] += std::abs(v[i]);
-  if ((s[0] + s[1]) + (s[2] + s[3]) <= limit) return true;
-  return EveryEntryWithinLimit(v, n, limit);
+  return (s[0] + s[1]) + (s[2] + s[3]);
+}
+
+/// The entry-by-entry check behind WithinLimit.
+bool EveryEntryWithinLimit(const double* v, size_t n, double limit);
+
+/// False when some entry is NaN, infinite or above `limit` in magnitude: only
+/// a MagnitudeSum above the limit needs a closer look. Inline: it runs every
+/// sample on a few gains or states.
+inline bool WithinLimit(const double* v, size_t n, double limit) {
+  return MagnitudeSum(v, n) <= limit || EveryEntryWithinLimit(v, n, limit);
 }
 
 }  // namespace adaptune::plants
