@@ -2,9 +2,10 @@
 //   build/bench/supervisor_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
 // - one supervisor cycle: assert a window's facts, run the rules (the
-//   hand-written ones and the four frames' generated ones, firing one at a time
-//   for the explanation trace), collect the changes. Counters p50_us and p99_us
-//   are the median and 99th percentile of single cycles;
+//   hand-written ones and the four frames' generated ones, each firing and the
+//   facts it matched recorded for the explanation trace), collect the changes.
+//   Counters p50_us and p99_us are the median and 99th percentile of single
+//   cycles; /0 keeps the whole trace, /1 drops each window's as a live loop;
 // - the whole built-in scenario (288 s simulated, supervised and fixed runs);
 // - filling the knowledge base for it (`learn --scenario builtin`).
 
@@ -56,7 +57,12 @@ const std::vector<engine::KnownRegion>& Known() {
   return known;
 }
 
+// Arg 0: the whole trace kept (every firing and the facts it matched, as an
+// in-process scenario keeps them); arg 1: each window's firings read and
+// dropped after the cycle, as a live loop does once it has journaled them
+// (engine/live_supervision.h), the matched facts still copied every firing.
 void BM_SupervisorCycle(benchmark::State& state) {
+  const bool live = state.range(0) == 1;
   const adaptive::Scenario s = adaptive::BuiltinScenario();
   const adaptive::Region nominal = adaptive::ScenarioRegion(s, 0);
   engine::Supervisor supervisor(Known(), s.parameters,
@@ -64,6 +70,7 @@ void BM_SupervisorCycle(benchmark::State& state) {
   supervisor.Start(&nominal);
   std::vector<double> micros;
   int k = 0;
+  size_t firings = 0;
   for (auto _ : state) {
     // The supervisor tests' window stream: every other window intolerable.
     const adaptive::WindowReport w = adaptune::testing::AlternatingWindow(k++);
@@ -73,14 +80,22 @@ void BM_SupervisorCycle(benchmark::State& state) {
                          std::chrono::steady_clock::now() - t0)
                          .count());
     benchmark::DoNotOptimize(changes);
+    if (live) {
+      firings += supervisor.firings().size();
+      supervisor.ForgetFirings();
+    }
   }
+  if (!live) firings = supervisor.firings().size();
   std::sort(micros.begin(), micros.end());
   state.counters["p50_us"] = micros[micros.size() / 2];
   state.counters["p99_us"] = micros[micros.size() * 99 / 100];
-  state.counters["firings_per_cycle"] =
-      static_cast<double>(supervisor.trace().size()) / k;
+  state.counters["firings_per_cycle"] = static_cast<double>(firings) / k;
 }
-BENCHMARK(BM_SupervisorCycle)->Unit(benchmark::kMicrosecond)->Iterations(2000);
+BENCHMARK(BM_SupervisorCycle)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMicrosecond)
+    ->Iterations(2000);
 
 void BM_BuiltinScenarioSupervisedAndFixed(benchmark::State& state) {
   const adaptive::Scenario s = adaptive::BuiltinScenario();

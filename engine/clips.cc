@@ -14,11 +14,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <sstream>
 #include <unordered_set>
+#include <utility>
 
 #include "engine/quadratic_model.h"
 
@@ -174,6 +176,28 @@ void ClipsEnvironment::ForgetVerdicts() {
   Verdicts().clear();
 }
 
+namespace {
+
+// An activation's rule and matched facts, into `out` (its buffers reused).
+void ReadActivation(void* env, void* act, ClipsEnvironment::Activation* out) {
+  out->rule = EnvGetActivationName(env, act);
+  out->facts.clear();
+  out->handles.clear();
+  // The partial match holds one entry per pattern: the matched fact, or none
+  // for a not-pattern (what EnvGetActivationBasisPPForm prints as f-N and *).
+  const struct partialMatch* basis = static_cast<ACTIVATION*>(act)->basis;
+  for (unsigned short i = 0; basis != nullptr && i < basis->bcount; ++i) {
+    const struct alphaMatch* match = basis->binds[i].gm.theMatch;
+    if (match == nullptr || match->matchingItem == nullptr) continue;
+    if (match->matchingItem->theInfo->base.type != FACT_ADDRESS) continue;
+    auto* fact = reinterpret_cast<struct fact*>(match->matchingItem);
+    out->facts.push_back(fact->factIndex);
+    out->handles.push_back(fact);
+  }
+}
+
+}  // namespace
+
 struct ClipsEnvironment::Impl {
   void* env = nullptr;
   // What the environment holds, as a digest of the texts loaded and the
@@ -214,6 +238,39 @@ struct ClipsEnvironment::Impl {
     return 1;
   }
   static int Exit(void* /*env*/, int /*code*/) { return 1; }
+
+  // RunObserved's observer and what it threw (CLIPS's hooks cannot throw).
+  bool hooks_added = false;
+  FiringObserver* observer = nullptr;
+  std::exception_ptr observer_error;
+  Activation next;  // reused: its buffers keep their capacity
+
+  template <typename Call>
+  void Tell(void* env, Call call) {
+    if (observer == nullptr || observer_error) return;
+    try {
+      call();
+    } catch (...) {
+      observer_error = std::current_exception();
+      EnvHalt(env);
+    }
+  }
+  bool firing = false;  // between a Before and its After
+  static void BeforeFiring(void* env, void* activation) {
+    auto* self = static_cast<Impl*>(GetEnvironmentContext(env));
+    self->Tell(env, [&] {
+      ReadActivation(env, activation, &self->next);
+      self->firing = true;
+      self->observer->Before(self->next);
+    });
+  }
+  // CLIPS also calls its run functions where no rule fired (as a run ends).
+  static void AfterFiring(void* env) {
+    auto* self = static_cast<Impl*>(GetEnvironmentContext(env));
+    if (!self->firing) return;
+    self->firing = false;
+    self->Tell(env, [&] { self->observer->After(); });
+  }
 
   // Throws RuleError with what CLIPS reported, and makes the environment able
   // to run again.
@@ -521,6 +578,7 @@ ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
   impl_->env = CreateEnvironment();
   if (impl_->env == nullptr)
     throw RuleError("CLIPS: cannot create an environment");
+  SetEnvironmentContext(impl_->env, impl_.get());  // for the firing hooks
   EnvAddRouterWithContext(impl_->env, "adaptune", 40, &Impl::Query,
                           &Impl::Print, nullptr, nullptr, &Impl::Exit,
                           impl_.get());
@@ -690,19 +748,34 @@ ClipsEnvironment::Activation ClipsEnvironment::NextActivation() const {
   Activation out;
   void* act = EnvGetNextActivation(impl_->env, nullptr);
   if (act == nullptr) return out;
-  out.rule = EnvGetActivationName(impl_->env, act);
-  // The partial match holds one entry per pattern: the matched fact, or none
-  // for a not-pattern (what EnvGetActivationBasisPPForm prints as f-N and *).
-  const struct partialMatch* basis = static_cast<ACTIVATION*>(act)->basis;
-  for (unsigned short i = 0; basis != nullptr && i < basis->bcount; ++i) {
-    const struct alphaMatch* match = basis->binds[i].gm.theMatch;
-    if (match == nullptr || match->matchingItem == nullptr) continue;
-    if (match->matchingItem->theInfo->base.type != FACT_ADDRESS) continue;
-    auto* fact = reinterpret_cast<struct fact*>(match->matchingItem);
-    out.facts.push_back(fact->factIndex);
-    out.handles.push_back(fact);
-  }
+  ReadActivation(impl_->env, act, &out);
   return out;
+}
+
+long long ClipsEnvironment::RunObserved(long long limit,
+                                        FiringObserver* observer) {
+  void* env = impl_->env;
+  if (!impl_->hooks_added) {
+    // Registered once; they do nothing outside RunObserved.
+    EnvAddBeforeRunFunctionWithContext(env, "adaptune-before-firing",
+                                       &Impl::BeforeFiring, 0, impl_.get());
+    EnvAddRunFunctionWithContext(env, "adaptune-after-firing",
+                                 &Impl::AfterFiring, 0, impl_.get());
+    impl_->hooks_added = true;
+  }
+  impl_->observer = observer;
+  impl_->observer_error = nullptr;
+  impl_->firing = false;
+  const long long fired = EnvRun(env, limit);
+  impl_->observer = nullptr;
+  if (impl_->observer_error) {
+    SetHaltExecution(env, FALSE);
+    SetEvaluationError(env, FALSE);
+    impl_->errors.clear();
+    std::rethrow_exception(std::exchange(impl_->observer_error, nullptr));
+  }
+  impl_->ThrowIfErrors("while running the rules");
+  return fired;
 }
 
 std::string ClipsEnvironment::FactText(void* handle) const {

@@ -123,6 +123,23 @@ class ClipsEnvironment {
   };
   /// Read from the activation's partial match itself (no text printed).
   Activation NextActivation() const;
+  /// Told of every firing of RunObserved: Before with the activation about to
+  /// fire (what NextActivation gives then; valid only during the call), After
+  /// once its right-hand side has run. Neither may throw through CLIPS: an
+  /// exception is kept, the run halted (a firing whose Before threw still
+  /// runs, unobserved: CLIPS has chosen it) and the exception rethrown by
+  /// RunObserved once CLIPS has returned.
+  class FiringObserver {
+   public:
+    virtual ~FiringObserver() = default;
+    virtual void Before(const Activation& next) = 0;
+    virtual void After() = 0;
+  };
+  /// Run(limit) in one call of CLIPS's engine, `observer` told of each firing
+  /// (CLIPS's before- and after-firing hooks): the same firings as Run(1) that
+  /// many times with NextActivation before each, without entering and leaving
+  /// the engine once per firing.
+  long long RunObserved(long long limit, FiringObserver* observer);
   /// A fact as CLIPS prints it, e.g. "(window (index 3) (rms 0.1) ...)";
   /// empty when no fact has that index any more.
   std::string FactText(long long index) const;

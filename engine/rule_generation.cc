@@ -67,6 +67,11 @@ std::string GenerateTuningRules(const database::FrameRecord& frame,
       << ";;; (weights rms " << Short(weights.rms) << ", me "
       << Short(weights.me) << ", st " << Short(weights.st)
       << "). kb/supervisor.clp applies one proposal per window.\n";
+  std::vector<ToleranceLevel> levels = options.levels;
+  std::stable_sort(levels.begin(), levels.end(),
+                   [](const ToleranceLevel& a, const ToleranceLevel& b) {
+                     return a.above < b.above;
+                   });
   for (const std::string metric : {"rms", "me", "st"}) {
     const auto optimum = MetricOf(frame, metric);
     const database::SensitivityEntry* top = nullptr;
@@ -110,17 +115,33 @@ std::string GenerateTuningRules(const database::FrameRecord& frame,
           << (e == top ? ", the most sensitive" : "") << "); on average "
           << (raise ? "raising" : "lowering") << " it lowers " << metric
           << " (signed mean " << Short(e->signed_mean) << ").\n";
-      for (const auto& level : options.levels) {
+      for (size_t l = 0; l < levels.size(); ++l) {
+        const ToleranceLevel& level = levels[l];
         const double threshold = level.above * *optimum;
+        // A window exceeding several levels is proposed the highest one's
+        // step only: each level's rule covers the band up to the next. Only
+        // windows after the region's entry (kb/supervisor.clp's
+        // no-tuning-on-windows-before-the-region), and not while the
+        // direction is tabu (its drop-a-tabu-proposal): a proposal those
+        // rules would drop is not made.
+        std::string when =
+            "(and (> ?k ?s) (> ?v " + ClipsNumber(threshold) + ")";
+        if (l + 1 < levels.size())
+          when +=
+              " (<= ?v " + ClipsNumber(levels[l + 1].above * *optimum) + ")";
+        when += ")";
         const double factor =
             raise ? 1.0 + level.step : 1.0 / (1.0 + level.step);
         const std::string name = region + "/" + metric + "-above-" +
                                  Short(level.above) + "x-" +
                                  (raise ? "raise-" : "lower-") + e->parameter;
         out << "(defrule " << name << "\n"
-            << "  (active-region (name " << ClipsString(frame.region) << "))\n"
-            << "  (window (index ?k) (" << metric << " ?v&:(> ?v "
-            << ClipsNumber(threshold) << ")))\n"
+            << "  (active-region (name " << ClipsString(frame.region)
+            << ") (since ?s))\n"
+            << "  (window (index ?k) (" << metric << " ?v))\n"
+            << "  (test " << when << ")\n"
+            << "  (not (tabu (parameter " << e->parameter << ") (direction "
+            << (raise ? "up" : "down") << ") (until ?u&:(<= ?k ?u))))\n"
             << "  =>\n"
             << "  (assert (proposal (window ?k) (metric " << metric
             << ") (parameter " << e->parameter << ") (factor "

@@ -2,7 +2,9 @@
 // Online tuning rules generated from a frame (Gao et al. section 6: "if RMS is
 // above the threshold, then tune Ltilde"). For every metric (rms, me, st) and
 // every tolerance level, one CLIPS rule: when the window's metric exceeds
-// level x the frame's value of that metric at S_opt, propose to move the
+// level x the frame's value of that metric at S_opt (and not the next level's
+// threshold: each level's rule covers its band, so one window gets one
+// proposal per metric and parameter, the highest level's), propose to move the
 // parameter the metric is most sensitive to (largest mean |elasticity| in the
 // frame's sensitivity table) in the direction that lowers it on average (the
 // sign of the signed mean), by the level's bounded factor. The next most

@@ -414,46 +414,61 @@ struct Supervisor::Impl {
         "first)");
   }
 
-  std::vector<ParameterChange> Fire(int window, double t) {
-    std::vector<ParameterChange> changes;
-    for (int n = 0;; ++n) {
-      const auto next = env.NextActivation();
-      if (next.rule.empty()) break;
-      if (n >= options.max_firings_per_cycle) {
-        throw RuleError("the supervisor's rules fired more than " +
-                        std::to_string(options.max_firings_per_cycle) +
-                        " times in one window (last: " + next.rule +
-                        "): a rule keeps re-activating itself");
-      }
-      TraceEntry entry;
+  // Each firing's trace entry, made as CLIPS is about to fire it, and the
+  // changes its right-hand side asserted, read once it has run.
+  struct Recorder : ClipsEnvironment::FiringObserver {
+    Impl* impl = nullptr;
+    int window = 0;
+    double t = 0.0;
+    std::vector<ParameterChange>* changes = nullptr;
+
+    void Before(const ClipsEnvironment::Activation& next) override {
+      TraceEntry& entry = impl->trace.emplace_back();
       entry.window = window;
       entry.t = t;
       entry.rule = next.rule;
       // The matched facts are copied, not printed: trace() renders them. A
       // fact never changes (a modify asserts a new one), so one copy serves
       // every firing it matches. Without explain_facts nothing is kept.
-      if (options.explain_facts) {
-        for (size_t i = 0; i < next.facts.size(); ++i) {
-          if (snapshots.find(next.facts[i]) == snapshots.end() &&
-              texts.find(next.facts[i]) == texts.end())
-            snapshots.emplace(next.facts[i], env.Snapshot(next.handles[i]));
-        }
-        unrendered.push_back(next.facts);
-      } else {
-        unrendered.emplace_back();
+      auto& unrendered = impl->unrendered.emplace_back();
+      if (!impl->options.explain_facts) return;
+      for (size_t i = 0; i < next.facts.size(); ++i) {
+        if (impl->snapshots.find(next.facts[i]) == impl->snapshots.end() &&
+            impl->texts.find(next.facts[i]) == impl->texts.end())
+          impl->snapshots.emplace(next.facts[i],
+                                  impl->env.Snapshot(next.handles[i]));
       }
-      env.Run(1);
-      for (const auto& c : env.FactsOf("change", last_change)) {
-        last_change = std::max(last_change, c.index);
+      unrendered = next.facts;
+    }
+    void After() override {
+      TraceEntry& entry = impl->trace.back();
+      for (const auto& c : impl->env.FactsOf("change", impl->last_change)) {
+        impl->last_change = std::max(impl->last_change, c.index);
         ParameterChange p;
         p.parameter = c["parameter"].text();
         p.old_value = c["old"].number();
         p.new_value = c["new"].number();
         p.reason = c["reason"].text();
         entry.changes.push_back(p);
-        changes.push_back(p);
+        changes->push_back(std::move(p));
       }
-      trace.push_back(std::move(entry));
+    }
+  };
+
+  std::vector<ParameterChange> Fire(int window, double t) {
+    std::vector<ParameterChange> changes;
+    Recorder recorder;
+    recorder.impl = this;
+    recorder.window = window;
+    recorder.t = t;
+    recorder.changes = &changes;
+    env.RunObserved(options.max_firings_per_cycle, &recorder);
+    const auto next = env.NextActivation();
+    if (!next.rule.empty()) {
+      throw RuleError("the supervisor's rules fired more than " +
+                      std::to_string(options.max_firings_per_cycle) +
+                      " times in one window (last: " + next.rule +
+                      "): a rule keeps re-activating itself");
     }
     return changes;
   }

@@ -71,6 +71,7 @@
   (retract ?e)
   (do-for-all-facts ((?a active-region)) TRUE (retract ?a))
   (do-for-all-facts ((?t tabu)) TRUE (retract ?t))
+  (do-for-all-facts ((?s sent)) TRUE (retract ?s))  ; the marks of the last frame sent
   (assert (active-region (name ?r) (frame ?f) (since ?k))))
 
 ;; Send the frame's S_opt to the controller, and bound later tuning around it (within the envelope).
@@ -99,11 +100,14 @@
   =>
   (retract ?p))
 
-;; A direction that was undone is not tried again for a while.
+;; A direction that was undone is not tried again for a while (a factor above 1 moves up, any other
+;; down).
 (defrule drop-a-tabu-proposal
   (declare (salience 30))
-  ?p <- (proposal (window ?k) (parameter ?x) (factor ?f))
-  (tabu (parameter ?x) (direction ?d&:(eq ?d (if (> ?f 1.0) then up else down))) (until ?u&:(<= ?k ?u)))
+  (or (and ?p <- (proposal (window ?k) (parameter ?x) (factor ?f&:(> ?f 1.0)))
+           (tabu (parameter ?x) (direction up) (until ?u&:(<= ?k ?u))))
+      (and ?p <- (proposal (window ?k) (parameter ?x) (factor ?f&:(<= ?f 1.0)))
+           (tabu (parameter ?x) (direction down) (until ?u&:(<= ?k ?u)))))
   =>
   (retract ?p))
 
@@ -116,13 +120,16 @@
 
 ;; Never raise a gain while the error grows without bound (RMS up by the growth factor in each of the
 ;; last two windows): more gain feeds the growth.
+;; (The windows come first, so that a proposal is looked at, and its parameter's name tested, only
+;; while the error grows.)
 (defrule never-raise-a-gain-while-the-error-grows
   (declare (salience 30))
-  ?p <- (proposal (window ?k) (parameter ?x&:(gain-parameter ?x)) (factor ?f&:(> ?f 1.0)))
   (supervisor-settings (growth ?g))
   (window (index ?k) (rms ?r2))
   (window (index ?k1&:(= ?k1 (- ?k 1))) (rms ?r1&:(> ?r2 (* ?g ?r1))))
   (window (index ?k0&:(= ?k0 (- ?k 2))) (rms ?r0&:(> ?r1 (* ?g ?r0))))
+  ?p <- (proposal (window ?k) (parameter ?x) (factor ?f&:(> ?f 1.0)))
+  (test (gain-parameter ?x))
   =>
   (retract ?p))
 
@@ -142,7 +149,12 @@
   ?x <- (parameter (name ?p) (value ?n))
   =>
   (modify ?x (value ?o))
-  (assert (tabu (parameter ?p) (direction (if (> ?n ?o) then up else down)) (until (+ ?k ?tw))))
+  ;; The direction's earlier tabu, if any, is replaced (it ends sooner): one tabu per parameter and
+  ;; direction at most, and none retracted as it expires, which would let the generated rules propose
+  ;; again on the windows it covered (still in memory).
+  (bind ?d (if (> ?n ?o) then up else down))
+  (do-for-all-facts ((?t tabu)) (and (eq ?t:parameter ?p) (eq ?t:direction ?d)) (retract ?t))
+  (assert (tabu (parameter ?p) (direction ?d) (until (+ ?k ?tw))))
   (assert (change (window ?k) (parameter ?p) (old ?n) (new ?o) (rule undo-a-change-that-made-pi-worse)
                   (reason (str-cat "PI rose from " (format nil "%.4g" ?before) " to " (format nil "%.4g" ?after)
                                    " after " ?r)))))
@@ -157,8 +169,7 @@
   (window (index ?k) (pi ?pi))
   (not (window (index ?later&:(> ?later ?k))))
   ?q <- (proposal (window ?k) (metric ?m) (parameter ?p) (factor ?f) (step ?s) (excess ?e) (rule ?why))
-  (not (proposal (window ?k) (excess ?e2&:(> ?e2 ?e))))
-  (not (proposal (window ?k) (excess ?e3&:(= ?e3 ?e)) (step ?s2&:(> ?s2 ?s))))
+  (not (proposal (window ?k) (excess ?e2) (step ?s2&:(or (> ?e2 ?e) (and (= ?e2 ?e) (> ?s2 ?s))))))
   (not (change (window ?k)))
   ?x <- (parameter (name ?p) (value ?v) (low ?lo) (high ?hi))
   =>
@@ -177,32 +188,14 @@
   =>
   (do-for-all-facts ((?q proposal)) TRUE (retract ?q)))
 
-(defrule forget-old-windows
+;; What the rules no longer need once a window is older than the memory: that window and the changes of
+;; windows as old. One firing a window once the memory is full. (Tabus are bounded by their
+;; replacement, one per parameter and direction, and forgotten on entering a region.)
+(defrule forget-the-past
   (declare (salience -30))
   (supervisor-settings (memory ?n))
   (window (index ?k))
   ?w <- (window (index ?j&:(> (- ?k ?j) ?n)))
   =>
-  (retract ?w))
-
-(defrule forget-old-changes
-  (declare (salience -30))
-  (supervisor-settings (memory ?n))
-  (window (index ?k))
-  ?c <- (change (window ?j&:(> (- ?k ?j) ?n)))
-  =>
-  (retract ?c))
-
-(defrule forget-expired-tabus
-  (declare (salience -30))
-  (window (index ?k))
-  ?t <- (tabu (until ?u&:(< ?u ?k)))
-  =>
-  (retract ?t))
-
-(defrule forget-old-sent-marks
-  (declare (salience -30))
-  (active-region (since ?k))
-  ?s <- (sent (window ?j&:(< ?j ?k)))
-  =>
-  (retract ?s))
+  (retract ?w)
+  (do-for-all-facts ((?c change)) (> (- ?k ?c:window) ?n) (retract ?c)))

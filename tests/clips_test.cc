@@ -279,6 +279,90 @@ TEST(ClipsEnvironment, ASnapshotRendersAsCLIPSPrintsTheFact) {
   EXPECT_EQ(compared, 12);
 }
 
+// RunObserved against firing one rule at a time: the same rules, the same
+// matched facts, in the same order, and each firing's effects visible to its
+// After; an exception from the observer ends the run and comes back out, and
+// the environment runs again afterwards.
+TEST(ClipsEnvironment, ARunObservedSeesEveryFiringAsOneAtATime) {
+  const std::string rules =
+      "(deftemplate n (slot v)) (deftemplate done (slot v))\n"
+      "(defrule step ?f <- (n (v ?v&:(< ?v 5))) (not (done (v ?v))) =>\n"
+      "  (assert (done (v ?v))) (assert (n (v (+ ?v 1)))))\n"
+      "(defrule pair (n (v ?a)) (n (v ?b&:(= ?b (+ ?a 2)))) => )\n"
+      "(defrule last (declare (salience -5)) (n (v 5)) => (assert (done (v "
+      "5))))";
+  struct Firing {
+    std::string rule;
+    std::vector<long long> facts;
+    size_t done_after = 0;
+  };
+  auto start = [&rules](ClipsEnvironment& env) {
+    env.LoadString(rules, "observed.clp");
+    env.Reset();
+    env.AssertString("(n (v 0))");
+  };
+  std::vector<Firing> one_at_a_time;
+  {
+    ClipsEnvironment env;
+    start(env);
+    for (;;) {
+      const auto a = env.NextActivation();
+      if (a.rule.empty()) break;
+      env.Run(1);
+      one_at_a_time.push_back({a.rule, a.facts, env.FactsOf("done").size()});
+    }
+  }
+  struct Recorder : ClipsEnvironment::FiringObserver {
+    ClipsEnvironment* env = nullptr;
+    std::vector<Firing> seen;
+    int throw_at = -1;
+    int afters = 0;
+    void Before(const ClipsEnvironment::Activation& next) override {
+      if (static_cast<int>(seen.size()) == throw_at)
+        throw std::runtime_error("observer failed");
+      seen.push_back({next.rule, next.facts, 0});
+    }
+    void After() override {
+      ++afters;
+      seen.back().done_after = env->FactsOf("done").size();
+    }
+  };
+  ClipsEnvironment env;
+  start(env);
+  Recorder r;
+  r.env = &env;
+  EXPECT_EQ(env.RunObserved(-1, &r),
+            static_cast<long long>(one_at_a_time.size()));
+  ASSERT_EQ(r.seen.size(), one_at_a_time.size());
+  EXPECT_EQ(r.afters, static_cast<int>(one_at_a_time.size()));
+  ASSERT_EQ(one_at_a_time.size(), 10u);  // 5 steps, 4 pairs, the last
+  for (size_t i = 0; i < r.seen.size(); ++i) {
+    EXPECT_EQ(r.seen[i].rule, one_at_a_time[i].rule) << i;
+    EXPECT_EQ(r.seen[i].facts, one_at_a_time[i].facts) << i;
+    EXPECT_EQ(r.seen[i].done_after, one_at_a_time[i].done_after) << i;
+  }
+  // A limit stops the run as Run's does.
+  ClipsEnvironment limited;
+  start(limited);
+  Recorder three;
+  three.env = &limited;
+  EXPECT_EQ(limited.RunObserved(3, &three), 3);
+  EXPECT_EQ(three.seen.size(), 3u);
+  EXPECT_EQ(limited.NextActivation().rule, one_at_a_time[3].rule);
+  // The observer's exception, after CLIPS has returned; the firing whose
+  // Before threw still runs (CLIPS has chosen it), nothing after it; a plain
+  // run then finishes what is left.
+  ClipsEnvironment failing;
+  start(failing);
+  Recorder thrower;
+  thrower.env = &failing;
+  thrower.throw_at = 2;
+  EXPECT_THROW(failing.RunObserved(-1, &thrower), std::runtime_error);
+  EXPECT_EQ(thrower.seen.size(), 2u);
+  EXPECT_EQ(failing.FactsOf("done").size(), one_at_a_time[2].done_after);
+  EXPECT_EQ(failing.Run(-1), static_cast<long long>(one_at_a_time.size()) - 3);
+}
+
 TEST(ClipsEnvironment, EvalAndWatchTranscript) {
   ClipsEnvironment env;
   env.LoadString(

@@ -78,8 +78,22 @@ TEST(RuleGeneration, ThresholdsDirectionsAndWhoGetsRules) {
   EXPECT_THAT(text,
               HasSubstr("(defrule fixture-region/me-above-2x-raise-Ltilde"));
   EXPECT_THAT(text, Not(HasSubstr("(defrule fixture-region/st-")));
-  EXPECT_THAT(text, HasSubstr("(rms ?v&:(> ?v 0.00125))"));  // 1.25 x 0.001
-  EXPECT_THAT(text, HasSubstr("(me ?v&:(> ?v 0.008))"));     // 2 x 0.004
+  // Each level's band: 1.25 x 0.001 up to the next level, 2 x 0.001; the
+  // highest level has no upper end. Only windows after the region's entry.
+  EXPECT_THAT(text, HasSubstr("(active-region (name \"fixture region\") "
+                              "(since ?s))\n  (window (index ?k) (rms ?v))\n"
+                              "  (test (and (> ?k ?s) (> ?v 0.00125) "
+                              "(<= ?v 0.002)))\n"));
+  EXPECT_THAT(text, HasSubstr("(test (and (> ?k ?s) (> ?v 0.008)))"));  // 2 x
+  // No proposal in a direction that is tabu: raising L, lowering Ltilde.
+  EXPECT_THAT(text,
+              HasSubstr("rms-above-2x-raise-L\n  (active-region (name "
+                        "\"fixture region\") (since ?s))\n  (window (index "
+                        "?k) (rms ?v))\n  (test (and (> ?k ?s) (> ?v "
+                        "0.002)))\n  (not (tabu (parameter L) (direction up) "
+                        "(until ?u&:(<= ?k ?u))))\n"));
+  EXPECT_THAT(text, HasSubstr("(not (tabu (parameter Ltilde) (direction down) "
+                              "(until ?u&:(<= ?k ?u))))"));
   // Ltilde's claim on rms is scaled by its share of L's sensitivity (0.5).
   EXPECT_THAT(text, HasSubstr("(excess (* 50.0 (- ?v 0.001)))"));
   // The text loads into CLIPS beside the supervisor's rules.
