@@ -58,9 +58,10 @@ const std::vector<engine::KnownRegion>& Known() {
 }
 
 // Arg 0: the whole trace kept (every firing and the facts it matched, as an
-// in-process scenario keeps them); arg 1: each window's firings read and
-// dropped after the cycle, as a live loop does once it has journaled them
-// (engine/live_supervision.h), the matched facts still copied every firing.
+// in-process scenario keeps them; rendered once at the end, its cost per
+// cycle in render_us_per_cycle); arg 1: each window's firings read and
+// dropped within the timed cycle, as a live loop does once it has journaled
+// them (engine/live_supervision.h), the matched facts still copied.
 void BM_SupervisorCycle(benchmark::State& state) {
   const bool live = state.range(0) == 1;
   const adaptive::Scenario s = adaptive::BuiltinScenario();
@@ -76,16 +77,26 @@ void BM_SupervisorCycle(benchmark::State& state) {
     const adaptive::WindowReport w = adaptune::testing::AlternatingWindow(k++);
     const auto t0 = std::chrono::steady_clock::now();
     auto changes = supervisor.Cycle(w, &nominal);
+    if (live) {  // the window's firings read, as a live loop journals them
+      firings += supervisor.firings().size();
+      supervisor.ForgetFirings();
+    }
     micros.push_back(std::chrono::duration<double, std::micro>(
                          std::chrono::steady_clock::now() - t0)
                          .count());
     benchmark::DoNotOptimize(changes);
-    if (live) {
-      firings += supervisor.firings().size();
-      supervisor.ForgetFirings();
-    }
   }
-  if (!live) firings = supervisor.firings().size();
+  if (!live) {
+    // The whole trace rendered once at the end, as `supervise --json` does:
+    // its cost per cycle.
+    const auto t0 = std::chrono::steady_clock::now();
+    firings = supervisor.trace().size();
+    state.counters["render_us_per_cycle"] =
+        std::chrono::duration<double, std::micro>(
+            std::chrono::steady_clock::now() - t0)
+            .count() /
+        k;
+  }
   std::sort(micros.begin(), micros.end());
   state.counters["p50_us"] = micros[micros.size() / 2];
   state.counters["p99_us"] = micros[micros.size() * 99 / 100];

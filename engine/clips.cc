@@ -180,7 +180,8 @@ namespace {
 
 // An activation's rule and matched facts, into `out` (its buffers reused).
 void ReadActivation(void* env, void* act, ClipsEnvironment::Activation* out) {
-  out->rule = EnvGetActivationName(env, act);
+  out->rule_name = EnvGetActivationName(env, act);
+  out->rule = out->rule_name;
   out->facts.clear();
   out->handles.clear();
   // The partial match holds one entry per pattern: the matched fact, or none
@@ -238,6 +239,17 @@ struct ClipsEnvironment::Impl {
     return 1;
   }
   static int Exit(void* /*env*/, int /*code*/) { return 1; }
+
+  // Deftemplates by name, as found (a session asks for the same few at
+  // every firing); forgotten whenever constructs may have changed.
+  std::vector<std::pair<std::string, void*>> templates;
+  void* Template(const std::string& name) {
+    for (const auto& [n, t] : templates)
+      if (n == name) return t;
+    void* t = EnvFindDeftemplate(env, name.c_str());
+    if (t != nullptr) templates.emplace_back(name, t);
+    return t;
+  }
 
   // RunObserved's observer and what it threw (CLIPS's hooks cannot throw).
   bool hooks_added = false;
@@ -712,6 +724,7 @@ void ClipsEnvironment::Check(const std::string& text, const std::string& name) {
 void ClipsEnvironment::LoadUnchecked(const std::string& text,
                                      const std::string& name) {
   Impl& s = *impl_;
+  s.templates.clear();
   s.errors.clear();
   s.error_line = 0;
   s.loading = true;
@@ -798,106 +811,116 @@ std::string ClipsFloatText(double x) {
 
 }  // namespace
 
-ClipsEnvironment::FactSnapshot ClipsEnvironment::Snapshot(void* handle) const {
-  using Kind = FactSnapshot::Kind;
-  FactSnapshot snap;
-  auto add = [&snap](int type, void* value) {
-    FactSnapshot::Field& f = snap.fields_.emplace_back();
-    switch (type) {
-      case SYMBOL:
-        f.kind = Kind::kSymbol;
-        f.text = ValueToString(value);
-        break;
-      case STRING:
-        f.kind = Kind::kString;
-        f.text = ValueToString(value);
-        break;
-      case INTEGER:
-        f.kind = Kind::kInteger;
-        f.integer = ValueToLong(value);
-        break;
-      case FLOAT:
-        f.kind = Kind::kFloat;
-        f.real = ValueToDouble(value);
-        break;
-      default:  // an address or an instance: never in adaptune's facts
-        f.kind = Kind::kOther;
-        f.text = "<type ";
-        f.text += std::to_string(type);
-        f.text += '>';
-    }
+void ClipsEnvironment::FactLog::AddValue(int type, void* value) {
+  Field& f = fields_.emplace_back();
+  auto text = [&](Kind kind, const char* t) {
+    f.kind = kind;
+    f.offset = chars_.size();
+    chars_ += t;
+    f.count = static_cast<uint32_t>(chars_.size() - f.offset);
   };
-  auto add_all = [&add](void* multifield) {
-    const long n = GetMFLength(multifield);
-    for (long i = 1; i <= n; ++i)
-      add(GetMFType(multifield, i), GetMFValue(multifield, i));
-  };
-  auto* fact = static_cast<struct fact*>(handle);
-  const struct deftemplate* t = fact->whichDeftemplate;
-  snap.head_ = ValueToString(t->header.name);
-  snap.ordered_ = t->implied;
-  void* proposition = &fact->theProposition;
-  if (snap.ordered_) {
-    void* all = GetMFValue(proposition, 1);
-    snap.fields_.reserve(static_cast<size_t>(GetMFLength(all)));
-    add_all(all);
-    snap.slots_.push_back({"", snap.fields_.size()});
-    return snap;
+  switch (type) {
+    case SYMBOL:
+      text(Kind::kSymbol, ValueToString(value));
+      break;
+    case STRING:
+      text(Kind::kString, ValueToString(value));
+      break;
+    case INTEGER:
+      f.kind = Kind::kInteger;
+      f.integer = ValueToLong(value);
+      break;
+    case FLOAT:
+      f.kind = Kind::kFloat;
+      f.real = ValueToDouble(value);
+      break;
+    default:
+      text(Kind::kOther, ("<type " + std::to_string(type) + ">").c_str());
   }
-  snap.slots_.reserve(t->numberOfSlots);
-  snap.fields_.reserve(t->numberOfSlots);
-  long i = 1;
-  for (const struct templateSlot* slot = t->slotList; slot != nullptr;
-       slot = slot->next, ++i) {
-    if (slot->multislot) {
-      add_all(GetMFValue(proposition, i));
-    } else {
-      add(GetMFType(proposition, i), GetMFValue(proposition, i));
-    }
-    snap.slots_.push_back({ValueToString(slot->slotName), snap.fields_.size()});
-  }
-  return snap;
 }
 
-std::string ClipsEnvironment::FactSnapshot::Text() const {
-  auto append = [](std::string* out, const Field& f) {
-    switch (f.kind) {
-      case Kind::kString:
-        *out += '"';  // += piecewise: GCC 12 warns on '"' + s
-        *out += f.text;
-        *out += '"';
-        break;
-      case Kind::kInteger:
-        *out += std::to_string(f.integer);
-        break;
-      case Kind::kFloat:
-        *out += ClipsFloatText(f.real);
-        break;
-      default:
-        *out += f.text;
-    }
+void ClipsEnvironment::FactLog::Keep(long long index, void* handle) {
+  if (!where_.emplace(index, facts_.size()).second) return;
+  auto* fact = static_cast<struct fact*>(handle);
+  const struct deftemplate* t = fact->whichDeftemplate;
+  Fact& kept = facts_.emplace_back();
+  kept.head = ValueToString(t->header.name);
+  kept.ordered = t->implied;
+  kept.begin = fields_.size();
+  auto add_all = [this](void* multifield) {
+    const long n = GetMFLength(multifield);
+    for (long i = 1; i <= n; ++i)
+      AddValue(GetMFType(multifield, i), GetMFValue(multifield, i));
   };
-  std::string out = "(";
-  out += head_;
-  if (ordered_) {
-    for (const auto& f : fields_) {
-      out += ' ';
-      append(&out, f);
+  void* proposition = &fact->theProposition;
+  if (kept.ordered) {
+    add_all(GetMFValue(proposition, 1));
+  } else {
+    long i = 1;
+    for (const struct templateSlot* slot = t->slotList; slot != nullptr;
+         slot = slot->next, ++i) {
+      const size_t at = fields_.size();
+      Field& head = fields_.emplace_back();
+      head.kind = Kind::kSlot;
+      head.name = ValueToString(slot->slotName);
+      if (slot->multislot) {
+        add_all(GetMFValue(proposition, i));
+      } else {
+        AddValue(GetMFType(proposition, i), GetMFValue(proposition, i));
+      }
+      fields_[at].count = static_cast<uint32_t>(fields_.size() - at - 1);
     }
-    return out + ")";
   }
-  size_t begin = 0;
-  for (const auto& slot : slots_) {
-    out += " (";
-    out += slot.name;
-    for (size_t k = begin; k < slot.end; ++k) {
+  facts_.back().end = fields_.size();
+}
+
+std::string ClipsEnvironment::FactLog::Text(long long index) const {
+  const auto at = where_.find(index);
+  if (at == where_.end()) return "";
+  const Fact& fact = facts_[at->second];
+  std::string out = "(";
+  out += fact.head;
+  bool in_slot = false;
+  uint32_t left = 0;  // values of the open slot not yet written
+  for (size_t k = fact.begin; k < fact.end; ++k) {
+    const Field& f = fields_[k];
+    if (f.kind == Kind::kSlot) {
+      out += " (";
+      out += f.name;
+      in_slot = true;
+      left = f.count;
+    } else {
       out += ' ';
-      append(&out, fields_[k]);
+      switch (f.kind) {
+        case Kind::kString:
+          out += '"';  // += piecewise: GCC 12 warns on '"' + s
+          out.append(chars_, f.offset, f.count);
+          out += '"';
+          break;
+        case Kind::kInteger:
+          out += std::to_string(f.integer);
+          break;
+        case Kind::kFloat:
+          out += ClipsFloatText(f.real);
+          break;
+        default:
+          out.append(chars_, f.offset, f.count);
+      }
+      if (in_slot) --left;
     }
-    out += ')';
-    begin = slot.end;
+    if (in_slot && left == 0) {
+      out += ')';
+      in_slot = false;
+    }
   }
   return out + ")";
+}
+
+void ClipsEnvironment::FactLog::Clear() {
+  fields_.clear();
+  chars_.clear();
+  facts_.clear();
+  where_.clear();
 }
 
 std::string ClipsEnvironment::FactText(long long index) const {
@@ -957,7 +980,7 @@ void ClipsEnvironment::Assert(const std::string& template_name,
                               const std::vector<Slot>& slots) {
   void* env = impl_->env;
   const std::string what = "asserting a " + template_name + " fact";
-  void* tmpl = EnvFindDeftemplate(env, template_name.c_str());
+  void* tmpl = impl_->Template(template_name);
   if (tmpl == nullptr)
     throw RuleError(what + ": the rules define no such template");
   for (const Slot& slot : slots) {  // as their text would be: a symbol
@@ -1064,7 +1087,7 @@ ClipsValue FromDataObject(DATA_OBJECT& d) {
 std::vector<ClipsFact> ClipsEnvironment::FactsOf(
     const std::string& template_name, long long after_index) const {
   void* env = impl_->env;
-  void* tmpl = EnvFindDeftemplate(env, template_name.c_str());
+  void* tmpl = impl_->Template(template_name);
   if (tmpl == nullptr)
     throw RuleError("the rules define no template '" + template_name + "'");
   // A template's facts are listed in the order asserted, so indices only grow
@@ -1101,6 +1124,7 @@ std::vector<ClipsFact> ClipsEnvironment::FactsOf(
 
 bool ClipsEnvironment::EvalTrue(const std::string& expression) {
   impl_->contents.clear();  // an expression may build constructs
+  impl_->templates.clear();
   DATA_OBJECT result;
   const int ok = EnvEval(impl_->env, expression.c_str(), &result);
   impl_->ThrowIfErrors("evaluating " + expression);

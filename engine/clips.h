@@ -15,11 +15,13 @@
 // the boundary, reported
 //   through CLIPS as an evaluation error, and never crosses into C code.
 
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
 #include <variant>
 #include <vector>
 
@@ -118,6 +120,7 @@ class ClipsEnvironment {
   /// facts that matched it (not-patterns match none). Empty rule: no agenda.
   struct Activation {
     std::string rule;
+    const char* rule_name = "";  // the same, CLIPS's own (valid while defined)
     std::vector<long long> facts;
     std::vector<void*> handles;  // the same facts, for Retain / FactText
   };
@@ -145,33 +148,53 @@ class ClipsEnvironment {
   std::string FactText(long long index) const;
   /// The same by handle (a fact of an Activation still asserted).
   std::string FactText(void* handle) const;
-  /// A fact's content copied out of CLIPS without printing anything, to be
-  /// rendered later, when asked, exactly as CLIPS prints it (FactText): an
-  /// explanation recorded at every firing costs a copy, not a print. Text()
+  /// Facts' contents copied out of CLIPS without printing anything, each fact
+  /// once by its index, to be rendered later, when asked, exactly as CLIPS
+  /// prints it (FactText): an explanation recorded at every firing costs a
+  /// copy into flat buffers, not a print, nor an allocation per fact. Text
   /// needs the environment alive (names point into its templates).
-  class FactSnapshot {
+  class FactLog {
    public:
-    std::string Text() const;
+    /// Copies the fact `handle` (an Activation's, or any fact still
+    /// asserted) under `index`, unless a fact of that index is kept already.
+    void Keep(long long index, void* handle);
+    bool Has(long long index) const { return where_.count(index) != 0; }
+    /// The kept fact as CLIPS prints it; "" when none has that index.
+    std::string Text(long long index) const;
+    size_t size() const { return facts_.size(); }
+    void Clear();
 
    private:
-    friend class ClipsEnvironment;
-    enum class Kind { kSymbol, kString, kInteger, kFloat, kOther };
+    enum class Kind : unsigned char {
+      kSlot,  // a template's slot: `name`, then `count` values follow
+      kSymbol,
+      kString,
+      kOther,  // text (an address or instance: never in adaptune's facts)
+      kInteger,
+      kFloat,
+    };
     struct Field {
       Kind kind = Kind::kOther;
-      long long integer = 0;
-      double real = 0.0;
-      std::string text;
+      uint32_t count = 0;  // kSlot: values; text kinds: characters
+      union {
+        const char* name;  // kSlot: the deftemplate's own
+        size_t offset;     // text kinds: into chars_
+        long long integer;
+        double real;
+      };
     };
-    struct Slot {
-      const char* name = "";  // the deftemplate's own (it outlives the copy)
-      size_t end = 0;         // its fields: fields_[previous slot's end, end)
+    struct Fact {
+      const char* head =
+          "";                // the template's name (an ordered fact's relation)
+      bool ordered = false;  // (head value ...) rather than slots
+      size_t begin = 0, end = 0;  // its fields_
     };
-    const char* head_ = "";  // the template's name (an ordered fact's relation)
-    bool ordered_ = false;   // an ordered fact: (head field ...)
-    std::vector<Slot> slots_;
-    std::vector<Field> fields_;  // every slot's, in order (one allocation)
+    void AddValue(int type, void* value);
+    std::vector<Field> fields_;
+    std::string chars_;
+    std::vector<Fact> facts_;
+    std::unordered_map<long long, size_t> where_;  // index -> facts_
   };
-  FactSnapshot Snapshot(void* handle) const;
   /// Evaluates a CLIPS expression; true when it returns anything but the symbol
   /// FALSE.
   bool EvalTrue(const std::string& expression);

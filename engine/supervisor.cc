@@ -243,30 +243,59 @@ struct Supervisor::Impl {
   ClipsEnvironment env;
   std::set<int64_t> loaded_frames;
   int active = -1;  // index into known
-  // Per trace entry, the indices of the facts it matched whose text is not
-  // yet in its `facts` (cleared once rendered), and a copy of each fact.
-  std::vector<std::vector<long long>> unrendered;
-  std::unordered_map<long long, ClipsEnvironment::FactSnapshot> snapshots;
-  std::unordered_map<long long, std::string> texts;  // rendered once
-  size_t rendered = 0;  // entries before this one are rendered
+  // Each firing as it is recorded, flat (no allocation per firing): the
+  // rule, the facts it matched (their indices in fired_facts, each fact
+  // copied once into `log`) and the changes it made (in fired_changes).
+  // TraceEntry values are made from them only when asked (firings(),
+  // trace()), and their facts rendered as text only by trace().
+  struct Fired {
+    int window = 0;
+    double t = 0.0;
+    const char* rule = "";  // CLIPS's own name (the rules are never removed)
+    size_t facts_begin = 0, facts_end = 0;
+    size_t changes_begin = 0, changes_end = 0;
+  };
+  std::vector<Fired> fired;
+  std::vector<long long> fired_facts;
+  std::vector<ParameterChange> fired_changes;
+  ClipsEnvironment::FactLog log;
+  std::vector<TraceEntry> trace;  // fired[0, trace.size()) made into entries
+  size_t rendered = 0;            // entries whose facts are text
 
+  void MakeEntries() {
+    for (size_t i = trace.size(); i < fired.size(); ++i) {
+      const Fired& f = fired[i];
+      TraceEntry& e = trace.emplace_back();
+      e.window = f.window;
+      e.t = f.t;
+      e.rule = f.rule;
+      e.changes.assign(fired_changes.begin() + f.changes_begin,
+                       fired_changes.begin() + f.changes_end);
+    }
+  }
   void Render() {
+    MakeEntries();
+    std::unordered_map<long long, std::string> texts;  // each fact once
     for (; rendered < trace.size(); ++rendered) {
-      for (long long f : unrendered[rendered]) {
-        auto text = texts.find(f);
-        if (text == texts.end()) {  // rendered once; the copy is not needed
-          const auto copy = snapshots.find(f);
-          text = texts.emplace(f, copy->second.Text()).first;
-          snapshots.erase(copy);
-        }
+      const Fired& f = fired[rendered];
+      for (size_t k = f.facts_begin; k < f.facts_end; ++k) {
+        auto text = texts.find(fired_facts[k]);
+        if (text == texts.end())
+          text = texts.emplace(fired_facts[k], log.Text(fired_facts[k])).first;
         trace[rendered].facts.push_back(text->second);
       }
-      unrendered[rendered].clear();
     }
+  }
+  void Forget() {
+    fired.clear();
+    fired_facts.clear();
+    fired_changes.clear();
+    log.Clear();
+    trace.clear();
+    rendered = 0;
   }
   std::optional<adaptive::Region> task;  // the region last announced
   long long last_change = 0;
-  std::vector<TraceEntry> trace;
   std::vector<RegionDecision> decisions;
   std::vector<std::string> notes;
   bool said_empty = false;
@@ -423,25 +452,23 @@ struct Supervisor::Impl {
     std::vector<ParameterChange>* changes = nullptr;
 
     void Before(const ClipsEnvironment::Activation& next) override {
-      TraceEntry& entry = impl->trace.emplace_back();
-      entry.window = window;
-      entry.t = t;
-      entry.rule = next.rule;
+      Fired& f = impl->fired.emplace_back();
+      f.window = window;
+      f.t = t;
+      f.rule = next.rule_name;
+      f.facts_begin = f.facts_end = impl->fired_facts.size();
+      f.changes_begin = f.changes_end = impl->fired_changes.size();
       // The matched facts are copied, not printed: trace() renders them. A
       // fact never changes (a modify asserts a new one), so one copy serves
       // every firing it matches. Without explain_facts nothing is kept.
-      auto& unrendered = impl->unrendered.emplace_back();
       if (!impl->options.explain_facts) return;
       for (size_t i = 0; i < next.facts.size(); ++i) {
-        if (impl->snapshots.find(next.facts[i]) == impl->snapshots.end() &&
-            impl->texts.find(next.facts[i]) == impl->texts.end())
-          impl->snapshots.emplace(next.facts[i],
-                                  impl->env.Snapshot(next.handles[i]));
+        impl->fired_facts.push_back(next.facts[i]);
+        impl->log.Keep(next.facts[i], next.handles[i]);
       }
-      unrendered = next.facts;
+      f.facts_end = impl->fired_facts.size();
     }
     void After() override {
-      TraceEntry& entry = impl->trace.back();
       for (const auto& c : impl->env.FactsOf("change", impl->last_change)) {
         impl->last_change = std::max(impl->last_change, c.index);
         ParameterChange p;
@@ -449,9 +476,10 @@ struct Supervisor::Impl {
         p.old_value = c["old"].number();
         p.new_value = c["new"].number();
         p.reason = c["reason"].text();
-        entry.changes.push_back(p);
-        changes->push_back(std::move(p));
+        changes->push_back(p);
+        impl->fired_changes.push_back(std::move(p));
       }
+      impl->fired.back().changes_end = impl->fired_changes.size();
     }
   };
 
@@ -534,15 +562,10 @@ const std::vector<TraceEntry>& Supervisor::trace() const {
   return impl_->trace;
 }
 const std::vector<TraceEntry>& Supervisor::firings() const {
+  impl_->MakeEntries();
   return impl_->trace;
 }
-void Supervisor::ForgetFirings() {
-  impl_->trace.clear();
-  impl_->unrendered.clear();
-  impl_->snapshots.clear();
-  impl_->texts.clear();
-  impl_->rendered = 0;
-}
+void Supervisor::ForgetFirings() { impl_->Forget(); }
 const std::vector<RegionDecision>& Supervisor::decisions() const {
   return impl_->decisions;
 }

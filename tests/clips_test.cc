@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -244,7 +245,7 @@ TEST(ClipsEnvironment,
   EXPECT_TRUE(found);
 }
 
-TEST(ClipsEnvironment, ASnapshotRendersAsCLIPSPrintsTheFact) {
+TEST(ClipsEnvironment, AFactLogRendersAsCLIPSPrintsTheFact) {
   // The supervisor copies matched facts and renders them later; the text must
   // be CLIPS's own, for every kind of value a slot holds.
   ClipsEnvironment env;
@@ -264,6 +265,8 @@ TEST(ClipsEnvironment, ASnapshotRendersAsCLIPSPrintsTheFact) {
       "(pair 1.5 two \"three\" 4)",
   };
   for (const char* f : facts) env.AssertString(f);
+  ClipsEnvironment::FactLog log;
+  std::map<long long, std::string> printed;  // CLIPS's own text, by index
   int compared = 0;
   for (;;) {
     const auto a = env.NextActivation();
@@ -271,12 +274,22 @@ TEST(ClipsEnvironment, ASnapshotRendersAsCLIPSPrintsTheFact) {
     ASSERT_EQ(a.facts.size(), a.handles.size());
     ASSERT_EQ(a.facts.size(), 2u) << a.rule;  // the not-pattern matches none
     for (size_t i = 0; i < a.facts.size(); ++i) {
-      EXPECT_EQ(env.Snapshot(a.handles[i]).Text(), env.FactText(a.facts[i]));
+      log.Keep(a.facts[i], a.handles[i]);
+      printed[a.facts[i]] = env.FactText(a.facts[i]);
+      EXPECT_EQ(log.Text(a.facts[i]), printed[a.facts[i]]);
       ++compared;
     }
     env.Run(1);
   }
   EXPECT_EQ(compared, 12);
+  EXPECT_EQ(log.size(), 7u);  // (seen) matched six times, kept once
+  EXPECT_EQ(log.Text(999), "");
+  // The copies outlive the facts.
+  env.EvalTrue("(progn (do-for-all-facts ((?f t)) TRUE (retract ?f)) TRUE)");
+  EXPECT_EQ(env.FactText(printed.rbegin()->first - 1), "");
+  for (const auto& [index, text] : printed) EXPECT_EQ(log.Text(index), text);
+  log.Clear();
+  EXPECT_FALSE(log.Has(printed.begin()->first));
 }
 
 // RunObserved against firing one rule at a time: the same rules, the same
