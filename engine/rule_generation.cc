@@ -124,12 +124,12 @@ std::string GenerateTuningRules(const database::FrameRecord& frame,
         // no-tuning-on-windows-before-the-region), and not while the
         // direction is tabu (its drop-a-tabu-proposal): a proposal those
         // rules would drop is not made.
-        std::string when =
-            "(and (> ?k ?s) (> ?v " + ClipsNumber(threshold) + ")";
+        // (The threshold is tested on the window alone, so that a window
+        // below it goes no further than the pattern.)
+        std::string when = "(> ?k ?s)";
         if (l + 1 < levels.size())
-          when +=
-              " (<= ?v " + ClipsNumber(levels[l + 1].above * *optimum) + ")";
-        when += ")";
+          when = "(and " + when + " (<= ?v " +
+                 ClipsNumber(levels[l + 1].above * *optimum) + "))";
         const double factor =
             raise ? 1.0 + level.step : 1.0 / (1.0 + level.step);
         const std::string name = region + "/" + metric + "-above-" +
@@ -138,7 +138,8 @@ std::string GenerateTuningRules(const database::FrameRecord& frame,
         out << "(defrule " << name << "\n"
             << "  (active-region (name " << ClipsString(frame.region)
             << ") (since ?s))\n"
-            << "  (window (index ?k) (" << metric << " ?v))\n"
+            << "  (window (index ?k) (" << metric << " ?v&:(> ?v "
+            << ClipsNumber(threshold) << ")))\n"
             << "  (test " << when << ")\n"
             << "  (not (tabu (parameter " << e->parameter << ") (direction "
             << (raise ? "up" : "down") << ") (until ?u&:(<= ?k ?u))))\n"

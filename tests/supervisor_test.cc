@@ -81,17 +81,17 @@ TEST(RuleGeneration, ThresholdsDirectionsAndWhoGetsRules) {
   // Each level's band: 1.25 x 0.001 up to the next level, 2 x 0.001; the
   // highest level has no upper end. Only windows after the region's entry.
   EXPECT_THAT(text, HasSubstr("(active-region (name \"fixture region\") "
-                              "(since ?s))\n  (window (index ?k) (rms ?v))\n"
-                              "  (test (and (> ?k ?s) (> ?v 0.00125) "
+                              "(since ?s))\n  (window (index ?k) (rms "
+                              "?v&:(> ?v 0.00125)))\n  (test (and (> ?k ?s) "
                               "(<= ?v 0.002)))\n"));
-  EXPECT_THAT(text, HasSubstr("(test (and (> ?k ?s) (> ?v 0.008)))"));  // 2 x
+  EXPECT_THAT(text, HasSubstr("(me ?v&:(> ?v 0.008)))\n  (test (> ?k ?s))\n"));
   // No proposal in a direction that is tabu: raising L, lowering Ltilde.
   EXPECT_THAT(text,
               HasSubstr("rms-above-2x-raise-L\n  (active-region (name "
                         "\"fixture region\") (since ?s))\n  (window (index "
-                        "?k) (rms ?v))\n  (test (and (> ?k ?s) (> ?v "
-                        "0.002)))\n  (not (tabu (parameter L) (direction up) "
-                        "(until ?u&:(<= ?k ?u))))\n"));
+                        "?k) (rms ?v&:(> ?v 0.002)))\n  (test (> ?k ?s))\n"
+                        "  (not (tabu (parameter L) (direction up) (until "
+                        "?u&:(<= ?k ?u))))\n"));
   EXPECT_THAT(text, HasSubstr("(not (tabu (parameter Ltilde) (direction down) "
                               "(until ?u&:(<= ?k ?u))))"));
   // Ltilde's claim on rms is scaled by its share of L's sensitivity (0.5).

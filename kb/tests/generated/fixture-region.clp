@@ -5,16 +5,16 @@
 ;; rms moves with L (mean |elasticity| 0.8, the most sensitive); on average raising it lowers rms (signed mean -0.6).
 (defrule fixture-region/rms-above-1.25x-raise-L
   (active-region (name "fixture region") (since ?s))
-  (window (index ?k) (rms ?v))
-  (test (and (> ?k ?s) (> ?v 0.00125) (<= ?v 0.002)))
+  (window (index ?k) (rms ?v&:(> ?v 0.00125)))
+  (test (and (> ?k ?s) (<= ?v 0.002)))
   (not (tabu (parameter L) (direction up) (until ?u&:(<= ?k ?u))))
   =>
   (assert (proposal (window ?k) (metric rms) (parameter L) (factor 1.1) (step 0.09531017980432487)
                     (excess (* 100.0 (- ?v 0.001))) (rule fixture-region/rms-above-1.25x-raise-L))))
 (defrule fixture-region/rms-above-2x-raise-L
   (active-region (name "fixture region") (since ?s))
-  (window (index ?k) (rms ?v))
-  (test (and (> ?k ?s) (> ?v 0.002)))
+  (window (index ?k) (rms ?v&:(> ?v 0.002)))
+  (test (> ?k ?s))
   (not (tabu (parameter L) (direction up) (until ?u&:(<= ?k ?u))))
   =>
   (assert (proposal (window ?k) (metric rms) (parameter L) (factor 1.25) (step 0.22314355131420976)
@@ -22,16 +22,16 @@
 ;; rms moves with Ltilde (mean |elasticity| 0.4); on average lowering it lowers rms (signed mean 0.3).
 (defrule fixture-region/rms-above-1.25x-lower-Ltilde
   (active-region (name "fixture region") (since ?s))
-  (window (index ?k) (rms ?v))
-  (test (and (> ?k ?s) (> ?v 0.00125) (<= ?v 0.002)))
+  (window (index ?k) (rms ?v&:(> ?v 0.00125)))
+  (test (and (> ?k ?s) (<= ?v 0.002)))
   (not (tabu (parameter Ltilde) (direction down) (until ?u&:(<= ?k ?u))))
   =>
   (assert (proposal (window ?k) (metric rms) (parameter Ltilde) (factor 0.9090909090909091) (step 0.09531017980432487)
                     (excess (* 50.0 (- ?v 0.001))) (rule fixture-region/rms-above-1.25x-lower-Ltilde))))
 (defrule fixture-region/rms-above-2x-lower-Ltilde
   (active-region (name "fixture region") (since ?s))
-  (window (index ?k) (rms ?v))
-  (test (and (> ?k ?s) (> ?v 0.002)))
+  (window (index ?k) (rms ?v&:(> ?v 0.002)))
+  (test (> ?k ?s))
   (not (tabu (parameter Ltilde) (direction down) (until ?u&:(<= ?k ?u))))
   =>
   (assert (proposal (window ?k) (metric rms) (parameter Ltilde) (factor 0.8) (step 0.22314355131420976)
@@ -40,16 +40,16 @@
 ;; me moves with Ltilde (mean |elasticity| 0.5, the most sensitive); on average raising it lowers me (signed mean -0.5).
 (defrule fixture-region/me-above-1.25x-raise-Ltilde
   (active-region (name "fixture region") (since ?s))
-  (window (index ?k) (me ?v))
-  (test (and (> ?k ?s) (> ?v 0.005) (<= ?v 0.008)))
+  (window (index ?k) (me ?v&:(> ?v 0.005)))
+  (test (and (> ?k ?s) (<= ?v 0.008)))
   (not (tabu (parameter Ltilde) (direction up) (until ?u&:(<= ?k ?u))))
   =>
   (assert (proposal (window ?k) (metric me) (parameter Ltilde) (factor 1.1) (step 0.09531017980432487)
                     (excess (* 10.0 (- ?v 0.004))) (rule fixture-region/me-above-1.25x-raise-Ltilde))))
 (defrule fixture-region/me-above-2x-raise-Ltilde
   (active-region (name "fixture region") (since ?s))
-  (window (index ?k) (me ?v))
-  (test (and (> ?k ?s) (> ?v 0.008)))
+  (window (index ?k) (me ?v&:(> ?v 0.008)))
+  (test (> ?k ?s))
   (not (tabu (parameter Ltilde) (direction up) (until ?u&:(<= ?k ?u))))
   =>
   (assert (proposal (window ?k) (metric me) (parameter Ltilde) (factor 1.25) (step 0.22314355131420976)
