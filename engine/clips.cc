@@ -1071,22 +1071,10 @@ ClipsValue FromField(int type, void* value) {
   return out;
 }
 
-ClipsValue FromDataObject(DATA_OBJECT& d) {
-  if (GetType(d) != MULTIFIELD) return FromField(GetType(d), GetValue(d));
-  std::vector<ClipsValue> list;
-  void* mf = GetValue(d);
-  for (long i = GetDOBegin(d); i <= GetDOEnd(d); ++i)
-    list.push_back(FromField(GetMFType(mf, i), GetMFValue(mf, i)));
-  ClipsValue out;
-  out.v = std::move(list);
-  return out;
-}
-
 }  // namespace
 
 std::vector<ClipsFact> ClipsEnvironment::FactsOf(
     const std::string& template_name, long long after_index) const {
-  void* env = impl_->env;
   void* tmpl = impl_->Template(template_name);
   if (tmpl == nullptr)
     throw RuleError("the rules define no template '" + template_name + "'");
@@ -1099,23 +1087,36 @@ std::vector<ClipsFact> ClipsEnvironment::FactsOf(
   while (first->previousTemplateFact != nullptr &&
          first->previousTemplateFact->factIndex > after_index)
     first = first->previousTemplateFact;
-  DATA_OBJECT names;
-  EnvDeftemplateSlotNames(env, tmpl, &names);
-  std::vector<std::string> slots;
-  for (long i = GetDOBegin(names); i <= GetDOEnd(names); ++i) {
-    slots.emplace_back(ValueToString(GetMFValue(GetValue(names), i)));
-  }
+  // Slot by slot in the template's order, read from the fact's own fields
+  // (no lookup of each slot by its name).
+  const auto* t = static_cast<const struct deftemplate*>(tmpl);
+  auto list = [](void* multifield) {
+    std::vector<ClipsValue> values;
+    const long n = GetMFLength(multifield);
+    for (long i = 1; i <= n; ++i)
+      values.push_back(
+          FromField(GetMFType(multifield, i), GetMFValue(multifield, i)));
+    ClipsValue v;
+    v.v = std::move(values);
+    return v;
+  };
   std::vector<ClipsFact> out;
   for (const struct fact* f = first; f != nullptr; f = f->nextTemplateFact) {
-    const long long index = f->factIndex;
     ClipsFact fact;
-    fact.index = index;
+    fact.index = f->factIndex;
     fact.template_name = template_name;
-    for (const auto& slot : slots) {
-      DATA_OBJECT value;
-      if (EnvGetFactSlot(env, const_cast<struct fact*>(f), slot.c_str(),
-                         &value))
-        fact.slots[slot] = FromDataObject(value);
+    void* proposition = const_cast<struct multifield*>(&f->theProposition);
+    if (t->implied) {
+      fact.slots["implied"] = list(GetMFValue(proposition, 1));
+    } else {
+      long i = 1;
+      for (const struct templateSlot* slot = t->slotList; slot != nullptr;
+           slot = slot->next, ++i) {
+        fact.slots[ValueToString(slot->slotName)] =
+            slot->multislot ? list(GetMFValue(proposition, i))
+                            : FromField(GetMFType(proposition, i),
+                                        GetMFValue(proposition, i));
+      }
     }
     out.push_back(std::move(fact));
   }

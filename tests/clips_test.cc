@@ -213,6 +213,13 @@ TEST(ClipsEnvironment, FactsReadBackAsTypedValues) {
   EXPECT_EQ(facts[0]["s"].text(), "a string");
   EXPECT_DOUBLE_EQ(facts[1]["x"].number(), 3.0);
   EXPECT_THROW(facts[0]["nope"], RuleError);
+  // An ordered fact: its fields as the one multislot CLIPS names "implied".
+  env.AssertString("(flag 7 two)");
+  const auto flags = env.FactsOf("flag");
+  ASSERT_EQ(flags.size(), 1u);
+  ASSERT_EQ(flags[0]["implied"].list().size(), 2u);
+  EXPECT_EQ(std::get<long long>(flags[0]["implied"].list()[0].v), 7);
+  EXPECT_EQ(flags[0]["implied"].list()[1].text(), "two");
 }
 
 TEST(ClipsEnvironment,
