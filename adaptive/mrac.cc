@@ -102,6 +102,31 @@ void Law(int q,
   double* KI = K;
   double* KP = KI + q * n;
   const double ci = 1.0 / (1.0 + h * sigma1), cp = 1.0 / (1.0 + h * sigma2);
+  if constexpr (Q == 2) {
+    // Both outputs' rows in one pass: the same operations in the same order
+    // for each (the same numbers to the bit), the two sums for u side by
+    // side rather than one after the other.
+    const double a0 = h * L * e[0], b0 = h * Ltilde * e[0];
+    const double a1 = h * L * e[1], b1 = h * Ltilde * e[1];
+    double u0 = 0.0, u1 = 0.0;
+    for (int j = 0; j < n; ++j) {
+      const double ki0 = (KI_old[j] + a0 * r[j] * T[j]) * ci;
+      const double kp0 = (KP_old[j] + b0 * r[j] * Tbar[j]) * cp;
+      const double ki1 = (KI_old[n + j] + a1 * r[j] * T[j]) * ci;
+      const double kp1 = (KP_old[n + j] + b1 * r[j] * Tbar[j]) * cp;
+      KI[j] = ki0;
+      KP[j] = kp0;
+      KI[n + j] = ki1;
+      KP[n + j] = kp1;
+      u0 += (ki0 + kp0) * r[j];
+      u1 += (ki1 + kp1) * r[j];
+    }
+    u_p[0] = u0;
+    u_p[1] = u1;
+    e_y[0] = e[0];
+    e_y[1] = e[1];
+    return;
+  }
   for (int i = 0; i < q; ++i) {
     const double a = h * L * e[i], b = h * Ltilde * e[i];
     double u = 0.0;
