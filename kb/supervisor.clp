@@ -20,7 +20,7 @@
   (slot worse-margin (type NUMBER) (default 0.02)) ; a change is undone when PI rose by more than this
   (slot growth (type NUMBER) (default 1.5))       ; RMS x this per window, twice running: error growing
   (slot tabu-windows (type INTEGER) (default 4))  ; an undone direction is not tried again this long
-  (slot memory (type INTEGER) (default 3)))       ; windows of history kept
+  (slot memory (type INTEGER) (default 2)))       ; windows kept before the newest (the rules look two back)
 
 ;; low / high bound the tuning now; floor / ceiling are the safe envelope that no frame may leave (the
 ;; envelope offline learning kept to).
