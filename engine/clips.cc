@@ -89,8 +89,9 @@ namespace {
 // in any environment holding the same constructs and functions, so the
 // verdict is kept under a digest of what the environment held and the text:
 // in this process for every text, and as an empty file in a cache folder for
-// rule files (a session's kb/*.clp), so the next process skips the fork and
-// the second parse too. Only clean verdicts are kept; a text that failed or
+// rule files (a session's kb/*.clp) and the texts a caller asks for (a
+// frame's generated rules), so the next process skips the fork and the
+// second parse too. Only clean verdicts are kept; a text that failed or
 // crashed is checked again every time.
 
 // 128 bits from two FNV-1a passes with different bases, each finished by
@@ -635,8 +636,9 @@ void ClipsEnvironment::LoadFile(const std::string& path,
 }
 
 void ClipsEnvironment::LoadString(const std::string& text,
-                                  const std::string& name) {
-  Load(text, name, false);
+                                  const std::string& name,
+                                  bool keep_verdict_on_disk) {
+  Load(text, name, keep_verdict_on_disk);
 }
 
 void ClipsEnvironment::Load(const std::string& text,

@@ -80,8 +80,13 @@ class ClipsEnvironment {
   /// in this process; a rule file's (LoadFile) is also kept as an empty file
   /// in $ADAPTUNE_CACHE_DIR (else $XDG_CACHE_HOME/adaptune, else
   /// ~/.cache/adaptune) under clips-verified/, for the next process
-  /// (ADAPTUNE_CACHE_DIR=off: none on disk).
-  void LoadString(const std::string& text, const std::string& name);
+  /// (ADAPTUNE_CACHE_DIR=off: none on disk). `keep_verdict_on_disk` keeps a
+  /// text's verdict there too, for texts that processes load run after run
+  /// (a frame's generated rules); not for arbitrary text, whose verdicts
+  /// would only fill the folder.
+  void LoadString(const std::string& text,
+                  const std::string& name,
+                  bool keep_verdict_on_disk = false);
   /// Child-process checks run by this process so far (tests, benchmarks).
   static long parser_checks();
   /// Forgets the verdicts kept in this process (tests).

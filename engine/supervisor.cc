@@ -306,9 +306,12 @@ struct Supervisor::Impl {
         r.frame.rules.empty()
             ? GenerateTuningRules(r.frame, weights, options.generation)
             : r.frame.rules;
-    env.LoadString(rules, "tuning rules of frame " +
-                              std::to_string(r.frame.id) + " (region '" +
-                              r.region.name + "')");
+    // The verdict on disk: every supervision of this knowledge base loads
+    // the same texts.
+    env.LoadString(rules,
+                   "tuning rules of frame " + std::to_string(r.frame.id) +
+                       " (region '" + r.region.name + "')",
+                   /*keep_verdict_on_disk=*/true);
   }
 
   void Enter(int k,

@@ -101,13 +101,27 @@ TEST(ClipsEnvironment, ACleanVerdictIsCheckedOnce) {
   std::ofstream(path) << "(deftemplate on-disk (slot z) (slot w))\n";  // edited
   ClipsEnvironment().LoadFile(path);
   EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 7);
+  // A text kept on disk when asked (a frame's rules), not otherwise.
+  const std::string frame_rules = "(deftemplate from-a-frame (slot v))";
+  ClipsEnvironment().LoadString(frame_rules, "frame.clp", true);
+  ClipsEnvironment().LoadString("(deftemplate plain (slot v))", "plain.clp");
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 9);
+  ClipsEnvironment::ForgetVerdicts();
+  ClipsEnvironment().LoadString(frame_rules, "frame.clp", true);
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 9);
+  ClipsEnvironment().LoadString("(deftemplate plain (slot v))", "plain.clp");
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 10);
+  ClipsEnvironment::ForgetVerdicts();
+  ClipsEnvironment().LoadString(frame_rules, "frame.clp");    // not asked: the
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 11);  // disk unread
+  const long checked = ClipsEnvironment::parser_checks();
   // Off: nothing on disk.
   ASSERT_EQ(setenv("ADAPTUNE_CACHE_DIR", "off", 1), 0);
   ClipsEnvironment::ForgetVerdicts();
   ClipsEnvironment().LoadFile(path);
   ClipsEnvironment::ForgetVerdicts();
   ClipsEnvironment().LoadFile(path);
-  EXPECT_EQ(ClipsEnvironment::parser_checks(), before + 9);
+  EXPECT_EQ(ClipsEnvironment::parser_checks(), checked + 2);
   unsetenv("ADAPTUNE_CACHE_DIR");
   std::filesystem::remove_all(folder);
   std::filesystem::remove(path);
