@@ -120,10 +120,9 @@ std::string GenerateTuningRules(const database::FrameRecord& frame,
         const double threshold = level.above * *optimum;
         // A window exceeding several levels is proposed the highest one's
         // step only: each level's rule covers the band up to the next. Only
-        // windows after the region's entry (kb/supervisor.clp's
-        // no-tuning-on-windows-before-the-region), and not while the
-        // direction is tabu (its drop-a-tabu-proposal): a proposal those
-        // rules would drop is not made.
+        // windows after the region's entry, and not while the direction is
+        // tabu: what kb/supervisor_vetoes.clp would drop is not proposed,
+        // so the supervisor need not load it beside these rules.
         // (The threshold is tested on the window alone, so that a window
         // below it goes no further than the pattern.)
         std::string when = "(> ?k ?s)";

@@ -12,7 +12,7 @@
 // scaled by their sensitivity relative to the first), so that one of them
 // takes over when the bounds hold the first at its limit. A rule proposes only
 // on windows after the region's entry and not in a direction that is tabu
-// (what kb/supervisor.clp's vetoes would drop is not proposed). The rules only
+// (what kb/supervisor_vetoes.clp would drop is not proposed). The rules only
 // propose; kb/supervisor.clp decides which proposal is applied, bounds it and
 // undoes it when it did not help. The text is stored with the frame and loaded
 // into the running supervisor as it is.

@@ -38,6 +38,9 @@ std::string Number(double x) {
 std::string DefaultSupervisorRulesFile() {
   return RulesDirectory() + "/supervisor.clp";
 }
+std::string SupervisorVetoesFile() {
+  return RulesDirectory() + "/supervisor_vetoes.clp";
+}
 
 adaptive::Signature ExpectedSignature(const adaptive::Region& region,
                                       const adaptive::ControllerParameters& S) {
@@ -299,13 +302,28 @@ struct Supervisor::Impl {
   std::vector<RegionDecision> decisions;
   std::vector<std::string> notes;
   bool said_empty = false;
+  bool vetoes_loaded = false;
   std::string announced;  // the announcement in force ("" when none)
 
   void LoadRules(const KnownRegion& r) {
-    const std::string rules =
-        r.frame.rules.empty()
-            ? GenerateTuningRules(r.frame, weights, options.generation)
-            : r.frame.rules;
+    std::string rules =
+        GenerateTuningRules(r.frame, weights, options.generation);
+    // Generated rules veto their own proposals on the windows before the
+    // region's entry and in tabu directions; any other text gets the
+    // vetoes' rules beside it (once).
+    if (!r.frame.rules.empty() && r.frame.rules != rules) {
+      rules = r.frame.rules;
+      if (!vetoes_loaded) {
+        env.LoadFile(SupervisorVetoesFile());
+        vetoes_loaded = true;
+        notes.push_back(
+            "the rules of frame " + std::to_string(r.frame.id) + " (region '" +
+            r.region.name +
+            "') are not those adaptune generates from the frame: the "
+            "supervisor's vetoes (kb/supervisor_vetoes.clp) are loaded "
+            "beside them");
+      }
+    }
     // The verdict on disk: every supervision of this knowledge base loads
     // the same texts.
     env.LoadString(rules,

@@ -160,6 +160,9 @@ class Supervisor {
 
 /// The rules file the supervisor loads by default.
 std::string DefaultSupervisorRulesFile();
+/// The vetoes the supervisor loads beside a frame's rule text that is not
+/// the one adaptune generates from the frame (kb/supervisor_vetoes.clp).
+std::string SupervisorVetoesFile();
 
 struct SupervisedScenario {
   std::vector<adaptive::WindowReport> supervised, fixed;

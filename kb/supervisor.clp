@@ -91,25 +91,10 @@
 
 ;;; ---- Heuristics that veto proposals ---------------------------------------------------------------
 
-;; The window in which the region changed, and those before it, ran with other parameters in another
-;; region: their metrics say nothing about the new S_opt, so nothing is tuned on them.
-(defrule no-tuning-on-windows-before-the-region
-  (declare (salience 30))
-  ?p <- (proposal (window ?k))
-  (active-region (since ?s&:(>= ?s ?k)))
-  =>
-  (retract ?p))
-
-;; A direction that was undone is not tried again for a while (a factor above 1 moves up, any other
-;; down).
-(defrule drop-a-tabu-proposal
-  (declare (salience 30))
-  (or (and ?p <- (proposal (window ?k) (parameter ?x) (factor ?f&:(> ?f 1.0)))
-           (tabu (parameter ?x) (direction up) (until ?u&:(<= ?k ?u))))
-      (and ?p <- (proposal (window ?k) (parameter ?x) (factor ?f&:(<= ?f 1.0)))
-           (tabu (parameter ?x) (direction down) (until ?u&:(<= ?k ?u)))))
-  =>
-  (retract ?p))
+;; Two vetoes live in kb/supervisor_vetoes.clp: no tuning on the windows before the region's entry, none
+;; in a tabu direction. The rules adaptune generates check both themselves, so the supervisor loads
+;; that file only beside a frame's rule text that is not what adaptune generates from the frame
+;; (stored by an earlier version, imported, or edited by hand).
 
 ;; A gain: the MRAC's adaptation rates L and Ltilde (not its leaks), or any gain of a PID (kp, ki,
 ;; kd, kp_1, ...).

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "engine/clips.h"
 #include "engine/learn_session.h"
@@ -431,6 +432,66 @@ TEST_F(SupervisedScenario, ForgettingTheFiringsChangesNoDecision) {
   }
   EXPECT_GT(changes, 0);
   EXPECT_GT(keeps.firings().size(), 40u);
+}
+
+// A frame's rules in the form adaptune generated before they checked the
+// region's entry and the tabus themselves: the supervisor loads its vetoes
+// beside them (kb/supervisor_vetoes.clp), says so, and decides as with the
+// rules of today; beside today's rules the vetoes are not loaded.
+std::string EarlierForm(std::string text) {
+  auto erase_all = [&](const std::string& what, const std::string& with) {
+    for (size_t at = text.find(what); at != std::string::npos;
+         at = text.find(what, at + with.size()))
+      text.replace(at, what.size(), with);
+  };
+  erase_all(" (since ?s))", ")");
+  erase_all("\n  (test (> ?k ?s))", "");
+  erase_all("(test (and (> ?k ?s) ", "(test (and TRUE ");
+  for (size_t at = text.find("\n  (not (tabu "); at != std::string::npos;
+       at = text.find("\n  (not (tabu ", at))
+    text.erase(at, text.find('\n', at + 1) - at);
+  return text;
+}
+
+TEST_F(SupervisedScenario, RulesOfAnEarlierFormGetTheVetoesAndDecideTheSame) {
+  std::vector<KnownRegion> earlier = *known_;
+  for (auto& k : earlier) {
+    k.frame.rules = EarlierForm(k.frame.rules);
+    ASSERT_THAT(k.frame.rules, Not(HasSubstr("(not (tabu")));
+    ASSERT_THAT(k.frame.rules, Not(HasSubstr("?s")));
+  }
+  const auto r = RunSupervisedScenario(*scenario_, earlier, {});
+  auto vetoes = [](const engine::SupervisedScenario& x) {
+    int n = 0;
+    for (const auto& e : x.trace)
+      n += e.rule == "no-tuning-on-windows-before-the-region" ||
+           e.rule == "drop-a-tabu-proposal";
+    return n;
+  };
+  auto said = [](const engine::SupervisedScenario& x) {
+    return std::count_if(x.notes.begin(), x.notes.end(), [](const auto& n) {
+      return n.find("kb/supervisor_vetoes.clp") != std::string::npos;
+    });
+  };
+  EXPECT_GT(vetoes(r), 0);
+  EXPECT_EQ(said(r), 1);
+  EXPECT_EQ(vetoes(*result_), 0);
+  EXPECT_EQ(said(*result_), 0);
+  ASSERT_EQ(r.supervised.size(), result_->supervised.size());
+  for (size_t i = 0; i < r.supervised.size(); ++i) {
+    ASSERT_TRUE(r.supervised[i].metrics && result_->supervised[i].metrics);
+    EXPECT_EQ(r.supervised[i].metrics->pi, result_->supervised[i].metrics->pi)
+        << "window " << i;
+  }
+  auto changes = [](const engine::SupervisedScenario& x) {
+    std::vector<std::tuple<int, std::string, std::string, double>> v;
+    for (const auto& e : x.trace)
+      for (const auto& c : e.changes)
+        v.emplace_back(e.window, e.rule, c.parameter, c.new_value);
+    return v;
+  };
+  EXPECT_EQ(changes(r), changes(*result_));
+  EXPECT_FALSE(changes(r).empty());
 }
 
 TEST_F(SupervisedScenario, ASupervisionAnExceptionEndsIsFailedNotFinished) {
