@@ -83,6 +83,99 @@ std::string ClipsString(const std::string& text) {
 
 namespace {
 
+// One directive printed with snprintf (sized first: %f of a large number is
+// long).
+template <typename T>
+void AppendPrinted(std::string* out, const std::string& spec, T value) {
+  const int n = std::snprintf(nullptr, 0, spec.c_str(), value);
+  if (n <= 0) return;
+  const size_t at = out->size();
+  out->resize(at + static_cast<size_t>(n) + 1);
+  std::snprintf(out->data() + at, static_cast<size_t>(n) + 1, spec.c_str(),
+                value);
+  out->resize(at + static_cast<size_t>(n));
+}
+
+}  // namespace
+
+std::string FormatLikeClips(const std::string& format,
+                            const std::vector<ClipsValue>& values) {
+  auto fail = [&](const std::string& why) {
+    return RuleError("the text \"" + format + "\" with " +
+                     std::to_string(values.size()) + " value(s): " + why);
+  };
+  auto is_digit = [](char c) {
+    return std::isdigit(static_cast<unsigned char>(c)) != 0;
+  };
+  std::string out;
+  size_t next = 0;
+  for (size_t i = 0; i < format.size(); ++i) {
+    if (format[i] != '%') {
+      out += format[i];
+      continue;
+    }
+    if (i + 1 < format.size() && format[i + 1] == '%') {
+      out += '%';
+      ++i;
+      continue;
+    }
+    if (i + 1 < format.size() &&
+        (format[i + 1] == 'n' || format[i + 1] == 'r')) {
+      out += format[i + 1] == 'n' ? '\n' : '\r';
+      ++i;
+      continue;
+    }
+    // %[-][width][.precision]conversion, CLIPS's form
+    size_t j = i + 1;
+    if (j < format.size() && format[j] == '-') ++j;
+    size_t from = j;
+    while (j < format.size() && is_digit(format[j])) ++j;
+    bool short_enough = j - from <= 2;
+    if (j < format.size() && format[j] == '.') {
+      from = ++j;
+      while (j < format.size() && is_digit(format[j])) ++j;
+      short_enough = short_enough && j - from <= 2;
+    }
+    if (j >= format.size()) throw fail("it ends inside a directive");
+    std::string spec = format.substr(i, j - i + 1);
+    if (!short_enough)
+      throw fail("the directive " + spec +
+                 " has a width or precision of over two digits");
+    const char conversion = format[j];
+    if (std::strchr("gfeds", conversion) == nullptr || conversion == '\0')
+      throw fail("the directive " + spec + " is not one of %g %f %e %d %s");
+    if (next >= values.size())
+      throw fail("the directive " + spec + " has no value left");
+    const ClipsValue& v = values[next++];
+    if (conversion == 's') {
+      if (!std::holds_alternative<std::string>(v.v))
+        throw fail(spec + " takes a symbol or string");
+      AppendPrinted(&out, spec, v.text().c_str());
+    } else if (!v.is_number()) {
+      throw fail(spec + " takes a number");
+    } else if (conversion == 'd') {
+      spec.replace(spec.size() - 1, 1, "lld");
+      long long integer = 0;
+      if (const auto* i_value = std::get_if<long long>(&v.v)) {
+        integer = *i_value;
+      } else {
+        const double x = std::get<double>(v.v);
+        if (!(std::abs(x) < 9.2e18))  // NaN too
+          throw fail(spec + " takes a number within the integers' range");
+        integer = static_cast<long long>(x);
+      }
+      AppendPrinted(&out, spec, integer);
+    } else {
+      AppendPrinted(&out, spec, v.number());
+    }
+    i = j;
+  }
+  if (next != values.size()) throw fail("more values than directives");
+  return out;
+}
+
+namespace {
+
 // ---- The verdicts of the crash-safe check, kept (issue 19, item 6).
 //
 // A text that loaded cleanly in the child of one environment loads cleanly

@@ -230,4 +230,15 @@ std::string ClipsNumber(double value);
 /// Quotes a string for CLIPS.
 std::string ClipsString(const std::string& text);
 
+/// `format` filled with `values` as CLIPS's `(format nil format values...)`
+/// prints them: `%%`, `%n`, `%r`, and directives of an optional `-`, a width
+/// and a precision (each up to two digits) and one of `g f e` (a number), `d`
+/// (a number, truncated to an integer) or `s` (a symbol or string). A rule can
+/// leave a text to adaptune this way instead of building it in CLIPS, where
+/// a firing pays for it whether the text is ever read or not. Throws RuleError
+/// naming the directive for any other directive, a value of the wrong kind,
+/// or more directives than values or values than directives.
+std::string FormatLikeClips(const std::string& format,
+                            const std::vector<ClipsValue>& values);
+
 }  // namespace adaptune::engine

@@ -497,6 +497,11 @@ struct Supervisor::Impl {
         p.old_value = c["old"].number();
         p.new_value = c["new"].number();
         p.reason = c["reason"].text();
+        // A format and its values (kb/supervisor.clp's change template): the
+        // text made here, not in CLIPS.
+        const auto values = c.slots.find("reason-values");
+        if (values != c.slots.end() && !values->second.list().empty())
+          p.reason = FormatLikeClips(p.reason, values->second.list());
         changes->push_back(p);
         impl->fired_changes.push_back(std::move(p));
       }

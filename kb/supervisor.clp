@@ -9,8 +9,9 @@
 ;;; - at the end of every window k: (window (index k) (t T) (rms ..) (me ..) (st ..) (pi ..) (settled ..))
 ;;;   and, when the supervisor switches region, (region-entered (window k) (region R) (frame F) (how ..)).
 ;;; The rules keep the (parameter ...) facts and assert one (change (window k) (parameter P) (old ..)
-;;; (new ..) (rule ..) (reason ..)) for every value they change; C++ applies each change to the running
-;;; controller before the next window, and records which rule firing made it and the facts it matched.
+;;; (new ..) (rule ..) (reason ..) (reason-values ..)) for every value they change; C++ applies each
+;;; change to the running controller before the next window, and records which rule firing made it
+;;; and the facts it matched.
 ;;;
 ;;; Generated rules only propose: (proposal (window k) (metric M) (parameter P) (factor F) (step S)
 ;;; (excess E) (rule R)). The rules below choose at most one change per window.
@@ -52,9 +53,13 @@
   (slot factor (type NUMBER)) (slot step (type NUMBER) (default 0.0)) (slot excess (type NUMBER))
   (slot rule (type SYMBOL)))
 
+;; The reason is a text; with reason-values it is a format that adaptune fills with them as CLIPS's
+;; (format nil reason values...) would (%g %f %e %d %s with flags, width and precision; %%): the text is
+;; made by C++ from the change, not built in CLIPS on every firing.
 (deftemplate change
   (slot window (type INTEGER)) (slot parameter (type SYMBOL))
-  (slot old (type NUMBER)) (slot new (type NUMBER)) (slot rule (type SYMBOL)) (slot reason (type STRING)))
+  (slot old (type NUMBER)) (slot new (type NUMBER)) (slot rule (type SYMBOL)) (slot reason (type STRING))
+  (multislot reason-values))
 
 (deftemplate tabu
   (slot parameter (type SYMBOL)) (slot direction (type SYMBOL) (allowed-symbols up down))
@@ -87,7 +92,7 @@
   (modify ?x (value ?v) (low (max ?lo (/ ?v ?g))) (high (min ?hi (* ?v ?g))))
   (if (<> ?old ?v)
    then (assert (change (window ?k) (parameter ?p) (old ?old) (new ?v) (rule send-the-frame-optimum)
-                        (reason (str-cat "S_opt of the frame of " ?r))))))
+                        (reason "S_opt of the frame of %s") (reason-values ?r)))))
 
 ;;; ---- Heuristics that veto proposals ---------------------------------------------------------------
 
@@ -141,8 +146,7 @@
   (do-for-all-facts ((?t tabu)) (and (eq ?t:parameter ?p) (eq ?t:direction ?d)) (retract ?t))
   (assert (tabu (parameter ?p) (direction ?d) (until (+ ?k ?tw))))
   (assert (change (window ?k) (parameter ?p) (old ?n) (new ?o) (rule undo-a-change-that-made-pi-worse)
-                  (reason (str-cat "PI rose from " (format nil "%.4g" ?before) " to " (format nil "%.4g" ?after)
-                                   " after " ?r)))))
+                  (reason "PI rose from %.4g to %.4g after %s") (reason-values ?before ?after ?r))))
 
 ;;; ---- Choosing the change ------------------------------------------------------------------------
 
@@ -163,7 +167,7 @@
   (if (<> ?new ?v)
    then (modify ?x (value ?new))
         (assert (change (window ?k) (parameter ?p) (old ?v) (new ?new) (rule ?why)
-                        (reason (str-cat ?m " costs " (format nil "%.3g" ?e) " of PI above its optimum"))))))
+                        (reason "%s costs %.3g of PI above its optimum") (reason-values ?m ?e)))))
 
 ;;; ---- Housekeeping -------------------------------------------------------------------------------
 

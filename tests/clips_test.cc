@@ -504,6 +504,83 @@ TEST(ClipsEnvironment, TheVectorHelpersAreTheRulesDeffunctions) {
   EXPECT_TRUE(env.EvalTrue("(vec-all-zero (create$ 0 0.0))"));
 }
 
+// A text a rule leaves to adaptune (the supervisor's change reasons) reads as
+// CLIPS's own (format nil ...) prints it, checked against CLIPS on the same
+// formats and values.
+TEST(FormatLikeClips, PrintsAsCLIPSsFormat) {
+  ClipsEnvironment env;
+  env.LoadString("(deftemplate out (slot n) (slot text))", "t.clp");
+  env.Reset();
+  using V = std::vector<ClipsValue>;
+  const std::vector<std::pair<std::string, V>> cases = {
+      {"PI rose from %.4g to %.4g after %s",
+       {ClipsValue{0.412718776884597}, ClipsValue{0.5},
+        ClipsValue{std::string("slew-nominal/rms-above-2x-raise-L")}}},
+      {"%s costs %.3g of PI above its optimum",
+       {ClipsValue{std::string("rms")}, ClipsValue{0.00626980699060219}}},
+      {"%.4g %.4g %.4g %.4g",
+       {ClipsValue{1234567.0}, ClipsValue{-2.5e-7}, ClipsValue{3LL},
+        ClipsValue{0.0}}},
+      {
+          "%g|%10.3f|%-9.2e|%-4d|%05d%n",
+          {ClipsValue{1.0 / 3.0}, ClipsValue{-12.3456}, ClipsValue{6.02e23},
+           ClipsValue{42LL}, ClipsValue{7LL}},
+      },
+      {"%d of 100%% sure", {ClipsValue{3.9}}},
+      {"[%8s|%-6s|%.3s]",
+       {ClipsValue{std::string("a b")}, ClipsValue{std::string("xy")},
+        ClipsValue{std::string("truncated")}}},
+      {"no directive", {}},
+  };
+  int n = 0;
+  for (const auto& [format, values] : cases) {
+    std::string args;
+    for (const auto& v : values) {
+      args += ' ';
+      if (const auto* i = std::get_if<long long>(&v.v))
+        args += std::to_string(*i);
+      else if (const auto* d = std::get_if<double>(&v.v))
+        args += ClipsNumber(*d);
+      else
+        args += ClipsString(v.text());
+    }
+    env.AssertString("(out (n " + std::to_string(n) + ") (text (format nil " +
+                     ClipsString(format) + args + ")))");
+    const auto facts = env.FactsOf("out");
+    ASSERT_EQ(facts.size(), static_cast<size_t>(n + 1));
+    EXPECT_EQ(FormatLikeClips(format, values), facts.back()["text"].text())
+        << format;
+    ++n;
+  }
+  // Longer than CLIPS's own buffer for one directive (which a %f of 1e300
+  // overruns): printed whole.
+  EXPECT_EQ(FormatLikeClips("%f", {ClipsValue{1e300}}), [] {
+    std::vector<char> b(400);
+    std::snprintf(b.data(), b.size(), "%f", 1e300);
+    return std::string(b.data());
+  }());
+  // What it refuses, each named in the message.
+  auto refused = [](const std::string& format, const V& values) {
+    try {
+      FormatLikeClips(format, values);
+    } catch (const RuleError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  const V one_number = {ClipsValue{1.0}};
+  EXPECT_THAT(refused("%q", one_number), HasSubstr("%q is not one of"));
+  EXPECT_THAT(refused("%+g", one_number), HasSubstr("%+ is not one of"));
+  EXPECT_THAT(refused("%.4g and %g", one_number), HasSubstr("%g has no value"));
+  EXPECT_THAT(refused("%s", one_number), HasSubstr("%s takes a symbol"));
+  EXPECT_THAT(refused("%g", {ClipsValue{std::string("rms")}}),
+              HasSubstr("%g takes a number"));
+  EXPECT_THAT(refused("plain", one_number), HasSubstr("more values"));
+  EXPECT_THAT(refused("%123g", one_number), HasSubstr("over two digits"));
+  EXPECT_THAT(refused("%.4", one_number), HasSubstr("ends inside"));
+  EXPECT_THAT(refused("%d", {ClipsValue{1e300}}), HasSubstr("range"));
+}
+
 TEST(ClipsNumber, RoundTripsThroughCLIPS) {
   ClipsEnvironment env;
   env.LoadString("(deftemplate v (slot x))", "t.clp");
