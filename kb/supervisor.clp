@@ -171,9 +171,10 @@
 
 ;;; ---- Housekeeping -------------------------------------------------------------------------------
 
+;; (exists: one activation however many proposals there are, not one made and dropped for each.)
 (defrule forget-the-window-proposals
   (declare (salience -20))
-  (proposal)
+  (exists (proposal))
   =>
   (do-for-all-facts ((?q proposal)) TRUE (retract ?q)))
 
