@@ -500,8 +500,14 @@ struct Supervisor::Impl {
         // A format and its values (kb/supervisor.clp's change template): the
         // text made here, not in CLIPS.
         const auto values = c.slots.find("reason-values");
-        if (values != c.slots.end() && !values->second.list().empty())
-          p.reason = FormatLikeClips(p.reason, values->second.list());
+        if (values != c.slots.end() && !values->second.list().empty()) {
+          try {
+            p.reason = FormatLikeClips(p.reason, values->second.list());
+          } catch (const RuleError& e) {
+            throw RuleError(std::string("the reason of the change rule ") +
+                            impl->fired.back().rule + " asserted: " + e.what());
+          }
+        }
         changes->push_back(p);
         impl->fired_changes.push_back(std::move(p));
       }

@@ -494,6 +494,37 @@ TEST_F(SupervisedScenario, RulesOfAnEarlierFormGetTheVetoesAndDecideTheSame) {
   EXPECT_FALSE(changes(r).empty());
 }
 
+// A reason whose format does not fit its values stops the cycle with an
+// error naming the rule, not with a half-filled text.
+TEST_F(SupervisedScenario, AReasonThatDoesNotFitItsValuesNamesTheRule) {
+  std::string rules = Slurp(DefaultSupervisorRulesFile());
+  const std::string reason =
+      "(reason \"%s costs %.3g of PI above its optimum\")";
+  const size_t at = rules.find(reason);
+  ASSERT_NE(at, std::string::npos);
+  rules.replace(at, reason.size(), "(reason \"%s costs %.3g of PI, %s\")");
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("adaptune_reason_" + std::to_string(::getpid()) + ".clp");
+  std::ofstream(path) << rules;
+  SupervisorOptions options;
+  options.rules_file = path.string();
+  const adaptive::Region start = adaptive::ScenarioRegion(*scenario_, 0);
+  Supervisor supervisor(*known_, scenario_->parameters,
+                        start.performance.weights, options);
+  supervisor.Start(&start);
+  std::string error;
+  for (int k = 0; k < 10 && error.empty(); ++k) {
+    try {
+      supervisor.Cycle(adaptune::testing::AlternatingWindow(k), &start);
+    } catch (const RuleError& e) {
+      error = e.what();
+    }
+  }
+  std::filesystem::remove(path);
+  EXPECT_THAT(error, HasSubstr("apply-the-most-intolerable-proposal")) << error;
+  EXPECT_THAT(error, HasSubstr("%s has no value left")) << error;
+}
+
 TEST_F(SupervisedScenario, ASupervisionAnExceptionEndsIsFailedNotFinished) {
   auto kb = database::KnowledgeBase::Open(path_.string());
   LiveSupervisionOptions options;
