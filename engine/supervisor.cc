@@ -314,14 +314,25 @@ struct Supervisor::Impl {
     if (!r.frame.rules.empty() && r.frame.rules != rules) {
       rules = r.frame.rules;
       if (!vetoes_loaded) {
-        env.LoadFile(SupervisorVetoesFile());
         vetoes_loaded = true;
-        notes.push_back(
-            "the rules of frame " + std::to_string(r.frame.id) + " (region '" +
-            r.region.name +
-            "') are not those adaptune generates from the frame: the "
-            "supervisor's vetoes (kb/supervisor_vetoes.clp) are loaded "
-            "beside them");
+        // Supervisor rules of the user's own (--rules) that define vetoes of
+        // these names keep theirs.
+        const bool own_vetoes = env.EvalTrue(
+            "(or (member$ no-tuning-on-windows-before-the-region "
+            "(get-defrule-list)) (member$ drop-a-tabu-proposal "
+            "(get-defrule-list)))");
+        if (!own_vetoes) env.LoadFile(SupervisorVetoesFile());
+        notes.push_back("the rules of frame " + std::to_string(r.frame.id) +
+                        " (region '" + r.region.name +
+                        "') are not those adaptune generates from the frame: " +
+                        (own_vetoes
+                             ? std::string("the supervisor rules' own vetoes "
+                                           "drop what they propose on the "
+                                           "windows before the region and in "
+                                           "tabu directions")
+                             : std::string("the supervisor's vetoes "
+                                           "(kb/supervisor_vetoes.clp) are "
+                                           "loaded beside them")));
       }
     }
     // The verdict on disk: every supervision of this knowledge base loads

@@ -54,8 +54,8 @@
   (slot rule (type SYMBOL)))
 
 ;; The reason is a text; with reason-values it is a format that adaptune fills with them as CLIPS's
-;; (format nil reason values...) would (%g %f %e %d %s with flags, width and precision; %%): the text is
-;; made by C++ from the change, not built in CLIPS on every firing.
+;; (format nil reason values...) would (%g %f %e %d %s with -, width and precision; %%, %n): the text
+;; is made by C++ from the change, not built in CLIPS on every firing.
 (deftemplate change
   (slot window (type INTEGER)) (slot parameter (type SYMBOL))
   (slot old (type NUMBER)) (slot new (type NUMBER)) (slot rule (type SYMBOL)) (slot reason (type STRING))

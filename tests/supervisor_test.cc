@@ -492,6 +492,26 @@ TEST_F(SupervisedScenario, RulesOfAnEarlierFormGetTheVetoesAndDecideTheSame) {
   };
   EXPECT_EQ(changes(r), changes(*result_));
   EXPECT_FALSE(changes(r).empty());
+
+  // Supervisor rules of a user's own that define the vetoes (as
+  // kb/supervisor.clp did before they moved) keep theirs, and say so.
+  const auto path =
+      std::filesystem::temp_directory_path() /
+      ("adaptune_own_vetoes_" + std::to_string(::getpid()) + ".clp");
+  std::ofstream(path) << Slurp(DefaultSupervisorRulesFile())
+                      << Slurp(SupervisorVetoesFile());
+  SupervisorOptions own;
+  own.rules_file = path.string();
+  const auto o = RunSupervisedScenario(*scenario_, earlier, own);
+  std::filesystem::remove(path);
+  EXPECT_EQ(said(o), 0);
+  EXPECT_EQ(std::count_if(o.notes.begin(), o.notes.end(),
+                          [](const auto& n) {
+                            return n.find("own vetoes") != std::string::npos;
+                          }),
+            1);
+  EXPECT_EQ(vetoes(o), vetoes(r));
+  EXPECT_EQ(changes(o), changes(*result_));
 }
 
 // A reason whose format does not fit its values stops the cycle with an
