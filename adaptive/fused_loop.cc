@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "adaptive/closed_loop.h"
+#include "adaptive/dense_product.h"
 #include "adaptive/mrac.h"
 #include "adaptive/pid.h"
 #include "plants/flexible_structure.h"
@@ -18,45 +19,6 @@ std::vector<int> Range(int from, int count) {
   std::vector<int> v(static_cast<size_t>(count));
   for (int i = 0; i < count; ++i) v[static_cast<size_t>(i)] = from + i;
   return v;
-}
-
-// out = M z, M column-major (rows x cols): four columns a pass over `out`
-// (the loop vectorises over rows), the first pass assigning, the last taking
-// the one to three columns left.
-void Product(const double* __restrict m,
-             int rows,
-             int cols,
-             const double* __restrict z,
-             double* __restrict out) {
-  int j = 0;
-  for (; j + 4 <= cols; j += 4) {
-    const double* c0 = m + static_cast<size_t>(j) * rows;
-    const double *c1 = c0 + rows, *c2 = c1 + rows, *c3 = c2 + rows;
-    const double z0 = z[j], z1 = z[j + 1], z2 = z[j + 2], z3 = z[j + 3];
-    if (j == 0) {
-      for (int i = 0; i < rows; ++i)
-        out[i] = (c0[i] * z0 + c1[i] * z1) + (c2[i] * z2 + c3[i] * z3);
-    } else {
-      for (int i = 0; i < rows; ++i)
-        out[i] += (c0[i] * z0 + c1[i] * z1) + (c2[i] * z2 + c3[i] * z3);
-    }
-  }
-  const double* c0 = m + static_cast<size_t>(j) * rows;
-  const double *c1 = c0 + rows, *c2 = c1 + rows;
-  switch (cols - j) {
-    case 1:
-      for (int i = 0; i < rows; ++i) out[i] += c0[i] * z[j];
-      break;
-    case 2:
-      for (int i = 0; i < rows; ++i) out[i] += c0[i] * z[j] + c1[i] * z[j + 1];
-      break;
-    case 3:
-      for (int i = 0; i < rows; ++i)
-        out[i] += (c0[i] * z[j] + c1[i] * z[j + 1]) + c2[i] * z[j + 2];
-      break;
-    default:
-      break;
-  }
 }
 
 bool AllFinite(const double* v, size_t n) {
@@ -134,13 +96,15 @@ FusedLoop::FusedLoop(const Region& region,
   if (dense_) {
     // One product a sample gives the next state and the next sensed output:
     // [x; y] <- [Bd Ad; C Bd C Ad] [w; x], over h and over the last interval
-    // (w first, so that the product writes [x; y] after the next w).
+    // (w first, so that the product writes [x; y] after the next w), with
+    // rows of zeros below to the kernel's multiple of four.
     const Eigen::MatrixXd& C = C_;
+    dense_rows_ = DenseProductRows(n_ + q_);
     auto stacked = [&](double interval) {
       const plants::DiscretizedModel d =
           plants::DiscretizeZeroOrderHold(pm, interval);
-      Eigen::MatrixXd M(n_ + q_, n_ + channels);
-      M << d.Bd, d.Ad, C * d.Bd, C * d.Ad;
+      Eigen::MatrixXd M = Eigen::MatrixXd::Zero(dense_rows_, n_ + channels);
+      M.topRows(n_ + q_) << d.Bd, d.Ad, C * d.Bd, C * d.Ad;
       return std::vector<double>(M.data(), M.data() + M.size());
     };
     dense_full_ = stacked(h_);
@@ -192,9 +156,9 @@ plants::SimulatorSummary FusedLoop::Run(
       e(y_p), u(static_cast<size_t>(m_), 0.0);
   double* command = signals.data() + channels;
   const double* x_m = x.data() + n_;
-  // The dense path's two buffers [w; x; y], the product reading one and
-  // writing the other's [x; y].
-  const size_t width = static_cast<size_t>(channels + n_ + q_);
+  // The dense path's two buffers [w; x; y; rows of zeros], the product
+  // reading one and writing the other's [x; y; zeros].
+  const size_t width = static_cast<size_t>(channels + dense_rows_);
   std::vector<double> dense(dense_ ? 2 * width : 0);
   double* z = dense.data();
   double* z_next = dense_ ? z + width : nullptr;  // (no offset on null)
@@ -301,8 +265,8 @@ plants::SimulatorSummary FusedLoop::Run(
     const bool last = k + 1 == intervals_;
     double continuous = plan_.Step(last, x.data(), signals.data(), work.data());
     if (dense_) {
-      Product(last ? dense_last_.data() : dense_full_.data(), n_ + q_,
-              channels + n_, z, z_next + channels);
+      DenseProduct(last ? dense_last_.data() : dense_full_.data(), dense_rows_,
+                   channels + n_, z, z_next + channels);
       std::swap(z, z_next);
       w = z;
       plant_state = z + channels;

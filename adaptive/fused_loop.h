@@ -87,8 +87,9 @@ class FusedLoop {
   int discrete_size_ = 0;        // the controller's discrete state
   plants::ExactPlan plan_;       // the reference model, and a plant in groups
   bool dense_ = false;  // one group of more than four states: the product below
+  int dense_rows_ = 0;  // n + q, and rows of zeros (DenseProductRows)
   std::vector<double> dense_full_,
-      dense_last_;  // column-major, (n + q) x (n + channels)
+      dense_last_;  // column-major, dense_rows_ x (n + channels)
   ReferenceSettings reference_;
   std::shared_ptr<const LoopSignals> signals_;  // null: none
   bool constant_command_ = true;

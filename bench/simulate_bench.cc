@@ -14,8 +14,10 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "adaptive/closed_loop.h"
+#include "adaptive/dense_product.h"
 #include "adaptive/reference_model.h"
 #include "plants/flexible_structure.h"
 #include "plants/primitives.h"
@@ -225,6 +227,23 @@ void BM_DenseMatVec20(benchmark::State& state) {
   PerSample(state, 1);
 }
 
+// The same product by adaptune's own kernel (adaptive/dense_product.h: AVX2
+// where the processor has it), the one the dense plants' fused loop runs.
+void BM_DenseKernel20(benchmark::State& state) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  std::vector<double> A(400), x(20), y(20);
+  for (double& a : A) a = uniform(rng);
+  for (double& v : x) v = uniform(rng);
+  for (auto _ : state) {
+    adaptune::adaptive::DenseProduct(A.data(), 20, 20, x.data(), y.data());
+    benchmark::DoNotOptimize(y.data());
+    benchmark::ClobberMemory();
+    x[0] = y[0] * 1e-3;  // each product depends on the one before
+  }
+  PerSample(state, 1);
+}
+
 BENCHMARK(BM_ClosedLoopExactZoh)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ClosedLoopExactZohDiagram)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_IndependentAntennaLoop)->Unit(benchmark::kMicrosecond);
@@ -233,6 +252,7 @@ BENCHMARK(BM_Dense20MracDiagram)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Dense20Pid)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Dense20PidDiagram)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_DenseMatVec20)->Unit(benchmark::kNanosecond);
+BENCHMARK(BM_DenseKernel20)->Unit(benchmark::kNanosecond);
 BENCHMARK(BM_ClosedLoopCvodeBdf)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ClosedLoopCvodeAdams)->Unit(benchmark::kMillisecond);
 

@@ -5,9 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <deque>
+#include <random>
 
 #include "adaptive/closed_loop.h"
+#include "adaptive/dense_product.h"
 #include "adaptive/region.h"
 #include "config/archive.h"
 
@@ -444,6 +447,87 @@ TEST(FusedLoop, GivesTheDiagramsNumbersUnderDisturbancesAndScenarioSignals) {
   // ... and the signals count: without them the PI is another.
   EXPECT_NE(fused.metrics->pi,
             ClosedLoop(wood_berry).Run(wood_berry.parameters).metrics->pi);
+}
+
+// The dense product's order of operations, written out one row and one term
+// at a time (adaptive/dense_product.h): four columns a pass, the passes added
+// from the first, the one to three columns left added last.
+std::vector<double> ProductInTheDocumentedOrder(const std::vector<double>& m,
+                                                int rows,
+                                                int cols,
+                                                const std::vector<double>& z) {
+  auto at = [&](int i, int j) {
+    return m[static_cast<size_t>(j) * static_cast<size_t>(rows) +
+             static_cast<size_t>(i)] *
+           z[static_cast<size_t>(j)];
+  };
+  std::vector<double> out(static_cast<size_t>(rows));
+  for (int i = 0; i < rows; ++i) {
+    double sum = 0.0;
+    int j = 0;
+    for (; j + 4 <= cols; j += 4) {
+      const double pass =
+          (at(i, j) + at(i, j + 1)) + (at(i, j + 2) + at(i, j + 3));
+      sum = j == 0 ? pass : sum + pass;
+    }
+    if (cols - j == 1) sum += at(i, j);
+    if (cols - j == 2) sum += at(i, j) + at(i, j + 1);
+    if (cols - j == 3) sum += (at(i, j) + at(i, j + 1)) + at(i, j + 2);
+    out[static_cast<size_t>(i)] = sum;
+  }
+  return out;
+}
+
+TEST(DenseProduct, EveryKernelSumsInTheDocumentedOrderToTheBit) {
+  EXPECT_EQ(DenseProductRows(22), 24);
+  EXPECT_EQ(DenseProductRows(20), 20);
+  EXPECT_EQ(DenseProductRows(5), 8);
+  std::mt19937 rng(17);
+  // Entries of mixed magnitudes and signs, so that another order of the
+  // additions rounds differently (checked below).
+  std::uniform_real_distribution<double> mantissa(-1.0, 1.0);
+  std::uniform_int_distribution<int> exponent(-20, 20);
+  auto entry = [&] { return std::ldexp(mantissa(rng), exponent(rng)); };
+  bool four_wide_ran = false;
+  int rows_where_the_order_matters = 0;
+  for (int rows : {4, 8, 12, 16, 20, 24, 28, 36}) {
+    for (int cols : {4, 5, 6, 7, 8, 13, 22, 31}) {
+      std::vector<double> m(static_cast<size_t>(rows * cols)),
+          z(static_cast<size_t>(cols));
+      for (double& v : m) v = entry();
+      for (double& v : z) v = entry();
+      const std::vector<double> expected =
+          ProductInTheDocumentedOrder(m, rows, cols, z);
+      std::vector<double> two(static_cast<size_t>(rows)), four(two),
+          dispatched(two);
+      detail::DenseProductTwoWide(m.data(), rows, cols, z.data(), two.data());
+      DenseProduct(m.data(), rows, cols, z.data(), dispatched.data());
+      const bool ran = detail::DenseProductFourWide(m.data(), rows, cols,
+                                                    z.data(), four.data());
+      four_wide_ran = four_wide_ran || ran;
+      for (int i = 0; i < rows; ++i) {
+        const auto k = static_cast<size_t>(i);
+        SCOPED_TRACE(::testing::Message()
+                     << rows << " x " << cols << ", row " << i);
+        EXPECT_EQ(std::memcmp(&two[k], &expected[k], sizeof(double)), 0)
+            << two[k] << " against " << expected[k];
+        EXPECT_EQ(std::memcmp(&dispatched[k], &expected[k], sizeof(double)), 0);
+        if (ran) {
+          EXPECT_EQ(std::memcmp(&four[k], &expected[k], sizeof(double)), 0)
+              << four[k] << " against " << expected[k];
+        }
+        // Left to right, one term at a time: another order.
+        double naive = 0.0;
+        for (int j = 0; j < cols; ++j)
+          naive +=
+              m[static_cast<size_t>(j * rows + i)] * z[static_cast<size_t>(j)];
+        if (naive != expected[k]) ++rows_where_the_order_matters;
+      }
+    }
+  }
+  EXPECT_GT(rows_where_the_order_matters, 100);  // the test tells orders apart
+  if (!four_wide_ran)
+    std::printf("(this processor has no AVX2: the four-wide kernel not run)\n");
 }
 
 TEST(FusedLoop, IsNotTakenWhereItDoesNotApply) {
