@@ -1,15 +1,28 @@
 #include "adaptive/dense_product.h"
 
+#include <stdexcept>
+
 #include "adaptive/dense_product_kernel.h"
 
 namespace adaptune::adaptive {
 
 int DenseProductRows(int rows) { return (rows + 3) / 4 * 4; }
 
+namespace {
+
+void CheckShape(int rows, int cols) {
+  if (rows < 0 || rows % 4 != 0 || cols < 4)
+    throw std::invalid_argument(
+        "DenseProduct: rows must be a multiple of 4 and cols at least 4");
+}
+
+}  // namespace
+
 namespace detail {
 
 void DenseProductTwoWide(
     const double* m, int rows, int cols, const double* z, double* out) {
+  CheckShape(rows, cols);
   Product<2>(m, rows, cols, z, out);
 }
 
@@ -23,6 +36,7 @@ void DenseProductAvx2(const double* m,
 
 bool DenseProductFourWide(
     const double* m, int rows, int cols, const double* z, double* out) {
+  CheckShape(rows, cols);
 #ifdef ADAPTUNE_AVX2_KERNEL
   static const bool have = __builtin_cpu_supports("avx2");
   if (have) {

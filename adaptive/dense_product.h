@@ -18,7 +18,8 @@ int DenseProductRows(int rows);
 
 /// out = M z, M column-major with `rows` rows (a multiple of four, as
 /// DenseProductRows gives) and `cols` columns (at least 4); out has `rows`
-/// entries and must not overlap M or z. On an x86-64 processor with AVX2 the
+/// entries and must not overlap M or z (another shape: std::invalid_argument).
+/// On an x86-64 processor with AVX2 the
 /// four-double kernel runs, elsewhere the two-double one (SSE2, NEON): the
 /// same operations on each row, the same numbers.
 void DenseProduct(

@@ -94,17 +94,21 @@ FusedLoop::FusedLoop(const Region& region,
   const int channels = static_cast<int>(plant_inputs_.columns.size());
   dense_ = n_ > 4 && plants::StateGroups(pm.A).size() == 1;
   if (dense_) {
-    // One product a sample gives the next state and the next sensed output:
-    // [x; y] <- [Bd Ad; C Bd C Ad] [w; x], over h and over the last interval
-    // (w first, so that the product writes [x; y] after the next w), with
-    // rows of zeros below to the kernel's multiple of four.
+    // One product a sample gives the next sensed output and the next state:
+    // [0; y; x] <- [0 0; C Ad C Bd; Ad Bd] [x; w], over h and over the last
+    // interval, with rows of zeros first to the kernel's multiple of four.
+    // The buffer is [0; y; x; w]: the product reads its [x; w] and writes the
+    // other's [0; y; x], below which the next w goes. w's columns come last,
+    // so that the product's passes over x can run while the controller is
+    // still computing w (a tenth of the MRAC's sample, BENCHMARKS.md).
     const Eigen::MatrixXd& C = C_;
     dense_rows_ = DenseProductRows(n_ + q_);
+    dense_pad_ = dense_rows_ - n_ - q_;
     auto stacked = [&](double interval) {
       const plants::DiscretizedModel d =
           plants::DiscretizeZeroOrderHold(pm, interval);
       Eigen::MatrixXd M = Eigen::MatrixXd::Zero(dense_rows_, n_ + channels);
-      M.topRows(n_ + q_) << d.Bd, d.Ad, C * d.Bd, C * d.Ad;
+      M.bottomRows(q_ + n_) << C * d.Ad, C * d.Bd, d.Ad, d.Bd;
       return std::vector<double>(M.data(), M.data() + M.size());
     };
     dense_full_ = stacked(h_);
@@ -156,20 +160,20 @@ plants::SimulatorSummary FusedLoop::Run(
       e(y_p), u(static_cast<size_t>(m_), 0.0);
   double* command = signals.data() + channels;
   const double* x_m = x.data() + n_;
-  // The dense path's two buffers [w; x; y; rows of zeros], the product
-  // reading one and writing the other's [x; y; zeros].
+  // The dense path's two buffers [rows of zeros; y; x; w].
   const size_t width = static_cast<size_t>(channels + dense_rows_);
+  const int y_at = dense_pad_, x_at = dense_pad_ + q_, w_at = x_at + n_;
   std::vector<double> dense(dense_ ? 2 * width : 0);
   double* z = dense.data();
   double* z_next = dense_ ? z + width : nullptr;  // (no offset on null)
-  double* w = dense_ ? z : signals.data();
+  double* w = dense_ ? z + w_at : signals.data();
   if (dense_) {
-    std::copy(x0_.begin(), x0_.begin() + n_, z + channels);
-    Eigen::Map<Eigen::VectorXd>(z + channels + n_, q_).noalias() =
-        C_ * Eigen::Map<const Eigen::VectorXd>(z + channels, n_);
+    std::copy(x0_.begin(), x0_.begin() + n_, z + x_at);
+    Eigen::Map<Eigen::VectorXd>(z + y_at, q_).noalias() =
+        C_ * Eigen::Map<const Eigen::VectorXd>(z + x_at, n_);
   }
   Eigen::VectorXd v(direct), dv(q_);  // the direct term's inputs, D v
-  const double* plant_state = dense_ ? z + channels : x.data();
+  const double* plant_state = dense_ ? z + x_at : x.data();
 
   // The signals from outside the loop, as the diagram's blocks give them.
   static const std::function<double(double)> kNoSignal;
@@ -194,8 +198,7 @@ plants::SimulatorSummary FusedLoop::Run(
     // This sample's outputs: y_p = C x (the dense product gave it with the
     // state; a modal plant by its own formula), then the direct term.
     if (dense_) {
-      for (int i = 0; i < q_; ++i)
-        y_p[static_cast<size_t>(i)] = plant_state[n_ + i];
+      for (int i = 0; i < q_; ++i) y_p[static_cast<size_t>(i)] = z[y_at + i];
     } else if (modal_ != nullptr) {
       y_p[0] = modal_->Sensed(plant_params_.data(), plant_state);
     } else {
@@ -266,10 +269,10 @@ plants::SimulatorSummary FusedLoop::Run(
     double continuous = plan_.Step(last, x.data(), signals.data(), work.data());
     if (dense_) {
       DenseProduct(last ? dense_last_.data() : dense_full_.data(), dense_rows_,
-                   channels + n_, z, z_next + channels);
+                   n_ + channels, z + x_at, z_next);
       std::swap(z, z_next);
-      w = z;
-      plant_state = z + channels;
+      w = z + w_at;
+      plant_state = z + x_at;
       continuous += plants::MagnitudeSum(plant_state, static_cast<size_t>(n_));
     }
     ++summary.steps;

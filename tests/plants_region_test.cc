@@ -526,6 +526,12 @@ TEST(DenseProduct, EveryKernelSumsInTheDocumentedOrderToTheBit) {
     }
   }
   EXPECT_GT(rows_where_the_order_matters, 100);  // the test tells orders apart
+  // Shapes the kernels do not take are refused, not read past.
+  std::vector<double> small(12), out(4);
+  EXPECT_THROW(DenseProduct(small.data(), 4, 3, small.data(), out.data()),
+               std::invalid_argument);
+  EXPECT_THROW(DenseProduct(small.data(), 2, 4, small.data(), out.data()),
+               std::invalid_argument);
   if (!four_wide_ran)
     std::printf("(this processor has no AVX2: the four-wide kernel not run)\n");
 }
