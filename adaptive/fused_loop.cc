@@ -103,7 +103,6 @@ FusedLoop::FusedLoop(const Region& region,
     // still computing w (a tenth of the MRAC's sample, BENCHMARKS.md).
     const Eigen::MatrixXd& C = C_;
     dense_rows_ = DenseProductRows(n_ + q_);
-    dense_pad_ = dense_rows_ - n_ - q_;
     auto stacked = [&](double interval) {
       const plants::DiscretizedModel d =
           plants::DiscretizeZeroOrderHold(pm, interval);
@@ -162,7 +161,8 @@ plants::SimulatorSummary FusedLoop::Run(
   const double* x_m = x.data() + n_;
   // The dense path's two buffers [rows of zeros; y; x; w].
   const size_t width = static_cast<size_t>(channels + dense_rows_);
-  const int y_at = dense_pad_, x_at = dense_pad_ + q_, w_at = x_at + n_;
+  const int y_at = dense_ ? dense_rows_ - n_ - q_ : 0;  // after the zeros
+  const int x_at = y_at + q_, w_at = x_at + n_;
   std::vector<double> dense(dense_ ? 2 * width : 0);
   double* z = dense.data();
   double* z_next = dense_ ? z + width : nullptr;  // (no offset on null)

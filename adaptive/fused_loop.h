@@ -87,8 +87,7 @@ class FusedLoop {
   int discrete_size_ = 0;        // the controller's discrete state
   plants::ExactPlan plan_;       // the reference model, and a plant in groups
   bool dense_ = false;  // one group of more than four states: the product below
-  int dense_pad_ = 0;   // rows of zeros first, to DenseProductRows(n + q)
-  int dense_rows_ = 0;  // the rows of zeros, q and n
+  int dense_rows_ = 0;  // rows of zeros first, to DenseProductRows(n + q)
   std::vector<double> dense_full_,
       dense_last_;  // column-major, dense_rows_ x (n + channels)
   ReferenceSettings reference_;
