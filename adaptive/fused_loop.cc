@@ -243,15 +243,18 @@ plants::SimulatorSummary FusedLoop::Run(
     }
 
     // The controller, then what the delays hold.
-    if (mrac_ != nullptr) {
-      mrac_->Step(p.data(), y_p.data(), y_m.data(), x_m, u_m.data(), xd,
-                  xd_next, u.data(), e.data());
-    } else {
-      pid_->Step(p.data(), xd, y_p.data(), y_m.data(), u.data(), xd_next);
-    }
+    // The controller's bound on its new state, from its registers: read back,
+    // the state would wait on the stores just made (a sixth of the sample).
+    const double magnitude =
+        mrac_ != nullptr
+            ? mrac_->Step(p.data(), y_p.data(), y_m.data(), x_m, u_m.data(), xd,
+                          xd_next, u.data(), e.data())
+            : pid_->Step(p.data(), xd, y_p.data(), y_m.data(), u.data(),
+                         xd_next);
     std::swap(xd, xd_next);
-    bool discrete_ok =
-        plants::WithinLimit(xd, static_cast<size_t>(discrete_size_), limit_);
+    bool discrete_ok = magnitude <= limit_ ||
+                       plants::EveryEntryWithinLimit(
+                           xd, static_cast<size_t>(discrete_size_), limit_);
     if (actuator) u[0] += actuator(t);  // u is the plant's input from here
     double* slot = registers.data() + (k % ring_) * m_;
     for (int j : registered_) {

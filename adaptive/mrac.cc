@@ -1,5 +1,6 @@
 #include "adaptive/mrac.h"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -71,21 +72,22 @@ namespace {
 // The law's sample for Q outputs known at compile time (N = 4 Q: a
 // second-order reference model per output), or, for Q = 0, q and n at run
 // time: one body, so every size does the same operations in the same order.
+// Returns the sum of the new gains' magnitudes (DirectMrac::Step).
 template <int Q>
-void Law(int q,
-         int n,
-         const double* T,
-         const double* Tbar,
-         double h,
-         const double* p,
-         const double* y_p,
-         const double* y_m,
-         const double* x_m,
-         const double* u_m,
-         const double* __restrict K_old,
-         double* __restrict K,
-         double* u_p,
-         double* e_y) {
+double Law(int q,
+           int n,
+           const double* T,
+           const double* Tbar,
+           double h,
+           const double* p,
+           const double* y_p,
+           const double* y_m,
+           const double* x_m,
+           const double* u_m,
+           const double* __restrict K_old,
+           double* __restrict K,
+           double* u_p,
+           double* e_y) {
   if constexpr (Q > 0) {
     q = Q;
     n = 4 * Q;
@@ -109,6 +111,7 @@ void Law(int q,
     const double a0 = h * L * e[0], b0 = h * Ltilde * e[0];
     const double a1 = h * L * e[1], b1 = h * Ltilde * e[1];
     double u0 = 0.0, u1 = 0.0;
+    double m0 = 0.0, m1 = 0.0;  // the gains' magnitudes
     for (int j = 0; j < n; ++j) {
       const double ki0 = (KI_old[j] + a0 * r[j] * T[j]) * ci;
       const double kp0 = (KP_old[j] + b0 * r[j] * Tbar[j]) * cp;
@@ -120,13 +123,16 @@ void Law(int q,
       KP[n + j] = kp1;
       u0 += (ki0 + kp0) * r[j];
       u1 += (ki1 + kp1) * r[j];
+      m0 += std::abs(ki0) + std::abs(kp0);
+      m1 += std::abs(ki1) + std::abs(kp1);
     }
     u_p[0] = u0;
     u_p[1] = u1;
     e_y[0] = e[0];
     e_y[1] = e[1];
-    return;
+    return m0 + m1;
   }
+  double m0 = 0.0, m1 = 0.0;  // the gains' magnitudes
   for (int i = 0; i < q; ++i) {
     const double a = h * L * e[i], b = h * Ltilde * e[i];
     double u = 0.0;
@@ -136,6 +142,8 @@ void Law(int q,
       KI[j] = ki;
       KP[j] = kp;
       u += (ki + kp) * r[j];
+      m0 += std::abs(ki);
+      m1 += std::abs(kp);
     }
     KI_old += n;
     KP_old += n;
@@ -144,26 +152,30 @@ void Law(int q,
     u_p[i] = u;
     e_y[i] = e[i];
   }
+  return m0 + m1;
 }
 
 }  // namespace
 
-void DirectMrac::Step(const double* p,
-                      const double* y_p,
-                      const double* y_m,
-                      const double* x_m,
-                      const double* u_m,
-                      const double* K_old,
-                      double* K,
-                      double* u_p,
-                      double* e_y) const {
+double DirectMrac::Step(const double* p,
+                        const double* y_p,
+                        const double* y_m,
+                        const double* x_m,
+                        const double* u_m,
+                        const double* K_old,
+                        double* K,
+                        double* u_p,
+                        double* e_y) const {
   const double h = period();
   if (n_ == 4 * q_ && q_ == 1) {
-    Law<1>(q_, n_, T_, Tbar_, h, p, y_p, y_m, x_m, u_m, K_old, K, u_p, e_y);
+    return Law<1>(q_, n_, T_, Tbar_, h, p, y_p, y_m, x_m, u_m, K_old, K, u_p,
+                  e_y);
   } else if (n_ == 4 * q_ && q_ == 2) {
-    Law<2>(q_, n_, T_, Tbar_, h, p, y_p, y_m, x_m, u_m, K_old, K, u_p, e_y);
+    return Law<2>(q_, n_, T_, Tbar_, h, p, y_p, y_m, x_m, u_m, K_old, K, u_p,
+                  e_y);
   } else {
-    Law<0>(q_, n_, T_, Tbar_, h, p, y_p, y_m, x_m, u_m, K_old, K, u_p, e_y);
+    return Law<0>(q_, n_, T_, Tbar_, h, p, y_p, y_m, x_m, u_m, K_old, K, u_p,
+                  e_y);
   }
 }
 

@@ -70,16 +70,19 @@ class DirectMrac final : public plants::Block {
   /// loop share it): `p` = {sigma1, sigma2, L, Ltilde}, `K_old` the gains
   /// [K_I; K_P] of the sample before. Writes this sample's gains to K (2 q N
   /// entries, not aliasing K_old), the control to u_p and the error to e_y
-  /// (q each).
-  void Step(const double* p,
-            const double* y_p,
-            const double* y_m,
-            const double* x_m,
-            const double* u_m,
-            const double* K_old,
-            double* K,
-            double* u_p,
-            double* e_y) const;
+  /// (q each). Returns the sum of the new gains' magnitudes, added as they
+  /// are computed: a bound on each gain, NaN or infinite when one is (the
+  /// divergence check of the fused loop, which reading K back would make wait
+  /// on the stores just made).
+  double Step(const double* p,
+              const double* y_p,
+              const double* y_m,
+              const double* x_m,
+              const double* u_m,
+              const double* K_old,
+              double* K,
+              double* u_p,
+              double* e_y) const;
 
  private:
   int q_;  // outputs = inputs

@@ -68,12 +68,13 @@ Pid::Loop Pid::Compute(const double* p,
   return l;
 }
 
-void Pid::Step(const double* p,
-               const double* xd,
-               const double* y_p,
-               const double* y_m,
-               double* u_p,
-               double* xd_next) const {
+double Pid::Step(const double* p,
+                 const double* xd,
+                 const double* y_p,
+                 const double* y_m,
+                 double* u_p,
+                 double* xd_next) const {
+  double magnitude = 0.0;
   for (int i = 0; i < loops_; ++i) {
     const Loop l = Compute(p, xd, y_m[i] - y_p[i], i);
     if (u_p != nullptr) u_p[settings_.pairing[i]] = l.u;
@@ -81,7 +82,9 @@ void Pid::Step(const double* p,
     xd_next[4 * i + 1] = l.D;
     xd_next[4 * i + 2] = l.e;
     xd_next[4 * i + 3] = 1.0;
+    magnitude += (std::abs(l.I) + std::abs(l.D)) + (std::abs(l.e) + 1.0);
   }
+  return magnitude;
 }
 
 void Pid::CalcOutputs(const plants::BlockContext& context,

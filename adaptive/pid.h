@@ -55,12 +55,13 @@ class Pid final : public plants::Block {
   /// it): `p` the parameters, `xd` the discrete state, `y_p` and `y_m` the
   /// sampled outputs. Writes the control to u_p (by the pairing; skipped when
   /// null) and the new discrete state to xd_next (which may not alias xd).
-  void Step(const double* p,
-            const double* xd,
-            const double* y_p,
-            const double* y_m,
-            double* u_p,
-            double* xd_next) const;
+  /// Returns the sum of the new state's magnitudes (as DirectMrac::Step).
+  double Step(const double* p,
+              const double* xd,
+              const double* y_p,
+              const double* y_m,
+              double* u_p,
+              double* xd_next) const;
 
  private:
   struct Loop {

@@ -8,6 +8,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 
 #include "adaptive/mrac.h"
 #include "adaptive/pid.h"
@@ -238,6 +239,66 @@ TEST(Pid, ParameterNamesAreNumberedForMoreThanOneLoop) {
   EXPECT_THROW(Pid("p", 2, 0.1, PidSettings{{}, -1, 1, {0, 0}},
                    std::vector<double>(6, 1.0)),
                std::invalid_argument);  // not a permutation
+}
+
+TEST(Controllers, StepReturnsTheSumOfItsNewStatesMagnitudes) {
+  // The fused loop's divergence check takes this sum in place of reading the
+  // state back: it must equal the sum taken here (in another order, so to
+  // rounding), and be NaN when an entry of the state is.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto sum_of_magnitudes = [](const std::vector<double>& v) {
+    double s = 0.0;
+    for (double x : v) s += std::abs(x);
+    return s;
+  };
+  for (int q : {1, 2, 3}) {  // the SISO and 2x2 bodies, and the general one
+    const int N = 4 * q;
+    std::vector<double> T(N), Tb(N);
+    for (int j = 0; j < N; ++j) {
+      T[j] = 1.0 + j;
+      Tb[j] = 2.0 - 0.3 * j;
+    }
+    const DirectMrac mrac("c", q, 2, 0.01, MracWeights{T, Tb}, 0.4, 3.0, 20.0,
+                          35.0);
+    const double p[] = {0.4, 3.0, 20.0, 35.0};
+    std::vector<double> y_p(q), y_m(q), x_m(2 * q), u_m(q), K_old(2 * q * N),
+        K(2 * q * N), u(q), e(q);
+    for (int i = 0; i < q; ++i) {
+      y_p[i] = 0.3 - 0.2 * i;
+      y_m[i] = -0.1 + 0.5 * i;
+      u_m[i] = 1.0;
+      x_m[2 * i] = y_m[i];
+      x_m[2 * i + 1] = 0.7 * i - 0.2;
+    }
+    for (size_t k = 0; k < K_old.size(); ++k)
+      K_old[k] = std::sin(1.0 + static_cast<double>(k));  // both signs
+    const double got =
+        mrac.Step(p, y_p.data(), y_m.data(), x_m.data(), u_m.data(),
+                  K_old.data(), K.data(), u.data(), e.data());
+    const double want = sum_of_magnitudes(K);
+    EXPECT_GT(want, 1.0) << q;
+    EXPECT_NEAR(got, want, 1e-14 * want) << q;
+    y_p[0] = nan;
+    EXPECT_TRUE(
+        std::isnan(mrac.Step(p, y_p.data(), y_m.data(), x_m.data(), u_m.data(),
+                             K_old.data(), K.data(), u.data(), e.data())))
+        << q;
+  }
+  // Two PID loops, one of them at its limit (its integral held).
+  const Pid pid("p", 2, 0.1, PidSettings{0.05, -0.5, 0.5, {1, 0}},
+                {1.2, 0.9, 0.05, -0.7, -0.4, 0.2});
+  const double p[] = {1.2, 0.9, 0.05, -0.7, -0.4, 0.2};
+  const std::vector<double> xd = {0.2, -0.1, 0.3, 1.0, -0.4, 0.05, -0.2, 1.0};
+  std::vector<double> y_p = {0.1, -2.0}, y_m = {0.4, 0.3}, u(2),
+                      xd_next(xd.size());
+  const double got =
+      pid.Step(p, xd.data(), y_p.data(), y_m.data(), u.data(), xd_next.data());
+  EXPECT_NEAR(got, sum_of_magnitudes(xd_next),
+              1e-14 * sum_of_magnitudes(xd_next));
+  EXPECT_NE(xd_next, xd);
+  y_m[1] = nan;
+  EXPECT_TRUE(std::isnan(pid.Step(p, xd.data(), y_p.data(), y_m.data(),
+                                  u.data(), xd_next.data())));
 }
 
 TEST(Mrac, TheTwoByTwoLawMatchesTheMatrixFormOfGaoEquationsThreeAndFour) {
