@@ -64,8 +64,6 @@ FusedLoop::FusedLoop(const Region& region,
       plant.default_parameters().data() + plant.default_parameters().size());
   x0_.assign(plant.default_continuous_state().data(),
              plant.default_continuous_state().data() + n_);
-  const Eigen::VectorXd& r0 = reference.default_continuous_state();
-  x0_.insert(x0_.end(), r0.data(), r0.data() + r0.size());
   D_ = D;
 
   int longest = 0;
@@ -117,13 +115,40 @@ FusedLoop::FusedLoop(const Region& region,
   } else {
     plan_.Add(pm, h_, last_h_, 0, Range(0, channels));
   }
-  plan_.Add(rm, h_, last_h_, n_, Range(channels, q_));
 
+  // The reference model's run depends on nothing S sets: stepped here once,
+  // by the same plan and operations as each run would, and read back by each.
   const auto& ref = region.reference;
-  constant_command_ = ref.schedule.empty() && !(ref.alternate > 0.0) &&
-                      !(signals_ && signals_->command);
+  const bool constant_command = ref.schedule.empty() &&
+                                !(ref.alternate > 0.0) &&
+                                !(signals_ && signals_->command);
+  std::vector<double> u_m;
   for (int i = 0; i < q_; ++i)
-    command_.push_back(ReferenceSettings::Of(ref.command, i));
+    u_m.push_back(ReferenceSettings::Of(ref.command, i));
+  plants::ExactPlan reference_plan;
+  reference_plan.Add(rm, h_, last_h_, 0, Range(0, q_));
+  const Eigen::VectorXd& r0 = reference.default_continuous_state();
+  std::vector<double> x_m(r0.data(), r0.data() + r0.size());
+  std::vector<double> work(reference_plan.work_size());
+  const size_t stride = 3 * static_cast<size_t>(q_);
+  reference_run_.resize(static_cast<size_t>(intervals_ + 1) * stride);
+  reference_magnitude_.resize(static_cast<size_t>(intervals_));
+  for (long k = 0;; ++k) {
+    const double t = k < intervals_ ? static_cast<double>(k) * h_ : t_final_;
+    if (signals_ && signals_->command) {
+      const double c = signals_->command(t);
+      for (int i = 0; i < q_; ++i) u_m[static_cast<size_t>(i)] = c;
+    } else if (!constant_command) {
+      for (int i = 0; i < q_; ++i)
+        u_m[static_cast<size_t>(i)] = reference_.CommandAt(t, i);
+    }
+    double* row = reference_run_.data() + static_cast<size_t>(k) * stride;
+    std::copy(x_m.begin(), x_m.end(), row);
+    std::copy(u_m.begin(), u_m.end(), row + 2 * q_);
+    if (k >= intervals_) break;
+    reference_magnitude_[static_cast<size_t>(k)] = reference_plan.Step(
+        k + 1 == intervals_, x_m.data(), row + 2 * q_, work.data());
+  }
 }
 
 double FusedLoop::Delayed(const double* registers,
@@ -146,19 +171,21 @@ plants::SimulatorSummary FusedLoop::Run(
   summary.method = plants::SimulationMethod::kExactZoh;
   const int channels = static_cast<int>(plant_inputs_.columns.size());
   const int direct = static_cast<int>(direct_.columns.size());
-  // x: the plant's states (the group path's; the dense path keeps them in z),
-  // then the reference model's. signals: the plant's channels, then u_m.
-  std::vector<double> x = x0_;
-  std::vector<double> signals(static_cast<size_t>(channels + q_));
+  // x: the plant's states (the group path's; the dense path keeps them in z).
+  // signals: the plant's channels.
+  std::vector<double> x = dense_ ? std::vector<double>() : x0_;
+  std::vector<double> signals(static_cast<size_t>(channels));
   std::vector<double> work(plan_.work_size());
   std::vector<double> registers(static_cast<size_t>(ring_ * m_), 0.0);
   std::vector<double> discrete(2 * static_cast<size_t>(discrete_size_), 0.0);
   double* xd = discrete.data();  // the sample before's
   double* xd_next = xd + discrete_size_;
-  std::vector<double> y_p(static_cast<size_t>(q_)), y_m(y_p), u_m(command_),
-      e(y_p), u(static_cast<size_t>(m_), 0.0);
-  double* command = signals.data() + channels;
-  const double* x_m = x.data() + n_;
+  std::vector<double> y_p(static_cast<size_t>(q_)), y_m(y_p), e(y_p),
+      u(static_cast<size_t>(m_), 0.0);
+  // This sample's reference state and command, from the reference's run.
+  const size_t stride = 3 * static_cast<size_t>(q_);
+  const double* x_m = reference_run_.data();
+  const double* u_m = x_m + 2 * q_;
   // The dense path's two buffers [rows of zeros; y; x; w].
   const size_t width = static_cast<size_t>(channels + dense_rows_);
   const int y_at = dense_ ? dense_rows_ - n_ - q_ : 0;  // after the zeros
@@ -175,10 +202,10 @@ plants::SimulatorSummary FusedLoop::Run(
   Eigen::VectorXd v(direct), dv(q_);  // the direct term's inputs, D v
   const double* plant_state = dense_ ? z + x_at : x.data();
 
-  // The signals from outside the loop, as the diagram's blocks give them.
+  // The signals from outside the loop, as the diagram's blocks give them
+  // (the command is in the reference's run).
   static const std::function<double(double)> kNoSignal;
   static const std::function<double(long, double)> kNoNoise;
-  const auto& command_signal = signals_ ? signals_->command : kNoSignal;
   const auto& actuator = signals_ ? signals_->actuator : kNoSignal;
   const auto& sensor = signals_ ? signals_->sensor : kNoNoise;
 
@@ -215,13 +242,6 @@ plants::SimulatorSummary FusedLoop::Run(
     }
     for (int i = 0; i < q_; ++i) y_m[static_cast<size_t>(i)] = x_m[2 * i];
     if (sensor) y_p[0] += sensor(std::lround(t / h_), t);
-    if (command_signal) {
-      const double c = command_signal(t);
-      for (int i = 0; i < q_; ++i) u_m[static_cast<size_t>(i)] = c;
-    } else if (!constant_command_) {
-      for (int i = 0; i < q_; ++i)
-        u_m[static_cast<size_t>(i)] = reference_.CommandAt(t, i);
-    }
     if (k >= first) {
       const auto at = static_cast<size_t>(k - first);
       for (int i = 0; i < q_; ++i) {
@@ -246,11 +266,10 @@ plants::SimulatorSummary FusedLoop::Run(
     // The controller's bound on its new state, from its registers: read back,
     // the state would wait on the stores just made (a sixth of the sample).
     const double magnitude =
-        mrac_ != nullptr
-            ? mrac_->Step(p.data(), y_p.data(), y_m.data(), x_m, u_m.data(), xd,
-                          xd_next, u.data(), e.data())
-            : pid_->Step(p.data(), xd, y_p.data(), y_m.data(), u.data(),
-                         xd_next);
+        mrac_ != nullptr ? mrac_->Step(p.data(), y_p.data(), y_m.data(), x_m,
+                                       u_m, xd, xd_next, u.data(), e.data())
+                         : pid_->Step(p.data(), xd, y_p.data(), y_m.data(),
+                                      u.data(), xd_next);
     std::swap(xd, xd_next);
     bool discrete_ok = magnitude <= limit_ ||
                        plants::EveryEntryWithinLimit(
@@ -265,11 +284,14 @@ plants::SimulatorSummary FusedLoop::Run(
       w[c] = Delayed(registers.data(), u.data(), k, plant_inputs_.columns[c],
                      plant_inputs_.delays[c]);
     }
-    for (int i = 0; i < q_; ++i) command[i] = u_m[static_cast<size_t>(i)];
 
-    // One interval on.
+    // One interval on (the reference's was taken in advance).
     const bool last = k + 1 == intervals_;
-    double continuous = plan_.Step(last, x.data(), signals.data(), work.data());
+    double continuous =
+        plan_.Step(last, x.data(), signals.data(), work.data()) +
+        reference_magnitude_[static_cast<size_t>(k)];
+    x_m += stride;
+    u_m += stride;
     if (dense_) {
       DenseProduct(last ? dense_last_.data() : dense_full_.data(), dense_rows_,
                    n_ + channels, z + x_at, z_next);
@@ -284,10 +306,12 @@ plants::SimulatorSummary FusedLoop::Run(
     const bool continuous_ok =
         continuous <= limit_ ||
         (plants::WithinLimit(x.data(), x.size(), limit_) &&
-         plants::WithinLimit(plant_state, static_cast<size_t>(n_), limit_));
+         plants::WithinLimit(plant_state, static_cast<size_t>(n_), limit_) &&
+         plants::WithinLimit(x_m, 2 * static_cast<size_t>(q_), limit_));
     if (!continuous_ok || !discrete_ok) {
       bool finite = AllFinite(x.data(), x.size()) &&
                     AllFinite(plant_state, static_cast<size_t>(n_)) &&
+                    AllFinite(x_m, 2 * static_cast<size_t>(q_)) &&
                     AllFinite(xd, static_cast<size_t>(discrete_size_));
       for (int j : registered_) finite = finite && std::isfinite(slot[j]);
       summary.termination = plants::Termination::kDiverged;

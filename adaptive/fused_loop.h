@@ -8,9 +8,10 @@
 // delayed direct term, or a modal plant's own formula), the reference output
 // y_m, the command u_m, the error history, the controller (the MRAC's or PID's
 // own Step, shared with its block), the input delay registers, then one exact
-// ZOH step of the plant and reference model together (plants/exact_plan.h) and
-// the divergence check of every state, continuous and discrete, as the
-// simulator makes it. The numbers are the diagram's to the last bit, the same
+// ZOH step of the plant (plants/exact_plan.h) and the divergence check of
+// every state, continuous and discrete, as the simulator makes it. The
+// reference model and its command do not depend on S: their whole run is
+// stepped once, when the loop is built, and each run reads it. The numbers are the diagram's to the last bit, the same
 // operations in the same order, except for a plant of one group of more than
 // four states: its state and output come from one product a sample, [x; y] <-
 // [Bd Ad; C Bd C Ad] [u; x], equal to the diagram's to rounding
@@ -79,21 +80,23 @@ class FusedLoop {
   Eigen::MatrixXd C_;            // q x n
   const plants::FlexibleStructure* modal_ = nullptr;  // its own sensed output
   std::vector<double> plant_params_;                  // a modal plant's
-  std::vector<double> x0_;  // plant states, then the reference model's
+  std::vector<double> x0_;                            // the plant's states
   InputChannels plant_inputs_, direct_;
   Eigen::MatrixXd D_;            // q x direct channels
   std::vector<int> registered_;  // inputs that some delay holds
   int ring_ = 1;                 // samples of u kept: the longest delay + 1
   int discrete_size_ = 0;        // the controller's discrete state
-  plants::ExactPlan plan_;       // the reference model, and a plant in groups
+  plants::ExactPlan plan_;       // a plant in groups
   bool dense_ = false;  // one group of more than four states: the product below
   int dense_rows_ = 0;  // rows of zeros first, to DenseProductRows(n + q)
   std::vector<double> dense_full_,
       dense_last_;  // column-major, dense_rows_ x (n + channels)
   ReferenceSettings reference_;
   std::shared_ptr<const LoopSignals> signals_;  // null: none
-  bool constant_command_ = true;
-  std::vector<double> command_;  // u_m when constant
+  // The reference model's run, the same under every S: per sample, its state
+  // x_m (2 q) and the command u_m (q); per interval, the sum of the new
+  // state's magnitudes (its part of the divergence check).
+  std::vector<double> reference_run_, reference_magnitude_;
   double h_ = 0.0, t_final_ = 0.0, last_h_ = 0.0, measure_from_ = 0.0;
   double limit_ = 0.0;
   long intervals_ = 0;
