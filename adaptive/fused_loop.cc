@@ -130,7 +130,8 @@ FusedLoop::FusedLoop(const Region& region,
   const Eigen::VectorXd& r0 = reference.default_continuous_state();
   std::vector<double> x_m(r0.data(), r0.data() + r0.size());
   std::vector<double> work(reference_plan.work_size());
-  const size_t stride = 3 * static_cast<size_t>(q_);
+  reference_states_ = static_cast<int>(r0.size());
+  const size_t stride = static_cast<size_t>(reference_states_ + q_);
   reference_run_.resize(static_cast<size_t>(intervals_ + 1) * stride);
   reference_magnitude_.resize(static_cast<size_t>(intervals_));
   for (long k = 0;; ++k) {
@@ -144,10 +145,10 @@ FusedLoop::FusedLoop(const Region& region,
     }
     double* row = reference_run_.data() + static_cast<size_t>(k) * stride;
     std::copy(x_m.begin(), x_m.end(), row);
-    std::copy(u_m.begin(), u_m.end(), row + 2 * q_);
+    std::copy(u_m.begin(), u_m.end(), row + reference_states_);
     if (k >= intervals_) break;
     reference_magnitude_[static_cast<size_t>(k)] = reference_plan.Step(
-        k + 1 == intervals_, x_m.data(), row + 2 * q_, work.data());
+        k + 1 == intervals_, x_m.data(), row + reference_states_, work.data());
   }
 }
 
@@ -183,9 +184,10 @@ plants::SimulatorSummary FusedLoop::Run(
   std::vector<double> y_p(static_cast<size_t>(q_)), y_m(y_p), e(y_p),
       u(static_cast<size_t>(m_), 0.0);
   // This sample's reference state and command, from the reference's run.
-  const size_t stride = 3 * static_cast<size_t>(q_);
+  const auto states_m = static_cast<size_t>(reference_states_);
+  const size_t stride = states_m + static_cast<size_t>(q_);
   const double* x_m = reference_run_.data();
-  const double* u_m = x_m + 2 * q_;
+  const double* u_m = x_m + states_m;
   // The dense path's two buffers [rows of zeros; y; x; w].
   const size_t width = static_cast<size_t>(channels + dense_rows_);
   const int y_at = dense_ ? dense_rows_ - n_ - q_ : 0;  // after the zeros
@@ -307,11 +309,11 @@ plants::SimulatorSummary FusedLoop::Run(
         continuous <= limit_ ||
         (plants::WithinLimit(x.data(), x.size(), limit_) &&
          plants::WithinLimit(plant_state, static_cast<size_t>(n_), limit_) &&
-         plants::WithinLimit(x_m, 2 * static_cast<size_t>(q_), limit_));
+         plants::WithinLimit(x_m, states_m, limit_));
     if (!continuous_ok || !discrete_ok) {
       bool finite = AllFinite(x.data(), x.size()) &&
                     AllFinite(plant_state, static_cast<size_t>(n_)) &&
-                    AllFinite(x_m, 2 * static_cast<size_t>(q_)) &&
+                    AllFinite(x_m, states_m) &&
                     AllFinite(xd, static_cast<size_t>(discrete_size_));
       for (int j : registered_) finite = finite && std::isfinite(slot[j]);
       summary.termination = plants::Termination::kDiverged;

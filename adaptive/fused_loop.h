@@ -11,11 +11,11 @@
 // ZOH step of the plant (plants/exact_plan.h) and the divergence check of
 // every state, continuous and discrete, as the simulator makes it. The
 // reference model and its command do not depend on S: their whole run is
-// stepped once, when the loop is built, and each run reads it. The numbers are the diagram's to the last bit, the same
-// operations in the same order, except for a plant of one group of more than
-// four states: its state and output come from one product a sample, [x; y] <-
-// [Bd Ad; C Bd C Ad] [u; x], equal to the diagram's to rounding
-// (tests/plants_region_test.cc).
+// stepped once, when the loop is built, and each run reads it. The numbers are
+// the diagram's to the last bit, the same operations in the same order, except
+// for a plant of one group of more than four states: its state and output come
+// from one product a sample, [x; y] <- [Bd Ad; C Bd C Ad] [u; x], equal to the
+// diagram's to rounding (tests/plants_region_test.cc).
 //
 // It applies to every closed loop, with the region's or a scenario's signals
 // (the command, the force added to the first input, the noise added to the
@@ -94,8 +94,9 @@ class FusedLoop {
   ReferenceSettings reference_;
   std::shared_ptr<const LoopSignals> signals_;  // null: none
   // The reference model's run, the same under every S: per sample, its state
-  // x_m (2 q) and the command u_m (q); per interval, the sum of the new
-  // state's magnitudes (its part of the divergence check).
+  // x_m (reference_states_, 2 q) and the command u_m (q); per interval, the
+  // sum of the new state's magnitudes (its part of the divergence check).
+  int reference_states_ = 0;
   std::vector<double> reference_run_, reference_magnitude_;
   double h_ = 0.0, t_final_ = 0.0, last_h_ = 0.0, measure_from_ = 0.0;
   double limit_ = 0.0;
