@@ -39,7 +39,6 @@ FusedLoop::FusedLoop(const Region& region,
     : controller_(&diagram.block(diagram.BlockIndex("controller"))),
       plant_inputs_(plant_inputs),
       direct_(direct),
-      reference_(region.reference),
       signals_(std::move(signals)) {
   mrac_ = dynamic_cast<const DirectMrac*>(controller_);
   pid_ = dynamic_cast<const Pid*>(controller_);
@@ -141,7 +140,7 @@ FusedLoop::FusedLoop(const Region& region,
       for (int i = 0; i < q_; ++i) u_m[static_cast<size_t>(i)] = c;
     } else if (!constant_command) {
       for (int i = 0; i < q_; ++i)
-        u_m[static_cast<size_t>(i)] = reference_.CommandAt(t, i);
+        u_m[static_cast<size_t>(i)] = ref.CommandAt(t, i);
     }
     double* row = reference_run_.data() + static_cast<size_t>(k) * stride;
     std::copy(x_m.begin(), x_m.end(), row);

@@ -91,7 +91,6 @@ class FusedLoop {
   int dense_rows_ = 0;  // rows of zeros first, to DenseProductRows(n + q)
   std::vector<double> dense_full_,
       dense_last_;  // column-major, dense_rows_ x (n + channels)
-  ReferenceSettings reference_;
   std::shared_ptr<const LoopSignals> signals_;  // null: none
   // The reference model's run, the same under every S: per sample, its state
   // x_m (reference_states_, 2 q) and the command u_m (q); per interval, the
