@@ -118,12 +118,7 @@ FusedLoop::FusedLoop(const Region& region,
   // The reference model's run depends on nothing S sets: stepped here once,
   // by the same plan and operations as each run would, and read back by each.
   const auto& ref = region.reference;
-  const bool constant_command = ref.schedule.empty() &&
-                                !(ref.alternate > 0.0) &&
-                                !(signals_ && signals_->command);
-  std::vector<double> u_m;
-  for (int i = 0; i < q_; ++i)
-    u_m.push_back(ReferenceSettings::Of(ref.command, i));
+  std::vector<double> u_m(static_cast<size_t>(q_));
   plants::ExactPlan reference_plan;
   reference_plan.Add(rm, h_, last_h_, 0, Range(0, q_));
   const Eigen::VectorXd& r0 = reference.default_continuous_state();
@@ -134,13 +129,11 @@ FusedLoop::FusedLoop(const Region& region,
   reference_run_.resize(static_cast<size_t>(intervals_ + 1) * stride);
   reference_magnitude_.resize(static_cast<size_t>(intervals_));
   for (long k = 0;; ++k) {
-    const double t = k < intervals_ ? static_cast<double>(k) * h_ : t_final_;
-    if (signals_ && signals_->command) {
-      const double c = signals_->command(t);
-      for (int i = 0; i < q_; ++i) u_m[static_cast<size_t>(i)] = c;
-    } else if (!constant_command) {
-      for (int i = 0; i < q_; ++i)
-        u_m[static_cast<size_t>(i)] = ref.CommandAt(t, i);
+    const double t = TimeAt(k);
+    for (int i = 0; i < q_; ++i) {
+      u_m[static_cast<size_t>(i)] = signals_ && signals_->command
+                                        ? signals_->command(t)
+                                        : ref.CommandAt(t, i);
     }
     double* row = reference_run_.data() + static_cast<size_t>(k) * stride;
     std::copy(x_m.begin(), x_m.end(), row);
@@ -212,17 +205,14 @@ plants::SimulatorSummary FusedLoop::Run(
 
   // Samples before measure_from are not recorded.
   long first = 0;
-  while (first <= intervals_ &&
-         !((first < intervals_ ? static_cast<double>(first) * h_ : t_final_) >=
-           measure_from_))
-    ++first;
+  while (first <= intervals_ && !(TimeAt(first) >= measure_from_)) ++first;
   const size_t recorded = static_cast<size_t>(intervals_ + 1 - first);
   for (auto& h : *history) {
     for (auto* v : {&h.t, &h.e, &h.y_m, &h.y_p}) v->resize(recorded);
   }
 
   for (long k = 0;; ++k) {
-    const double t = k < intervals_ ? static_cast<double>(k) * h_ : t_final_;
+    const double t = TimeAt(k);
     // This sample's outputs: y_p = C x (the dense product gave it with the
     // state; a modal plant by its own formula), then the direct term.
     if (dense_) {
@@ -302,8 +292,7 @@ plants::SimulatorSummary FusedLoop::Run(
       continuous += plants::MagnitudeSum(plant_state, static_cast<size_t>(n_));
     }
     ++summary.steps;
-    const double t_next =
-        k + 1 < intervals_ ? static_cast<double>(k + 1) * h_ : t_final_;
+    const double t_next = TimeAt(k + 1);
     const bool continuous_ok =
         continuous <= limit_ ||
         (plants::WithinLimit(x.data(), x.size(), limit_) &&

@@ -66,6 +66,10 @@ class FusedLoop {
                                std::vector<ErrorHistory>* history) const;
 
  private:
+  /// Sample k's time on the simulator's grid: k h, the horizon at the last.
+  double TimeAt(long k) const {
+    return k < intervals_ ? static_cast<double>(k) * h_ : t_final_;
+  }
   double Delayed(const double* registers,
                  const double* u,
                  long k,
