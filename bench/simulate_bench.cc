@@ -5,11 +5,15 @@
 //   build/bench/simulate_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
 // Counters: rhs = CVODE right-hand-side evaluations per run, steps =
-// integrator steps per run, per_sample = time per controller sample.
+// integrator steps per run, per_sample = time per controller sample; the
+// ...Ratio benchmarks' x_eigen and x_kernel = a dense plant's sample over one
+// 20 x 20 product, timed in turn in each iteration.
 
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -209,39 +213,99 @@ void BM_Dense20PidDiagram(benchmark::State& state) {
   RunDense(state, kDensePid, true);
 }
 
+// The 20 x 20 product of the two benchmarks below: random entries, column
+// major, and the vector it multiplies.
+struct Product20 {
+  Product20() {
+    std::mt19937 rng(1);
+    std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+    for (Eigen::Index i = 0; i < A.size(); ++i) A.data()[i] = uniform(rng);
+    for (Eigen::Index i = 0; i < x.size(); ++i) x[i] = uniform(rng);
+  }
+  // `count` products, each depending on the one before, by Eigen (dynamic
+  // size) or by adaptune's own kernel (adaptive/dense_product.h: AVX2 where
+  // the processor has it, the one the dense plants' fused loop runs).
+  void ByEigen(long count) {
+    for (long k = 0; k < count; ++k) {
+      y.noalias() = A * x;
+      benchmark::DoNotOptimize(y.data());
+      benchmark::ClobberMemory();
+      x[0] = y[0] * 1e-3;
+    }
+  }
+  void ByKernel(long count) {
+    for (long k = 0; k < count; ++k) {
+      adaptune::adaptive::DenseProduct(A.data(), 20, 20, x.data(), y.data());
+      benchmark::DoNotOptimize(y.data());
+      benchmark::ClobberMemory();
+      x[0] = y[0] * 1e-3;
+    }
+  }
+  Eigen::MatrixXd A = Eigen::MatrixXd(20, 20);
+  Eigen::VectorXd x = Eigen::VectorXd(20), y = Eigen::VectorXd(20);
+};
+
 // One dense 20 x 20 matrix-vector product (Eigen, dynamic size), the unit the
 // dense plants' per-sample cost is compared with.
 void BM_DenseMatVec20(benchmark::State& state) {
-  std::mt19937 rng(1);
-  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
-  Eigen::MatrixXd A(20, 20);
-  Eigen::VectorXd x(20), y(20);
-  for (Eigen::Index i = 0; i < A.size(); ++i) A.data()[i] = uniform(rng);
-  for (Eigen::Index i = 0; i < x.size(); ++i) x[i] = uniform(rng);
-  for (auto _ : state) {
-    y.noalias() = A * x;
-    benchmark::DoNotOptimize(y.data());
-    benchmark::ClobberMemory();
-    x[0] = y[0] * 1e-3;  // each product depends on the one before
-  }
+  Product20 product;
+  for (auto _ : state) product.ByEigen(1);
   PerSample(state, 1);
 }
 
-// The same product by adaptune's own kernel (adaptive/dense_product.h: AVX2
-// where the processor has it), the one the dense plants' fused loop runs.
+// The same product by adaptune's own kernel.
 void BM_DenseKernel20(benchmark::State& state) {
-  std::mt19937 rng(1);
-  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
-  std::vector<double> A(400), x(20), y(20);
-  for (double& a : A) a = uniform(rng);
-  for (double& v : x) v = uniform(rng);
-  for (auto _ : state) {
-    adaptune::adaptive::DenseProduct(A.data(), 20, 20, x.data(), y.data());
-    benchmark::DoNotOptimize(y.data());
-    benchmark::ClobberMemory();
-    x[0] = y[0] * 1e-3;  // each product depends on the one before
-  }
+  Product20 product;
+  for (auto _ : state) product.ByKernel(1);
   PerSample(state, 1);
+}
+
+// The dense plant's per-sample cost over the product's, both timed in each
+// iteration: one run of the loop, then as many products as it has samples by
+// Eigen, then by the kernel. The machine's speed drifts (a factor of 1.5
+// between runs of the separate benchmarks above); within one iteration it
+// barely does, so the ratio does not take that drift in. Counters: the
+// medians over the iterations of the ratio to Eigen's product (x_eigen) and
+// to the kernel's (x_kernel), and the loop's own per_sample.
+void RunDenseRatio(benchmark::State& state, const std::string& controller) {
+  using Clock = std::chrono::steady_clock;
+  const Region region = adaptune::adaptive::ParseRegion(
+      DenseRegion("[controller]\nsample_period = 0.01\n" + controller),
+      "dense-20");
+  ClosedLoop loop(region);
+  Product20 product;
+  std::vector<double> to_eigen, to_kernel, per_sample;
+  for (auto _ : state) {
+    const auto t0 = Clock::now();
+    auto r = loop.Run(region.parameters, false, SimulationMethod::kExactZoh);
+    const auto t1 = Clock::now();
+    benchmark::DoNotOptimize(r.metrics);
+    if (!r.ok()) state.SkipWithError("the run did not finish");
+    const long samples = r.summary.sample_hits;
+    product.ByEigen(samples);
+    const auto t2 = Clock::now();
+    product.ByKernel(samples);
+    const auto t3 = Clock::now();
+    const double run = std::chrono::duration<double>(t1 - t0).count();
+    to_eigen.push_back(run / std::chrono::duration<double>(t2 - t1).count());
+    to_kernel.push_back(run / std::chrono::duration<double>(t3 - t2).count());
+    per_sample.push_back(run / static_cast<double>(samples));
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const size_t n = v.size();
+    return n == 0 ? 0.0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  };
+  state.counters["x_eigen"] = median(to_eigen);
+  state.counters["x_kernel"] = median(to_kernel);
+  state.counters["per_sample"] = median(per_sample);
+}
+
+void BM_Dense20MracRatio(benchmark::State& state) {
+  RunDenseRatio(state, kDenseMrac);
+}
+void BM_Dense20PidRatio(benchmark::State& state) {
+  RunDenseRatio(state, kDensePid);
 }
 
 BENCHMARK(BM_ClosedLoopExactZoh)->Unit(benchmark::kMicrosecond);
@@ -253,6 +317,8 @@ BENCHMARK(BM_Dense20Pid)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Dense20PidDiagram)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_DenseMatVec20)->Unit(benchmark::kNanosecond);
 BENCHMARK(BM_DenseKernel20)->Unit(benchmark::kNanosecond);
+BENCHMARK(BM_Dense20MracRatio)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Dense20PidRatio)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ClosedLoopCvodeBdf)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ClosedLoopCvodeAdams)->Unit(benchmark::kMillisecond);
 
