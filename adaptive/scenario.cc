@@ -32,6 +32,45 @@ std::string Number(double x) {
   return out.str();
 }
 
+// The [plant] keys whose values differ between two plants, for a segment's
+// description ("A, B").
+std::string ChangedPlantKeys(const PlantSettings& a, const PlantSettings& b) {
+  std::vector<std::string> keys;
+  auto check = [&keys](const char* key, bool same) {
+    if (!same) keys.emplace_back(key);
+  };
+  check("kind", a.kind == b.kind);
+  if (b.kind == "modal") {
+    check("rate_blend", a.modal.rate_blend == b.modal.rate_blend);
+    bool same = a.modal.modes.size() == b.modal.modes.size();
+    for (size_t i = 0; same && i < a.modal.modes.size(); ++i) {
+      const auto &x = a.modal.modes[i], &y = b.modal.modes[i];
+      same = x.frequency == y.frequency && x.damping == y.damping &&
+             x.gain == y.gain;
+    }
+    check("modes", same);
+  } else if (b.kind == "state-space") {
+    check("A", a.A == b.A);
+    check("B", a.B == b.B);
+    check("C", a.C == b.C);
+    check("D", a.D == b.D);
+  } else {
+    check("num", a.num == b.num);
+    check("den", a.den == b.den);
+    check("delay", a.delay == b.delay);
+    bool same = a.entries.size() == b.entries.size();
+    for (size_t i = 0; same && i < a.entries.size(); ++i) {
+      const auto &x = a.entries[i], &y = b.entries[i];
+      same = x.row == y.row && x.col == y.col && x.num == y.num &&
+             x.den == y.den && x.delay == y.delay;
+    }
+    check("entries", same);
+  }
+  std::string out;
+  for (const auto& k : keys) out += (out.empty() ? "" : ", ") + k;
+  return out;
+}
+
 }  // namespace
 
 void Segment::Serialize(config::Archive* a) {
@@ -66,6 +105,16 @@ void Segment::Serialize(config::Archive* a) {
                 "segment)");
   a->VisitArray<ModeChange>("modes", &modes, &SerializeModeChange,
                             "changes to the structure's modes");
+  const bool given = a->is_reader()
+                         ? a->KindOf("plant") != config::NodeKind::kAbsent
+                         : plant.has_value();
+  if (given) {
+    if (a->is_reader()) plant = base_plant ? *base_plant : PlantSettings{};
+    a->VisitTable("plant", &*plant,
+                  "the segment's plant: any key of a region's [plant] table, "
+                  "the others the base region's (the same kind, states, "
+                  "inputs, outputs and dead times)");
+  }
   if (region.empty()) a->Fail("region", "must name the operating region");
   if (!(start >= 0.0) || !std::isfinite(start))
     a->Fail("start", "must be >= 0 s");
@@ -116,7 +165,11 @@ void Scenario::Serialize(config::Archive* a) {
   if (!(envelope >= 1.0)) a->Fail("envelope", "must be >= 1");
   a->VisitArray<Segment>(
       "segments", &segments,
-      [](config::Archive* b, Segment* s) { s->Serialize(b); },
+      [this](config::Archive* b, Segment* s) {
+        s->base_plant = &base.plant;
+        s->Serialize(b);
+        s->base_plant = nullptr;
+      },
       "the operating regions, in time order");
   if (name.empty()) a->Fail("name", "must not be empty");
   if (!(interval > 0.0) || !std::isfinite(interval))
@@ -175,6 +228,7 @@ Region ScenarioRegion(const Scenario& scenario, int s) {
   r.reference.alternate = scenario.interval;
   if (g.reference_omega > 0.0) r.reference.omega = {g.reference_omega};
   if (g.reference_zeta > 0.0) r.reference.zeta = {g.reference_zeta};
+  if (g.plant) r.plant = *g.plant;
   auto& modes = r.plant.modal.modes;
   for (auto& m : modes) m.q0 = m.qdot0 = 0.0;
   for (double& x : r.plant.x0) x = 0.0;
@@ -184,6 +238,10 @@ Region ScenarioRegion(const Scenario& scenario, int s) {
         << " s from rest, the second measured; reference omega "
         << ReferenceSettings::Of(r.reference.omega, 0) << " rad/s, zeta "
         << ReferenceSettings::Of(r.reference.zeta, 0);
+  if (g.plant) {
+    const std::string changed = ChangedPlantKeys(scenario.base.plant, r.plant);
+    if (!changed.empty()) words << "; plant " << changed << " changed";
+  }
   for (const auto& c : g.modes) {
     if (r.plant.kind != "modal") {
       throw config::ConfigError("segment at " + Number(g.start) +
@@ -222,8 +280,107 @@ Region ScenarioRegion(const Scenario& scenario, int s) {
 
 namespace {
 
+// The long run's signals: the scenario's command (the first segment's
+// reference settings carry it), and each segment's disturbance, timed from
+// the segment's start.
+std::shared_ptr<const LoopSignals> LongRunSignals(
+    const Scenario& scenario, const std::vector<Region>& regions) {
+  std::vector<Disturbance> disturbances;
+  std::vector<double> starts;
+  for (size_t s = 0; s < regions.size(); ++s) {
+    disturbances.push_back(DisturbanceOf(regions[s]));
+    starts.push_back(scenario.segments[s].start);
+  }
+  auto segment_at = [starts](double t) {
+    size_t s = 0;
+    while (s + 1 < starts.size() && starts[s + 1] <= t + 1e-9) ++s;
+    return s;
+  };
+  auto signals = std::make_shared<LoopSignals>();
+  const ReferenceSettings reference = regions[0].reference;
+  signals->command = [reference](double t) { return reference.CommandAt(t); };
+  signals->actuator = [disturbances, starts, segment_at](double t) {
+    const size_t s = segment_at(t);
+    return disturbances[s].Actuator(t - starts[s]);
+  };
+  signals->sensor = [disturbances, starts, segment_at](long k, double t) {
+    const size_t s = segment_at(t);
+    return disturbances[s].Sensor(k, t - starts[s]);
+  };
+  return signals;
+}
+
+// The long run's loop with a segment's plant: the first segment's region
+// otherwise, over the whole duration, every window measured.
+std::shared_ptr<const ClosedLoop> LongRunLoop(
+    const Scenario& scenario,
+    const Region& first,
+    const Region& segment,
+    const ControllerParameters& start,
+    const std::shared_ptr<const LoopSignals>& signals) {
+  Region long_run = first;
+  long_run.plant = segment.plant;
+  long_run.parameters = start;
+  long_run.simulation.horizon = scenario.duration;
+  long_run.performance.measure_from = 0.0;
+  return std::make_shared<const ClosedLoop>(long_run, false, signals);
+}
+
+// A segment's plant as text, before its mode changes: two segments with the
+// same text share the long run's loop.
+std::string SegmentPlantText(const Scenario& scenario, size_t s) {
+  const Segment& g = scenario.segments[s];
+  PlantSettings plant = g.plant ? *g.plant : scenario.base.plant;
+  return config::WriteToml(
+      [&plant](config::Archive* a) { plant.Serialize(a); });
+}
+
+// Why the loop `b` cannot take the long run over from `a` ("" when it can):
+// the plants' sizes, else the first block whose states or parameters differ.
+std::string LayoutDifference(const ClosedLoop& a, const ClosedLoop& b) {
+  const PlantSettings &x = a.region().plant, &y = b.region().plant;
+  auto differ = [](const std::string& what, const std::string& p,
+                   const std::string& q) {
+    return what + " " + q + ", not the first segment's " + p;
+  };
+  if (x.kind != y.kind) return differ("kind", x.kind, y.kind);
+  if (x.states() != y.states())
+    return differ("states", std::to_string(x.states()),
+                  std::to_string(y.states()));
+  if (x.inputs() != y.inputs())
+    return differ("inputs", std::to_string(x.inputs()),
+                  std::to_string(y.inputs()));
+  if (x.outputs() != y.outputs())
+    return differ("outputs", std::to_string(x.outputs()),
+                  std::to_string(y.outputs()));
+  const plants::Diagram &d = a.diagram(), &e = b.diagram();
+  if (d.num_blocks() != e.num_blocks())
+    return "a direct term (D) where the first segment's plant has none, or "
+           "none where it has one";
+  for (int i = 0; i < d.num_blocks(); ++i) {
+    const auto &l = d.layout(i), &m = e.layout(i);
+    const std::string name = d.block(i).name();
+    if (name != e.block(i).name() || l.x_size != m.x_size ||
+        l.outputs_size != m.outputs_size)
+      return "block '" + name +
+             "' of the loop differs from the first segment's";
+    if (l.xd_size != m.xd_size) {
+      return name == "delay" || name == "direct_delay"
+                 ? "dead times that make the delay line hold " +
+                       std::to_string(m.xd_size) + " samples, not " +
+                       std::to_string(l.xd_size)
+                 : "block '" + name + "' has other discrete states";
+    }
+    if (d.block(i).default_parameters().size() !=
+        e.block(i).default_parameters().size())
+      return "block '" + name + "' has other parameters";
+  }
+  return "";
+}
+
 void CheckScenario(Scenario* scenario, const std::string& source) {
   std::map<std::string, std::string> definitions;
+  std::vector<Region> regions;
   for (size_t i = 0; i < scenario->segments.size(); ++i) {
     Region r;
     try {
@@ -241,6 +398,31 @@ void CheckScenario(Scenario* scenario, const std::string& source) {
           r.name +
           "' is used by an earlier segment with other conditions; give one "
           "of them another name");
+    }
+    regions.push_back(std::move(r));
+  }
+  // The long run carries its state from one segment's plant to the next, so
+  // each plant a segment gives keeps the base's structure.
+  const std::string first = SegmentPlantText(*scenario, 0);
+  std::shared_ptr<const LoopSignals> signals;
+  std::shared_ptr<const ClosedLoop> base;
+  for (size_t i = 1; i < regions.size(); ++i) {
+    if (SegmentPlantText(*scenario, i) == first) continue;
+    if (!base) {
+      signals = LongRunSignals(*scenario, regions);
+      base = LongRunLoop(*scenario, regions[0], regions[0],
+                         scenario->parameters, signals);
+    }
+    const auto other = LongRunLoop(*scenario, regions[0], regions[i],
+                                   scenario->parameters, signals);
+    const std::string why = LayoutDifference(*base, *other);
+    if (!why.empty()) {
+      throw config::ConfigError(
+          source + ": segments[" + std::to_string(i + 1) +
+          "].plant: the long run cannot carry its state over to this plant: " +
+          why +
+          " (a segment may change the plant's coefficients, not its "
+          "structure)");
     }
   }
 }
@@ -323,34 +505,21 @@ ScenarioRun::ScenarioRun(const Scenario& scenario,
                          const ControllerParameters& start,
                          bool record_trace)
     : scenario_(scenario), params_(start), record_(record_trace) {
-  std::vector<Disturbance> disturbances;
-  std::vector<double> starts;
-  for (int s = 0; s < static_cast<int>(scenario.segments.size()); ++s) {
+  for (int s = 0; s < static_cast<int>(scenario.segments.size()); ++s)
     regions_.push_back(ScenarioRegion(scenario, s));
-    disturbances.push_back(DisturbanceOf(regions_.back()));
-    starts.push_back(scenario.segments[s].start);
+  const auto signals = LongRunSignals(scenario, regions_);
+  std::string plant;
+  for (size_t s = 0; s < regions_.size(); ++s) {
+    const std::string text = SegmentPlantText(scenario, s);
+    if (s == 0 || text != plant) {
+      loops_.push_back(
+          LongRunLoop(scenario, regions_[0], regions_[s], start, signals));
+    } else {
+      loops_.push_back(loops_.back());
+    }
+    plant = text;
   }
-  auto segment_at = [starts](double t) {
-    size_t s = 0;
-    while (s + 1 < starts.size() && starts[s + 1] <= t + 1e-9) ++s;
-    return s;
-  };
-  auto signals = std::make_shared<LoopSignals>();
-  const ReferenceSettings reference = regions_[0].reference;
-  signals->command = [reference](double t) { return reference.CommandAt(t); };
-  signals->actuator = [disturbances, starts, segment_at](double t) {
-    const size_t s = segment_at(t);
-    return disturbances[s].Actuator(t - starts[s]);
-  };
-  signals->sensor = [disturbances, starts, segment_at](long k, double t) {
-    const size_t s = segment_at(t);
-    return disturbances[s].Sensor(k, t - starts[s]);
-  };
-  Region long_run = regions_[0];
-  long_run.parameters = start;
-  long_run.simulation.horizon = scenario.duration;
-  long_run.performance.measure_from = 0.0;
-  loop_ = std::make_unique<ClosedLoop>(long_run, false, signals);
+  loop_ = loops_[0].get();
   context_ = loop_->Start(start);
 }
 
@@ -368,6 +537,24 @@ void ScenarioRun::SetParameter(const std::string& name, double value) {
 void ScenarioRun::EnterSegment(int s) {
   segment_ = s;
   const Region& r = regions_[s];
+  if (loops_[s].get() != loop_) {
+    // Another plant of the same structure (CheckScenario made sure): the
+    // state, the controller's gains and every other block's parameters
+    // carry over; the plant's parameters are the new plant's own.
+    const ClosedLoop* next = loops_[s].get();
+    plants::Context taken = next->Start(params_);
+    const int plant = next->diagram().BlockIndex("plant");
+    for (size_t b = 0; b < taken.parameters.size(); ++b) {
+      if (static_cast<int>(b) != plant)
+        taken.parameters[b] = context_.parameters[b];
+    }
+    taken.time = context_.time;
+    taken.continuous_state = context_.continuous_state;
+    taken.discrete_state = context_.discrete_state;
+    taken.signals = context_.signals;
+    context_ = std::move(taken);
+    loop_ = next;
+  }
   const auto& d = loop_->diagram();
   const int q = r.outputs();
   for (int i = 0; i < q; ++i) {

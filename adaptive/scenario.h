@@ -12,8 +12,9 @@
 //
 // Segments change the operating region at window boundaries: the reference
 // model (omega, zeta), a disturbance (a step or a sinusoid at the actuator,
-// noise on the sensor) or the structure (modal frequencies and dampings
-// scaled). Each segment names its region. The region's offline experiment
+// noise on the sensor), the structure (modal frequencies and dampings
+// scaled) or any coefficient of the plant (its own [segments.plant] table).
+// Each segment names its region. The region's offline experiment
 // (ScenarioRegion) is one episode from rest: a slew of `amplitude` over
 // `interval` seconds in that segment's conditions, which is what
 // `adaptune learn --scenario` learns. The format is in docs/supervisor.md.
@@ -46,6 +47,13 @@ struct Segment {
   std::string disturbance = "none";
   DisturbanceSettings disturbance_model;  // its start is s into the segment
   std::vector<ModeChange> modes;
+  /// The segment's own plant: `[segments.plant]`, any key of a region's
+  /// [plant] table over the base region's plant (absent: the base's). Its
+  /// structure must stay the base's (ScenarioRun carries the state over).
+  std::optional<PlantSettings> plant;
+  /// What `[segments.plant]` is read over (set by Scenario::Serialize, not
+  /// serialized).
+  const PlantSettings* base_plant = nullptr;
   void Serialize(config::Archive* a);
 };
 
@@ -137,7 +145,10 @@ class ScenarioRun {
   std::vector<Region> regions_;  // each segment's region (ScenarioRegion)
   ControllerParameters params_;
   bool record_;
-  std::unique_ptr<ClosedLoop> loop_;
+  // The long run's loop per segment: one for every run of segments with the
+  // same plant; a segment with another plant takes the context over.
+  std::vector<std::shared_ptr<const ClosedLoop>> loops_;
+  const ClosedLoop* loop_ = nullptr;  // the current segment's
   plants::Context context_;
   int next_ = 0;
   int segment_ = -1;

@@ -212,9 +212,20 @@ bool LineProcess::Exchange(const std::string& request_line,
     const ssize_t n =
         write(to_child_, request.data() + sent, request.size() - sent);
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0)
-      return fault("exited", "the " + role_ + " stopped reading its input (" +
-                                 std::string(std::strerror(errno)) + ")");
+    if (n <= 0) {
+      // A process that exits at once (a command that fails to start its
+      // work) closes its input before the request arrives: its exit status,
+      // if it comes at once, says why, as when its output closes below.
+      const std::string error = std::strerror(errno);
+      int exit_status = 0;
+      const bool exited = WaitFor(pid_, 0.5, &exit_status);
+      reaped_ = exited;
+      return fault("exited",
+                   exited ? "the " + role_ + " exited (" +
+                                ExitText(exit_status) + ") before answering"
+                          : "the " + role_ + " stopped reading its input (" +
+                                error + ")");
+    }
     sent += static_cast<size_t>(n);
   }
   const auto deadline = std::chrono::steady_clock::now() +

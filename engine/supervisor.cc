@@ -470,7 +470,7 @@ struct Supervisor::Impl {
     if (said_empty) return;
     said_empty = true;
     notes.emplace_back(
-        "the knowledge base holds no frame of an antenna region: the "
+        "the knowledge base holds no frame of a region of this task: the "
         "supervisor keeps the starting S (run `adaptune learn --scenario` "
         "first)");
   }

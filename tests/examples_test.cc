@@ -69,11 +69,22 @@ TEST_F(Examples, AScenarioOnAStateSpaceRegionIsLearnedAndSupervised) {
   const std::string scenario = kExamples + "/dc-motor-scenario.toml";
   Result r = Run("learn --scenario " + scenario + " --db k.sqlite --json");
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_EQ(Json::parse(r.out)["regions"].size(), 3u);
+  EXPECT_EQ(Json::parse(r.out)["regions"].size(), 4u);
   r = Run("supervise --scenario " + scenario + " --db k.sqlite --json");
   ASSERT_EQ(r.status, 0) << r.err;
   const Json doc = Json::parse(r.out);
   EXPECT_LT(doc["pi_supervised"].get<double>(), doc["pi_fixed"].get<double>());
+  // The last segment's own plant (a heavier load) is in effect: with S fixed
+  // its windows score worse than the nominal motor's, and the supervisor
+  // does better there with its frame.
+  ASSERT_EQ(doc["segments"].size(), 4u);
+  const Json& nominal = doc["segments"][0];
+  const Json& heavy = doc["segments"][3];
+  EXPECT_EQ(heavy["region"], "motor-heavy");
+  EXPECT_GT(heavy["pi_fixed"].get<double>(),
+            1.2 * nominal["pi_fixed"].get<double>());
+  EXPECT_LT(heavy["pi_supervised"].get<double>(),
+            heavy["pi_fixed"].get<double>());
   r = Run("supervise --scenario " + scenario + " --db k.sqlite --plot s.svg");
   EXPECT_EQ(r.status, 0) << r.err;
 }

@@ -410,6 +410,18 @@ TEST_F(OwnSystem, SimulateRunsOneExperimentOfAnEvaluatorRegion) {
   r = Run("simulate --region dead.toml");
   EXPECT_EQ(r.status, 1);
   EXPECT_THAT(r.err, HasSubstr("exit status 3"));
+  // An evaluator that answers once, closing its input first, then exits: the
+  // second request's write fails, and the reason is still its exit status.
+  Write("closed.toml",
+        "name = \"closed\"\n[parameters]\nkp = 1.0\n[evaluator]\ncommand = "
+        "\"read line; exec 0<&-; echo '{\\\"rms\\\": 1, \\\"me\\\": 0, "
+        "\\\"st\\\": 0}'; sleep 0.3; exit 4\"\ntimeout_s = 5\n"
+        "[search]\nmax_evals = 4\n");
+  r = Run("learn --region closed.toml --db k.sqlite");
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.out + r.err,
+              HasSubstr("trial 2 failed: the evaluator exited (exit status 4) "
+                        "before answering"));
 }
 
 TEST_F(OwnSystem, TheBuiltInRegionDeclaresItsBoundsAndSearch) {

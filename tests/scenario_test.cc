@@ -7,7 +7,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <numbers>
+
+#include "plants/primitives.h"
 
 namespace adaptune::adaptive {
 namespace {
@@ -87,6 +91,160 @@ TEST(Scenario, ARegionsExperimentIsTheSecondWindowOfTheLongRun) {
   EXPECT_NEAR(second.metrics->me, experiment.metrics->me, 1e-12);
   EXPECT_NEAR(second.metrics->st, experiment.metrics->st, 1e-9);
   EXPECT_TRUE(run.done());
+}
+
+// A DC motor under the MRAC as a scenario's base region (its own file), the
+// second segment with its own [segments.plant] (written by the test).
+constexpr const char* kMotor =
+    "name = \"motor\"\n[plant]\nkind = \"state-space\"\n"
+    "A = [[0.0, 1.0], [0.0, -10.01]]\nB = [[0.0], [1.0]]\nC = [[1.0, 0.1]]\n"
+    "[controller]\nkind = \"mrac\"\nsample_period = 0.01\n"
+    "T = [200.0, 200.0, 200.0, 200.0]\nTbar = [200.0, 200.0, 200.0, 200.0]\n"
+    "[reference]\nomega = 2.0\nzeta = 1.0\ncommand = 1.0\n"
+    "[simulation]\nhorizon = 8.0\n";
+
+class SegmentPlant : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "/segment_plant_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::filesystem::create_directories(dir_);
+    std::ofstream(dir_ + "/motor.toml") << kMotor;
+  }
+  // Two windows of 4 s, the second in a segment whose [segments.plant] is
+  // `plant` (nothing: no such table).
+  Scenario Read(const std::string& plant) const {
+    return ParseScenario(
+        "name = \"m\"\nbase_region = \"motor.toml\"\nduration = 8.0\n"
+        "interval = 4.0\namplitude = 0.5\n[[segments]]\nstart = 0.0\n"
+        "region = \"nominal\"\n[[segments]]\nstart = 4.0\n"
+        "region = \"changed\"\n" +
+            (plant.empty() ? "" : "[segments.plant]\n" + plant),
+        "m.toml", dir_);
+  }
+  std::string ErrorOf(const std::string& plant) const {
+    try {
+      Read(plant);
+    } catch (const config::ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  }
+  std::string dir_;
+};
+
+TEST_F(SegmentPlant, ItsKeysAreReadOverTheBasePlant) {
+  const Scenario s = Read("B = [[0.0], [0.5]]\n");
+  ASSERT_TRUE(s.segments[1].plant);
+  EXPECT_FALSE(s.segments[0].plant);
+  const Region changed = ScenarioRegion(s, 1);
+  EXPECT_EQ(changed.plant.B, (std::vector<std::vector<double>>{{0.0}, {0.5}}));
+  // The keys it does not give are the base's.
+  EXPECT_EQ(changed.plant.A, s.base.plant.A);
+  EXPECT_EQ(changed.plant.C, s.base.plant.C);
+  EXPECT_THAT(changed.description, HasSubstr("plant B changed"));
+  EXPECT_EQ(ScenarioRegion(s, 0).plant.B, s.base.plant.B);
+  // The printed scenario reads back to the same segments.
+  const Scenario back = ParseScenario(ScenarioToToml(s), "printed", dir_);
+  EXPECT_EQ(ScenarioToToml(back), ScenarioToToml(s));
+  EXPECT_EQ(ScenarioRegion(back, 1).plant.B, changed.plant.B);
+}
+
+TEST_F(SegmentPlant, AnotherStructureIsRefusedNamingTheSegmentAndKey) {
+  EXPECT_THAT(ErrorOf("A = [[0.0, 1.0, 0.0], [0.0, -10.0]]\n"),
+              HasSubstr("m.toml:13"));
+  EXPECT_THAT(ErrorOf("A = [[0.0, 1.0, 0.0], [0.0, -10.0]]\n"),
+              HasSubstr("segments[2].plant.A"));
+  EXPECT_THAT(ErrorOf("kind = \"transfer-function\"\nnum = [1.0]\n"
+                      "den = [1.0, 10.0, 0.0]\n"),
+              HasSubstr("segments[2].plant: the long run cannot carry its "
+                        "state over to this plant: kind transfer-function"));
+  EXPECT_THAT(ErrorOf("D = [[0.2]]\n"), HasSubstr("a direct term (D)"));
+  EXPECT_THAT(ErrorOf("colour = 1\n"), HasSubstr("segments[2].plant.colour"));
+}
+
+// Given again with the same numbers, the plant is a second loop that takes
+// the run over at 4 s: every sample of the run is the same to the bit as the
+// run that keeps one loop (the state, gains and signals carried over whole).
+TEST_F(SegmentPlant, TheSamePlantGivenAgainChangesNothing) {
+  const Scenario one = Read("");
+  const Scenario two = Read("x0 = [0.3, 0.0]\n");  // not the run's state
+  ScenarioRun a(one, one.parameters, true), b(two, two.parameters, true);
+  while (!a.done()) {
+    const auto wa = a.NextWindow(), wb = b.NextWindow();
+    ASSERT_TRUE(wa.metrics && wb.metrics);
+    EXPECT_EQ(wa.metrics->pi, wb.metrics->pi);
+  }
+  ASSERT_EQ(a.trace().size(), b.trace().size());
+  for (size_t k = 0; k < a.trace().size(); ++k) {
+    EXPECT_EQ(a.trace()[k].y_p, b.trace()[k].y_p) << "t = " << a.trace()[k].t;
+    EXPECT_EQ(a.trace()[k].u_p, b.trace()[k].u_p);
+  }
+}
+
+// The long run through the change against the loop written out in the test:
+// the motor's and the reference model's exact ZOH, the SISO law of eqs. 1-4
+// in its backward-difference form (adaptive/mrac.h), Ad and Bd the new
+// plant's from the first interval after 4 s.
+TEST_F(SegmentPlant, TheLongRunSwitchesToTheNewPlantAtTheSegmentsStart) {
+  const Scenario s = Read(
+      "A = [[0.0, 1.0], [0.0, -5.005]]\n"
+      "B = [[0.0], [0.5]]\n");
+  const Region r = ScenarioRegion(s, 0);
+  const double h = r.controller.sample_period;
+  auto discretised = [h](const std::vector<std::vector<double>>& A,
+                         const std::vector<std::vector<double>>& B) {
+    plants::LinearModel m;
+    m.A = Eigen::Matrix2d{{A[0][0], A[0][1]}, {A[1][0], A[1][1]}};
+    m.B = Eigen::Vector2d{B[0][0], B[1][0]};
+    m.C = Eigen::RowVector2d{1.0, 0.1};
+    m.D = Eigen::MatrixXd::Zero(1, 1);
+    return plants::DiscretizeZeroOrderHold(m, h);
+  };
+  const auto before = discretised(r.plant.A, r.plant.B);
+  const auto after =
+      discretised(ScenarioRegion(s, 1).plant.A, ScenarioRegion(s, 1).plant.B);
+  const double w = 2.0, z = 1.0;
+  plants::LinearModel rm;
+  rm.A = Eigen::Matrix2d{{0.0, 1.0}, {-w * w, -2.0 * z * w}};
+  rm.B = Eigen::Vector2d{0.0, w * w};
+  rm.C = Eigen::RowVector2d{1.0, 0.0};
+  rm.D = Eigen::MatrixXd::Zero(1, 1);
+  const auto ref = plants::DiscretizeZeroOrderHold(rm, h);
+  const auto& S = s.parameters;
+  const double ci = 1.0 / (1.0 + h * S.Get("sigma1"));
+  const double cp = 1.0 / (1.0 + h * S.Get("sigma2"));
+  const double L = S.Get("L"), Lt = S.Get("Ltilde");
+
+  ScenarioRun run(s, S, true);
+  while (!run.done()) ASSERT_TRUE(run.NextWindow().metrics);
+  Eigen::Vector2d x = Eigen::Vector2d::Zero(), xm = x;
+  Eigen::Vector4d KI = Eigen::Vector4d::Zero(), KP = KI;
+  const auto& trace = run.trace();
+  ASSERT_EQ(trace.size(), 801u);
+  double largest = 0.0;
+  for (long k = 0; k <= 800; ++k) {
+    const double t = k * h, um = r.reference.CommandAt(t);
+    const double yp = x[0] + 0.1 * x[1], ym = xm[0], e = ym - yp;
+    const Eigen::Vector4d rt(e, xm[0], xm[1], um);
+    KI = (KI + h * L * e * rt * 200.0) * ci;
+    KP = (KP + h * Lt * e * rt * 200.0) * cp;
+    const double u = (KI + KP).dot(rt);
+    const auto& sample = trace[static_cast<size_t>(k)];
+    ASSERT_NEAR(sample.t, t, 1e-9);
+    EXPECT_NEAR(sample.y_p, yp, 1e-10) << "t = " << t;
+    EXPECT_NEAR(sample.u_p, u, 1e-8 * (1.0 + std::abs(u))) << "t = " << t;
+    largest = std::max(largest, std::abs(u));
+    const auto& p = t < 4.0 - 1e-9 ? before : after;
+    x = p.Ad * x + p.Bd * u;
+    xm = ref.Ad * xm + ref.Bd * um;
+  }
+  EXPECT_GT(largest, 0.1);  // the loop is driven, not at rest
+  // Against the run that keeps the old plant, the second window differs.
+  const Scenario same = Read("");
+  ScenarioRun old(same, S, true);
+  while (!old.done()) old.NextWindow();
+  EXPECT_GT(std::abs(old.trace()[600].y_p - trace[600].y_p), 1e-4);
 }
 
 // A step force on one mode, open loop, from rest: the exact response of
