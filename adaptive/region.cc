@@ -243,6 +243,32 @@ std::vector<PlantSettings::Entry> PlantSettings::TransferEntries() const {
   return {Entry{1, 1, num, den, delay}};
 }
 
+plants::LinearModel PlantSettings::Model() const {
+  plants::LinearModel model;
+  if (kind == "modal") {
+    const plants::FlexibleStructure structure("plant", modal);
+    structure.GetLinearModel(structure.default_parameters(), &model);
+    return model;
+  }
+  if (kind == "state-space") {
+    const int n = states(), m = inputs(), q = outputs();
+    auto rows = [](const std::vector<std::vector<double>>& v, int r, int c) {
+      Eigen::MatrixXd out = Eigen::MatrixXd::Zero(r, c);
+      for (int i = 0; i < r && i < static_cast<int>(v.size()); ++i) {
+        const auto& row = v[static_cast<size_t>(i)];
+        for (int j = 0; j < c && j < static_cast<int>(row.size()); ++j)
+          out(i, j) = row[static_cast<size_t>(j)];
+      }
+      return out;
+    };
+    return {rows(A, n, n), rows(B, n, m), rows(C, q, n), rows(D, q, m)};
+  }
+  std::vector<plants::TransferEntry> te;
+  for (const auto& e : TransferEntries())
+    te.push_back({e.row - 1, e.col - 1, e.num, e.den, 0});
+  return plants::RealiseTransferMatrix(te, outputs());
+}
+
 void PlantSettings::Serialize(config::Archive* a) {
   a->Visit("kind", &kind, "modal | state-space | transfer-function");
   if (kind == "modal") {

@@ -89,6 +89,10 @@ struct PlantSettings {
   int states() const;
   /// The transfer-function matrix (SISO: one entry), delays in seconds.
   std::vector<Entry> TransferEntries() const;
+  /// The plant's LTI model without its dead times: A, B, C, D as given for
+  /// a state-space plant, the realisation of a transfer function
+  /// (plants/linear_plants.h), the modal structure's own model.
+  plants::LinearModel Model() const;
   void Serialize(config::Archive* a);
 };
 

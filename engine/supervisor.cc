@@ -1,8 +1,10 @@
 #include "engine/supervisor.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <complex>
 #include <cstdlib>
 #include <limits>
 #include <map>
@@ -62,6 +64,61 @@ adaptive::Signature ExpectedSignature(const adaptive::Region& region,
   return sig;
 }
 
+namespace {
+
+// The poles of a model (the eigenvalues of A), by magnitude, then by
+// imaginary part.
+std::vector<std::complex<double>> Poles(const plants::LinearModel& m) {
+  std::vector<std::complex<double>> p;
+  if (m.A.rows() == 0) return p;
+  const Eigen::EigenSolver<Eigen::MatrixXd> solver(m.A, false);
+  for (Eigen::Index i = 0; i < m.A.rows(); ++i)
+    p.push_back(solver.eigenvalues()[i]);
+  std::sort(p.begin(), p.end(), [](const auto& x, const auto& y) {
+    return std::abs(x) != std::abs(y) ? std::abs(x) < std::abs(y)
+                                      : x.imag() < y.imag();
+  });
+  return p;
+}
+
+// The damping of a pole, -Re p / |p| (1 for a pole at 0).
+double Damping(std::complex<double> p) {
+  return std::abs(p) > 0.0 ? -p.real() / std::abs(p) : 1.0;
+}
+
+// The model's high-frequency gain: the first of D, C B, C A B, ... that is
+// not zero, its Frobenius norm, and which one it is (n + 1: none).
+std::pair<double, int> HighFrequencyGain(const plants::LinearModel& m) {
+  if (m.D.norm() > 0.0) return {m.D.norm(), 0};
+  Eigen::MatrixXd AkB = m.B;
+  for (Eigen::Index k = 0; k < m.A.rows(); ++k) {
+    const double g = (m.C * AkB).norm();
+    if (g > 0.0) return {g, static_cast<int>(k) + 1};
+    AkB = m.A * AkB;
+  }
+  return {0.0, static_cast<int>(m.A.rows()) + 1};
+}
+
+// Two linear plants of one kind and size: pole by pole (in the order above)
+// 0.5 L(|p|) + 0.25 |its damping's change|, so that a complex pair counts
+// as a mode does, plus L(high-frequency gain), or 1 more when that gain is
+// another Markov parameter; 10 when the pole counts differ.
+double PlantDistance(const plants::LinearModel& a,
+                     const plants::LinearModel& b) {
+  const auto pa = Poles(a), pb = Poles(b);
+  if (pa.size() != pb.size()) return 10.0;
+  double d = 0.0;
+  for (size_t i = 0; i < pa.size(); ++i) {
+    d += 0.5 * L(std::abs(pa[i]), std::abs(pb[i]), 1e-6) +
+         0.25 * std::abs(Damping(pa[i]) - Damping(pb[i]));
+  }
+  const auto ga = HighFrequencyGain(a), gb = HighFrequencyGain(b);
+  d += ga.second != gb.second ? 1.0 : L(ga.first, gb.first);
+  return d;
+}
+
+}  // namespace
+
 double DefinitionDistance(const adaptive::Region& a,
                           const adaptive::Region& b) {
   using adaptive::ReferenceSettings;
@@ -74,11 +131,15 @@ double DefinitionDistance(const adaptive::Region& a,
            ReferenceSettings::Of(b.reference.zeta, i));
   }
   // Plants of other kinds or sizes are far apart; modal plants compare mode
-  // by mode.
-  if (a.plant.kind != b.plant.kind || a.outputs() != b.outputs()) d += 10.0;
+  // by mode, the others pole by pole and by their gain.
+  const bool same_kind =
+      a.plant.kind == b.plant.kind && a.outputs() == b.outputs();
+  if (!same_kind) d += 10.0;
   const auto& ma = a.plant.modal.modes;
   const auto& mb = b.plant.modal.modes;
-  if (a.plant.kind != "modal" || b.plant.kind != "modal") {
+  if (same_kind && a.plant.kind != "modal") {
+    d += PlantDistance(a.plant.Model(), b.plant.Model());
+  } else if (a.plant.kind != "modal" || b.plant.kind != "modal") {
   } else if (ma.size() != mb.size()) {
     d += 10.0;
   } else {

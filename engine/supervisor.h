@@ -55,6 +55,12 @@ adaptive::Signature ExpectedSignature(const adaptive::Region& region,
 /// Distance of two operating conditions, with L(x, y) = |ln(x / y)|:
 ///   L(reference omega) + L(reference zeta)
 ///   + sum over modes of L(omega_i) + 0.5 L(zeta_i)   (10 if the counts differ)
+///     for modal plants; for other linear plants of one kind and size, over
+///     the poles p_i of their models (by |p|, then Im p) 0.5 L(|p_i|) + 0.25
+///     |change of -Re p_i / |p_i||, plus L(high-frequency gain: the norm of
+///     the first non-zero of D, C B, C A B, ...) or 1 when that is another
+///     one (10 if the pole counts differ; dead times are not compared);
+///     10 for plants of other kinds or output counts
 ///   + 2 when the disturbance types differ, otherwise L(amplitude)
 ///     (+ L(frequency) for sinusoids).
 double DefinitionDistance(const adaptive::Region& a, const adaptive::Region& b);

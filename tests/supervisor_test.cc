@@ -129,6 +129,62 @@ TEST(Distances, DefinitionDistanceFollowsItsFormula) {
       1e-9);
 }
 
+// A SISO region of a linear plant (its [plant] table's lines), under PI.
+adaptive::Region LinearRegion(const std::string& plant) {
+  return adaptive::ParseRegion(
+      "name = \"r\"\n[plant]\n" + plant +
+          "[controller]\nkind = \"pid\"\nsample_period = 0.01\n"
+          "[parameters]\nkp = 1.0\nki = 0.1\nkd = 0.0\n",
+      "test");
+}
+
+// Linear plants compare pole by pole and by their high-frequency gain; the
+// poles and Markov parameters worked out by hand.
+TEST(Distances, LinearPlantsComparePoleByPoleAndByTheirGain) {
+  // The DC motor (poles 0 and -10.01, C B = 0.1) and the motor with half as
+  // much inertia again (poles 0 and -6.6733, C B = 0.06667).
+  const auto motor = LinearRegion(
+      "kind = \"state-space\"\nA = [[0.0, 1.0], [0.0, -10.01]]\n"
+      "B = [[0.0], [1.0]]\nC = [[1.0, 0.1]]\n");
+  const auto heavy = LinearRegion(
+      "kind = \"state-space\"\nA = [[0.0, 1.0], [0.0, -6.6733]]\n"
+      "B = [[0.0], [0.6667]]\nC = [[1.0, 0.1]]\n");
+  EXPECT_DOUBLE_EQ(DefinitionDistance(motor, motor), 0.0);
+  EXPECT_NEAR(DefinitionDistance(motor, heavy),
+              0.5 * std::log((10.01 + 1e-6) / (6.6733 + 1e-6)) +
+                  std::log(0.1 / 0.06667),
+              1e-9);
+  EXPECT_NEAR(DefinitionDistance(heavy, motor),
+              DefinitionDistance(motor, heavy), 1e-15);
+  // A complex pair counts as a mode: omega 2 -> 3 at zeta 0.1, the same
+  // first Markov parameter C A B = 1 (C B = 0).
+  const auto slow = LinearRegion(
+      "kind = \"state-space\"\nA = [[0.0, 1.0], [-4.0, -0.4]]\n"
+      "B = [[0.0], [1.0]]\nC = [[1.0, 0.0]]\n");
+  const auto quick = LinearRegion(
+      "kind = \"state-space\"\nA = [[0.0, 1.0], [-9.0, -0.6]]\n"
+      "B = [[0.0], [1.0]]\nC = [[1.0, 0.0]]\n");
+  EXPECT_NEAR(DefinitionDistance(slow, quick),
+              std::log((3.0 + 1e-6) / (2.0 + 1e-6)), 1e-9);
+  // The gain another Markov parameter (C B = 0.1 against 0): 1 more.
+  const auto blended = LinearRegion(
+      "kind = \"state-space\"\nA = [[0.0, 1.0], [-4.0, -0.4]]\n"
+      "B = [[0.0], [1.0]]\nC = [[1.0, 0.1]]\n");
+  EXPECT_NEAR(DefinitionDistance(slow, blended), 1.0, 1e-12);
+  // Transfer functions by their realisation: 1 / ((s + 1)(s + 2)) against
+  // 1 / ((s + 2)(s + 3)), both C A B = 1.
+  const auto tf12 = LinearRegion(
+      "kind = \"transfer-function\"\nnum = [1.0]\nden = [1.0, 3.0, 2.0]\n");
+  const auto tf23 = LinearRegion(
+      "kind = \"transfer-function\"\nnum = [1.0]\nden = [1.0, 5.0, 6.0]\n");
+  EXPECT_NEAR(DefinitionDistance(tf12, tf23),
+              0.5 * std::log((2.0 + 1e-6) / (1.0 + 1e-6)) +
+                  0.5 * std::log((3.0 + 1e-6) / (2.0 + 1e-6)),
+              1e-9);
+  // Another kind is far.
+  EXPECT_NEAR(DefinitionDistance(tf12, slow), 10.0, 1e-12);
+}
+
 TEST(Supervisor, WithoutFramesItSaysSoAndKeepsTheStartingS) {
   const adaptive::Scenario s = adaptive::BuiltinScenario();
   const auto r = RunSupervisedScenario(s, {}, {});
