@@ -36,7 +36,8 @@ std::vector<double> PerOutput(const std::vector<double>& v, int q) {
 
 ClosedLoop::ClosedLoop(const Region& region,
                        bool open_loop,
-                       std::shared_ptr<const LoopSignals> signals)
+                       std::shared_ptr<const LoopSignals> signals,
+                       int delay_history)
     : region_(region), open_loop_(open_loop), signals_(std::move(signals)) {
   ValidateRegion(region_);
   const double h = region_.controller.sample_period;
@@ -86,7 +87,7 @@ ClosedLoop::ClosedLoop(const Region& region,
   auto add_direct = [&](const Eigen::MatrixXd& D, std::vector<int> columns,
                         std::vector<int> delays) {
     builder.AddBlock<plants::DelayBank>("direct_delay", m, std::move(columns),
-                                        std::move(delays), h);
+                                        std::move(delays), h, delay_history);
     plants::LinearModel direct{Eigen::MatrixXd(0, 0),
                                Eigen::MatrixXd(0, D.cols()),
                                Eigen::MatrixXd(D.rows(), 0), D};
@@ -150,7 +151,8 @@ ClosedLoop::ClosedLoop(const Region& region,
     builder.AddBlock<plants::LinearSystem>("plant", lm,
                                            Eigen::VectorXd::Zero(lm.A.rows()));
     // Every entry has an input of its own: u_col, delayed by its dead time.
-    builder.AddBlock<plants::DelayBank>("delay", m, columns, delays, h);
+    builder.AddBlock<plants::DelayBank>("delay", m, columns, delays, h,
+                                        delay_history);
     builder.Connect("delay", "v", "plant", "u");
     plant_inputs.emplace_back("delay", "u");
     (void)delayed;

@@ -62,9 +62,13 @@ class ClosedLoop {
   /// Builds the diagram for `region` (validated first; throws
   /// config::ConfigError when invalid). With `signals`, the command and the
   /// disturbances come from them instead of the region (a scenario's long run).
+  /// `delay_history`: the delay lines hold at least this many samples of each
+  /// input (a long run whose segments' plants have other dead times gives
+  /// each segment's loop the longest, so that they share one state).
   explicit ClosedLoop(const Region& region,
                       bool open_loop = false,
-                      std::shared_ptr<const LoopSignals> signals = nullptr);
+                      std::shared_ptr<const LoopSignals> signals = nullptr,
+                      int delay_history = 0);
   ClosedLoop(const ClosedLoop&) = delete;
   ClosedLoop& operator=(const ClosedLoop&) = delete;
 

@@ -1,5 +1,6 @@
 #include "adaptive/scenario.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -113,7 +114,7 @@ void Segment::Serialize(config::Archive* a) {
     a->VisitTable("plant", &*plant,
                   "the segment's plant: any key of a region's [plant] table, "
                   "the others the base region's (the same kind, states, "
-                  "inputs, outputs and dead times)");
+                  "inputs and outputs)");
   }
   if (region.empty()) a->Fail("region", "must name the operating region");
   if (!(start >= 0.0) || !std::isfinite(start))
@@ -310,20 +311,31 @@ std::shared_ptr<const LoopSignals> LongRunSignals(
   return signals;
 }
 
-// The long run's loop with a segment's plant: the first segment's region
+// The long run's loop with segment s's plant: the first segment's region
 // otherwise, over the whole duration, every window measured.
+// Its delay lines hold the longest dead time of any segment's plant, so that
+// a segment may change the dead times and keep the state.
 std::shared_ptr<const ClosedLoop> LongRunLoop(
     const Scenario& scenario,
-    const Region& first,
-    const Region& segment,
+    const std::vector<Region>& regions,
+    size_t s,
     const ControllerParameters& start,
     const std::shared_ptr<const LoopSignals>& signals) {
-  Region long_run = first;
-  long_run.plant = segment.plant;
+  int history = 0;
+  for (const Region& r : regions) {
+    if (r.plant.kind != "transfer-function") continue;
+    for (const auto& e : r.plant.TransferEntries()) {
+      history = std::max(
+          history,
+          static_cast<int>(std::lround(e.delay / r.controller.sample_period)));
+    }
+  }
+  Region long_run = regions[0];
+  long_run.plant = regions[s].plant;
   long_run.parameters = start;
   long_run.simulation.horizon = scenario.duration;
   long_run.performance.measure_from = 0.0;
-  return std::make_shared<const ClosedLoop>(long_run, false, signals);
+  return std::make_shared<const ClosedLoop>(long_run, false, signals, history);
 }
 
 // A segment's plant as text, before its mode changes: two segments with the
@@ -410,11 +422,10 @@ void CheckScenario(Scenario* scenario, const std::string& source) {
     if (SegmentPlantText(*scenario, i) == first) continue;
     if (!base) {
       signals = LongRunSignals(*scenario, regions);
-      base = LongRunLoop(*scenario, regions[0], regions[0],
-                         scenario->parameters, signals);
+      base = LongRunLoop(*scenario, regions, 0, scenario->parameters, signals);
     }
-    const auto other = LongRunLoop(*scenario, regions[0], regions[i],
-                                   scenario->parameters, signals);
+    const auto other =
+        LongRunLoop(*scenario, regions, i, scenario->parameters, signals);
     const std::string why = LayoutDifference(*base, *other);
     if (!why.empty()) {
       throw config::ConfigError(
@@ -512,8 +523,7 @@ ScenarioRun::ScenarioRun(const Scenario& scenario,
   for (size_t s = 0; s < regions_.size(); ++s) {
     const std::string text = SegmentPlantText(scenario, s);
     if (s == 0 || text != plant) {
-      loops_.push_back(
-          LongRunLoop(scenario, regions_[0], regions_[s], start, signals));
+      loops_.push_back(LongRunLoop(scenario, regions_, s, start, signals));
     } else {
       loops_.push_back(loops_.back());
     }

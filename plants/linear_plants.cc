@@ -92,14 +92,15 @@ DelayBank::DelayBank(std::string name,
                      int inputs,
                      std::vector<int> columns,
                      std::vector<int> delays,
-                     double period)
+                     double period,
+                     int history)
     : Block(std::move(name)),
       inputs_(inputs),
       columns_(std::move(columns)),
       delays_(std::move(delays)) {
   if (columns_.size() != delays_.size())
     throw std::invalid_argument("delay bank: one column per delay");
-  length_.assign(inputs_, 0);
+  length_.assign(inputs_, std::max(history, 0));
   for (size_t e = 0; e < delays_.size(); ++e) {
     if (columns_[e] < 0 || columns_[e] >= inputs_ || delays_[e] < 0)
       throw std::invalid_argument("delay bank: bad column or delay");

@@ -39,14 +39,17 @@ LinearModel RealiseTransferMatrix(const std::vector<TransferEntry>& entries,
 /// A bank of sampled delay lines: input "u" (width `inputs`), output "v" with
 /// one value per line, v_e = u_{col_e} held from `delays[e]` samples before
 /// (0: the current sample, a direct feedthrough). Before t = 0 the input is 0.
-/// The discrete state holds, per input, the last max-delay samples.
+/// The discrete state holds, per input, the last max-delay samples, or
+/// `history` where that is more (so that banks of other delays share one
+/// layout and one state: u_{k-1}, u_{k-2}, ... per input).
 class DelayBank final : public Block {
  public:
   DelayBank(std::string name,
             int inputs,
             std::vector<int> columns,
             std::vector<int> delays,
-            double period);
+            double period,
+            int history = 0);
   bool HasDirectFeedthrough(int input_port) const override;
   void CalcOutput(const BlockContext& context,
                   int port,

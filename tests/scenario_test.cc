@@ -11,6 +11,7 @@
 #include <fstream>
 #include <numbers>
 
+#include "plants/linear_plants.h"
 #include "plants/primitives.h"
 
 namespace adaptune::adaptive {
@@ -245,6 +246,59 @@ TEST_F(SegmentPlant, TheLongRunSwitchesToTheNewPlantAtTheSegmentsStart) {
   ScenarioRun old(same, S, true);
   while (!old.done()) old.NextWindow();
   EXPECT_GT(std::abs(old.trace()[600].y_p - trace[600].y_p), 1e-4);
+}
+
+// A dead time that changes: the first-order lag 1 / (s + 1) under PI, its
+// dead time 0.3 s (3 samples) then 0.5 s (5), against the loop written out
+// in the test (adaptive/pid.h's discrete PI, kd = 0 and no limits, so u = kp
+// e + I; the plant's input w_k = u_{k-d}, 0 before t = 0), the new dead time
+// from the first interval after 4 s.
+TEST_F(SegmentPlant, ADeadTimeMayChangeAndTheDelayLineCarriesOver) {
+  std::ofstream(dir_ + "/lag.toml")
+      << "name = \"lag\"\n[plant]\nkind = \"transfer-function\"\n"
+         "num = [1.0]\nden = [1.0, 1.0]\ndelay = 0.3\n[controller]\n"
+         "kind = \"pid\"\nsample_period = 0.1\n[parameters]\nkp = 0.8\n"
+         "ki = 0.5\nkd = 0.0\n[reference]\nomega = 1.0\nzeta = 1.0\n"
+         "command = 1.0\n[simulation]\nhorizon = 8.0\n";
+  const Scenario s = ParseScenario(
+      "name = \"d\"\nbase_region = \"lag.toml\"\nduration = 8.0\n"
+      "interval = 4.0\namplitude = 1.0\n[[segments]]\nstart = 0.0\n"
+      "region = \"short\"\n[[segments]]\nstart = 4.0\nregion = \"long\"\n"
+      "[segments.plant]\ndelay = 0.5\n",
+      "d.toml", dir_);
+  const Region r = ScenarioRegion(s, 0);
+  const double h = r.controller.sample_period;
+  const auto model = plants::RealiseTransferFunction({1.0}, {1.0, 1.0});
+  const auto p = plants::DiscretizeZeroOrderHold(model, h);
+  plants::LinearModel rm;
+  rm.A = Eigen::Matrix2d{{0.0, 1.0}, {-1.0, -2.0}};
+  rm.B = Eigen::Vector2d{0.0, 1.0};
+  rm.C = Eigen::RowVector2d{1.0, 0.0};
+  rm.D = Eigen::MatrixXd::Zero(1, 1);
+  const auto ref = plants::DiscretizeZeroOrderHold(rm, h);
+  const double kp = 0.8, ki = 0.5;
+
+  ScenarioRun run(s, s.parameters, true);
+  while (!run.done()) ASSERT_TRUE(run.NextWindow().metrics);
+  const auto& trace = run.trace();
+  ASSERT_EQ(trace.size(), 81u);
+  double x = 0.0, I = 0.0;
+  Eigen::Vector2d xm = Eigen::Vector2d::Zero();
+  std::vector<double> u;
+  for (long k = 0; k <= 80; ++k) {
+    const double t = k * h, um = r.reference.CommandAt(t);
+    const double yp = model.C(0, 0) * x, e = xm[0] - yp;
+    I += ki * h * e;
+    u.push_back(kp * e + I);
+    const auto& sample = trace[static_cast<size_t>(k)];
+    ASSERT_NEAR(sample.t, t, 1e-9);
+    EXPECT_NEAR(sample.y_p, yp, 1e-12) << "t = " << t;
+    EXPECT_NEAR(sample.u_p, u.back(), 1e-12) << "t = " << t;
+    const long d = t < 4.0 - 1e-9 ? 3 : 5;
+    const double w = k >= d ? u[static_cast<size_t>(k - d)] : 0.0;
+    x = p.Ad(0, 0) * x + p.Bd(0, 0) * w;
+    xm = ref.Ad * xm + ref.Bd * um;
+  }
 }
 
 // A step force on one mode, open loop, from rest: the exact response of
