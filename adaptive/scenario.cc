@@ -33,6 +33,38 @@ std::string Number(double x) {
   return out.str();
 }
 
+// One number as Number writes it, several as [a, b].
+std::string Numbers(const std::vector<double>& v) {
+  if (v.size() == 1) return Number(v[0]);
+  std::string out = "[";
+  for (size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + Number(v[i]);
+  return out + "]";
+}
+
+// A number or one per output, 0 (written when empty) for the base region's.
+void VisitPerOutputOrBase(config::Archive* a,
+                          const char* key,
+                          std::vector<double>* v,
+                          const char* doc) {
+  const bool number = a->is_reader()
+                          ? a->KindOf(key) != config::NodeKind::kArray
+                          : v->size() <= 1;
+  if (number) {
+    double x = v->empty() ? 0.0 : (*v)[0];
+    a->Visit(key, &x, doc);
+    if (!(x >= 0.0) || !std::isfinite(x)) a->Fail(key, "must be >= 0");
+    if (a->is_reader())
+      *v = x > 0.0 ? std::vector<double>{x} : std::vector<double>{};
+    return;
+  }
+  a->Visit(key, v, doc);
+  if (v->empty()) a->Fail(key, "needs a number, or one per output");
+  for (double x : *v) {
+    if (!(x > 0.0) || !std::isfinite(x))
+      a->Fail(key, "needs positive numbers, one per output");
+  }
+}
+
 // The [plant] keys whose values differ between two plants, for a segment's
 // description ("A, B").
 std::string ChangedPlantKeys(const PlantSettings& a, const PlantSettings& b) {
@@ -90,14 +122,12 @@ void Segment::Serialize(config::Archive* a) {
   struct ReferenceView {
     Segment* s;
     void Serialize(config::Archive* a) {
-      a->Visit("omega", &s->reference_omega,
-               "rad/s of the reference model (0: the base region's)");
-      a->Visit("zeta", &s->reference_zeta,
-               "damping ratio of the reference model (0: the base region's)");
-      if (!(s->reference_omega >= 0.0) || !std::isfinite(s->reference_omega))
-        a->Fail("omega", "must be >= 0");
-      if (!(s->reference_zeta >= 0.0) || !std::isfinite(s->reference_zeta))
-        a->Fail("zeta", "must be >= 0");
+      VisitPerOutputOrBase(a, "omega", &s->reference_omega,
+                           "rad/s of the reference model, or one per output "
+                           "(0: the base region's)");
+      VisitPerOutputOrBase(a, "zeta", &s->reference_zeta,
+                           "damping ratio of the reference model, or one per "
+                           "output (0: the base region's)");
     }
   } reference_view{this};
   a->VisitTable("reference", &reference_view, "changes to the reference model");
@@ -227,8 +257,8 @@ Region ScenarioRegion(const Scenario& scenario, int s) {
   r.reference.command = {scenario.amplitude};
   r.reference.schedule.clear();
   r.reference.alternate = scenario.interval;
-  if (g.reference_omega > 0.0) r.reference.omega = {g.reference_omega};
-  if (g.reference_zeta > 0.0) r.reference.zeta = {g.reference_zeta};
+  if (!g.reference_omega.empty()) r.reference.omega = g.reference_omega;
+  if (!g.reference_zeta.empty()) r.reference.zeta = g.reference_zeta;
   if (g.plant) r.plant = *g.plant;
   auto& modes = r.plant.modal.modes;
   for (auto& m : modes) m.q0 = m.qdot0 = 0.0;
@@ -237,8 +267,8 @@ Region ScenarioRegion(const Scenario& scenario, int s) {
   words << "slews of u_m between +" << scenario.amplitude << " and -"
         << scenario.amplitude << " every " << scenario.interval
         << " s from rest, the second measured; reference omega "
-        << ReferenceSettings::Of(r.reference.omega, 0) << " rad/s, zeta "
-        << ReferenceSettings::Of(r.reference.zeta, 0);
+        << Numbers(r.reference.omega) << " rad/s, zeta "
+        << Numbers(r.reference.zeta);
   if (g.plant) {
     const std::string changed = ChangedPlantKeys(scenario.base.plant, r.plant);
     if (!changed.empty()) words << "; plant " << changed << " changed";
@@ -455,7 +485,7 @@ Scenario BuiltinScenario() {
   Segment fast;
   fast.start = 48.0;
   fast.region = "slew-fast-reference";
-  fast.reference_omega = 3.0;
+  fast.reference_omega = {3.0};
   Segment vibration;
   vibration.start = 96.0;
   vibration.region = "slew-mode2-vibration";

@@ -42,8 +42,9 @@ struct Segment {
   std::string description;
   bool announced = true;  // the supervisor is told the region at the start
   bool learned = true;    // `learn --scenario` learns its region
-  double reference_omega = 0.0;  // rad/s; 0 keeps the base region's
-  double reference_zeta = 0.0;   // 0 keeps the base region's
+  // The reference model's rad/s and damping: one for every output or one
+  // per output; empty (0 in a file) keeps the base region's.
+  std::vector<double> reference_omega, reference_zeta;
   std::string disturbance = "none";
   DisturbanceSettings disturbance_model;  // its start is s into the segment
   std::vector<ModeChange> modes;

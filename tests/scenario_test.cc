@@ -301,6 +301,47 @@ TEST_F(SegmentPlant, ADeadTimeMayChangeAndTheDelayLineCarriesOver) {
   }
 }
 
+// A segment's reference model per output: the two-zone MRAC (two outputs)
+// with one omega per output; a count that is neither one nor the outputs' is
+// refused naming the key.
+TEST(Scenario, ASegmentsReferenceMayGiveOnePerOutput) {
+  const std::string dir = EXAMPLES_DIR;
+  auto text = [](const std::string& omega) {
+    return "name = \"z\"\nbase_region = \"two-zone-mrac.toml\"\n"
+           "duration = 12.0\ninterval = 6.0\n[[segments]]\nstart = 0.0\n"
+           "region = \"a\"\n[[segments]]\nstart = 6.0\nregion = \"b\"\n"
+           "[segments.reference]\nomega = " +
+           omega + "\n";
+  };
+  const Scenario s = ParseScenario(text("[1.5, 3.0]"), "z.toml", dir);
+  const Region b = ScenarioRegion(s, 1);
+  EXPECT_EQ(b.reference.omega, (std::vector<double>{1.5, 3.0}));
+  EXPECT_EQ(ScenarioRegion(s, 0).reference.omega, s.base.reference.omega);
+  EXPECT_THAT(b.description, HasSubstr("reference omega [1.5, 3] rad/s"));
+  const Scenario back = ParseScenario(ScenarioToToml(s), "printed", dir);
+  EXPECT_EQ(ScenarioRegion(back, 1).reference.omega, b.reference.omega);
+  ScenarioRun run(s, s.parameters);
+  while (!run.done()) ASSERT_TRUE(run.NextWindow().metrics);
+  // The number form still means every output, 0 the base's.
+  EXPECT_EQ(ScenarioRegion(ParseScenario(text("2.0"), "z.toml", dir), 1)
+                .reference.omega,
+            (std::vector<double>{2.0}));
+  EXPECT_EQ(ScenarioRegion(ParseScenario(text("0.0"), "z.toml", dir), 1)
+                .reference.omega,
+            s.base.reference.omega);
+  auto error = [&](const std::string& omega) {
+    try {
+      ParseScenario(text(omega), "z.toml", dir);
+    } catch (const config::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_THAT(error("[1.0, 2.0, 3.0]"), HasSubstr("omega"));
+  EXPECT_THAT(error("[1.0, 0.0]"), HasSubstr("z.toml:12"));
+  EXPECT_THAT(error("-1.0"), HasSubstr("must be >= 0"));
+}
+
 // A step force on one mode, open loop, from rest: the exact response of
 // q'' + 2 zeta w q' + w^2 q = F is F / w^2 (1 - e^(-zeta w t) (cos wd t +
 // zeta w / wd sin wd t)). A step is held exactly by the zero-order hold.
