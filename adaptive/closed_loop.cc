@@ -15,17 +15,6 @@ namespace {
 
 bool AllZero(const Eigen::MatrixXd& m) { return (m.array() == 0.0).all(); }
 
-Eigen::MatrixXd Rows(const std::vector<std::vector<double>>& rows,
-                     int n_rows,
-                     int n_cols) {
-  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(n_rows, n_cols);
-  for (int i = 0; i < n_rows && i < static_cast<int>(rows.size()); ++i) {
-    for (int j = 0; j < n_cols && j < static_cast<int>(rows[i].size()); ++j)
-      m(i, j) = rows[i][j];
-  }
-  return m;
-}
-
 std::vector<double> PerOutput(const std::vector<double>& v, int q) {
   std::vector<double> out;
   for (int i = 0; i < q; ++i) out.push_back(ReferenceSettings::Of(v, i));
@@ -108,9 +97,8 @@ ClosedLoop::ClosedLoop(const Region& region,
     plant_inputs.emplace_back("plant", "u");
     channels = {{0}, {0}};
   } else if (plant.kind == "state-space") {
-    const int n = static_cast<int>(plant.A.size());
-    plants::LinearModel lm{Rows(plant.A, n, n), Rows(plant.B, n, m),
-                           Rows(plant.C, q, n), Rows(plant.D, q, m)};
+    const int n = plant.states();
+    plants::LinearModel lm = plant.Model();
     const Eigen::MatrixXd D = lm.D;
     lm.D.setZero();
     Eigen::VectorXd x0 = Eigen::VectorXd::Zero(n);
@@ -134,18 +122,12 @@ ClosedLoop::ClosedLoop(const Region& region,
       plant_inputs.emplace_back("direct_delay", "u");
     }
   } else {  // transfer-function
-    const auto entries = plant.TransferEntries();
-    std::vector<plants::TransferEntry> te;
     std::vector<int> columns, delays;
-    bool delayed = false;
-    for (const auto& e : entries) {
-      const int d = static_cast<int>(std::lround(e.delay / h));
-      te.push_back({e.row - 1, e.col - 1, e.num, e.den, d});
+    for (const auto& e : plant.TransferEntries()) {
       columns.push_back(e.col - 1);
-      delays.push_back(d);
-      delayed = delayed || d > 0;
+      delays.push_back(static_cast<int>(std::lround(e.delay / h)));
     }
-    plants::LinearModel lm = plants::RealiseTransferMatrix(te, q);
+    plants::LinearModel lm = plant.Model();
     const Eigen::MatrixXd D = lm.D;
     lm.D.setZero();
     builder.AddBlock<plants::LinearSystem>("plant", lm,
@@ -155,7 +137,6 @@ ClosedLoop::ClosedLoop(const Region& region,
                                         delay_history);
     builder.Connect("delay", "v", "plant", "u");
     plant_inputs.emplace_back("delay", "u");
-    (void)delayed;
     channels = {columns, delays};
     if (!AllZero(D)) {
       // With a dead time of a sample or more the direct term is already
