@@ -638,6 +638,33 @@ struct ClipsEnvironment::Impl {
     return lambda;
   }
 
+  // (relative-sensitivity M0 M1 DP) -> ((M1 - M0) / M0) / DP, the relative
+  // change of a metric per relative change DP of a parameter, or the symbol
+  // none when M0 is 0 or the quotient is not below 1e300 in magnitude
+  // (kb/hooke_jeeves.clp's sensitivity samples).
+  static void RelativeSensitivity(void* env, DATA_OBJECT_PTR ret) {
+    Scratch& w = Work();
+    if (!Numbers(env, 1, "relative-sensitivity", &w.a) ||
+        !Numbers(env, 2, "relative-sensitivity", &w.b) ||
+        !Numbers(env, 3, "relative-sensitivity", &w.c) || w.a.size() != 1 ||
+        w.b.size() != 1 || w.c.size() != 1) {
+      if (!GetEvaluationError(env))
+        Fail(env, "relative-sensitivity: expects three numbers");
+      SetpType(ret, SYMBOL);
+      SetpValue(ret, EnvAddSymbol(env, "none"));
+      return;
+    }
+    const double m0 = w.a[0], m1 = w.b[0], dp = w.c[0];
+    const double v = m0 == 0.0 ? 0.0 : ((m1 - m0) / m0) / dp;
+    if (m0 == 0.0 || !(std::abs(v) < 1.0e300)) {
+      SetpType(ret, SYMBOL);
+      SetpValue(ret, EnvAddSymbol(env, "none"));
+      return;
+    }
+    SetpType(ret, FLOAT);
+    SetpValue(ret, EnvAddDouble(env, v));
+  }
+
   // (quadratic-model-step N RADIUS CENTER$ SCALE$ LOWER$ UPPER$ DATA$)
   //   -> (POINT$ PREDICTED LENGTH POINTS NEAR COVERAGE THINNEST$)
   // The model strategy's numerical step (engine/quadratic_model.h): DATA is
@@ -707,7 +734,10 @@ ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
                          "adaptune_relative_change", "33") &&
       EnvDefineFunction2(impl_->env, "vec-clamp-lambda", 'd',
                          PTIEF & Impl::ClampLambda, "adaptune_clamp_lambda",
-                         "66");
+                         "66") &&
+      EnvDefineFunction2(impl_->env, "relative-sensitivity", 'u',
+                         PTIEF & Impl::RelativeSensitivity,
+                         "adaptune_relative_sensitivity", "33n");
   if (!vectors) throw RuleError("CLIPS: cannot define the vector helpers");
 }
 

@@ -15,6 +15,8 @@
 ;;; asked for before and the answer is that earlier one (no experiment was run).
 ;;; The rules end by asserting (search-done (best ID) (outcome converged|budget|start-failed) (reason "...")) and one
 ;;; (sensitivity (parameter P) (metric M) (magnitude ..) (signed-mean ..) (samples ..)) per cell.
+;;; Request ids and the count of experiments are two globals, ?*last-request* and ?*experiments*
+;;; (below), not facts.
 ;;;
 ;;; Line search along a direction d from an origin x: the points tried are x + lambda d. For the
 ;;; coordinate search of parameter i, d is the unit vector times the parameter's scale (by default
@@ -68,17 +70,17 @@
 
 (deftemplate bounds (multislot lower) (multislot upper) (multislot scale))
 
-(deftemplate experiments (slot run (type INTEGER) (default 0)))  ; answers that were not cached
-
 (deftemplate pi-reference (slot value (type NUMBER)))  ; |PI(S0)|: the unit of pi-tolerance
 
 (deftemplate search
   (slot phase (type SYMBOL))                          ; initial, exploring, pattern, done
-  (slot next-id (type INTEGER) (default 1))
   (slot base (type INTEGER) (default 0))              ; evaluation id of the current point
   (slot previous (type INTEGER) (default 0))          ; x(k): the last exploratory result
   (slot coordinate (type INTEGER) (default 0))        ; parameter of the running exploratory line
-  (slot explore-improved (type SYMBOL) (default FALSE)))
+  (slot explore-improved (type SYMBOL) (default FALSE))
+  (slot line-open (type SYMBOL) (default FALSE)))     ; TRUE while a line fact exists (a slot, not a
+                                                      ; (not (line)) pattern: the line changes at every
+                                                      ; experiment, the search only when a line ends)
 
 (deftemplate line
   (slot kind (type SYMBOL))                           ; coordinate or pattern
@@ -100,10 +102,13 @@
   (slot lambda-a (type NUMBER) (default 0.0)) (slot f-a (type NUMBER) (default 1.0e300))
   (slot lambda-c (type NUMBER) (default 0.0)) (slot f-c (type NUMBER) (default 1.0e300)))
 
-(deftemplate sensitivity-sample                       ; one coordinate step's normalised change
-  (slot parameter (type SYMBOL)) (slot metric (type SYMBOL)) (slot value (type NUMBER))
-  (slot step (type INTEGER) (default 0)))             ; the step's evaluation id: two equal samples
+(deftemplate sensitivity-sample                       ; one coordinate step's normalised changes
+  (slot step (type INTEGER))                          ; the step's evaluation id: two equal samples
                                                       ; of two steps are two facts, not one
+  (slot parameter (type SYMBOL))
+  (slot rms (type NUMBER SYMBOL) (default none))      ; each a number, or none: no sample of that
+  (slot me (type NUMBER SYMBOL) (default none))       ; metric at this step
+  (slot st (type NUMBER SYMBOL) (default none)))
 
 (deftemplate sensitivity
   (slot parameter (type SYMBOL)) (slot metric (type SYMBOL))
@@ -113,6 +118,21 @@
   (slot best (type INTEGER))                          ; evaluation id of S_opt
   (slot outcome (type SYMBOL) (allowed-symbols converged budget start-failed))
   (slot reason (type STRING)))                        ; for people
+
+;;; ---- Counters ------------------------------------------------------------------------------------
+;;
+;; Two counters every strategy shares, changed at every experiment. They are globals rather than slots
+;; of a fact because a fact's change is a retraction and a new assertion that every rule naming its
+;; template matches again (the search fact is in most rules); nothing pattern-matches a global, so a
+;; rule reads them in a test or on its right-hand side, when a fact it matches has just changed.
+(defglobal ?*last-request* = 0                        ; the id of the last request asked for
+           ?*experiments* = 0)                        ; answers that were not cached
+
+;; Asks the session for an experiment at ?values; returns the request's id.
+(deffunction ask (?values ?purpose)
+  (bind ?*last-request* (+ ?*last-request* 1))
+  (assert (request (id ?*last-request*) (values ?values) (purpose ?purpose)))
+  ?*last-request*)
 
 ;;; ---- Vector arithmetic ---------------------------------------------------------------------------
 ;;
@@ -158,16 +178,15 @@
     (bind ?lower (create$ ?lower ?lo))
     (bind ?upper (create$ ?upper ?hi))
     (bind ?scale (create$ ?scale (step-scale ?sc ?init ?lo ?hi))))
-  (assert (bounds (lower ?lower) (upper ?upper) (scale ?scale)))
-  (assert (experiments)))
+  (assert (bounds (lower ?lower) (upper ?upper) (scale ?scale))))
 
 (defrule request-the-starting-point
   (start (values $?v))
   (bounds)
   (not (search))
   =>
-  (assert (request (id 1) (values ?v) (purpose initial)))
-  (assert (search (phase initial) (next-id 2))))
+  (ask ?v initial)
+  (assert (search (phase initial))))
 
 ;;; ---- Answers -------------------------------------------------------------------------------------
 
@@ -177,9 +196,8 @@
   (request (id ?id) (values $?v))
   (result (id ?id) (status ?status) (pi ?pi) (rms ?rms) (me ?me) (st ?st) (cached ?cached))
   (not (evaluation (id ?id)))
-  ?x <- (experiments (run ?n))
   =>
-  (if (eq ?cached FALSE) then (modify ?x (run (+ ?n 1))))
+  (if (eq ?cached FALSE) then (bind ?*experiments* (+ ?*experiments* 1)))
   (if (eq ?status ok)
    then (assert (evaluation (id ?id) (values ?v) (ok TRUE) (pi ?pi) (rms ?rms) (me ?me) (st ?st)))
    else (assert (evaluation (id ?id) (values ?v) (ok FALSE) (pi 1.0e300) (rms 0.0) (me 0.0) (st 0.0)))))
@@ -202,8 +220,7 @@
 ;;; ---- Hooke-Jeeves: exploratory passes and pattern moves ------------------------------------------
 
 (defrule explore-the-next-coordinate
-  ?s <- (search (phase exploring) (coordinate ?c) (base ?b))
-  (not (line))
+  ?s <- (search (phase exploring) (line-open FALSE) (coordinate ?c) (base ?b))
   (parameter (index ?n&:(= ?n (+ ?c 1))))
   (evaluation (id ?b) (values $?x))
   (bounds (scale $?scale))
@@ -212,26 +229,24 @@
   (bind ?d (create$))
   (loop-for-count (?i 1 (length$ ?x)) do
     (bind ?d (create$ ?d (if (= ?i ?n) then (nth$ ?n ?scale) else 0.0))))
-  (modify ?s (coordinate ?n))
+  (modify ?s (coordinate ?n) (line-open TRUE))
   (assert (line (kind coordinate) (parameter ?n) (origin ?x) (direction ?d) (best ?b) (step ?h) (state propose))))
 
 ;; End of an exploratory pass: the pattern direction is x(k+1) - x(k).
 (defrule exploratory-pass-ends-with-a-pattern-move
-  ?s <- (search (phase exploring) (coordinate ?c) (base ?b) (previous ?p))
-  (not (line))
+  ?s <- (search (phase exploring) (line-open FALSE) (coordinate ?c) (base ?b) (previous ?p))
   (not (parameter (index ?n&:(= ?n (+ ?c 1)))))
   (evaluation (id ?b) (values $?x1))
   (evaluation (id ?p) (values $?x0))
   (test (not (vec-all-zero (vec-difference ?x1 ?x0))))
   (settings (initial-step ?h))
   =>
-  (modify ?s (phase pattern) (previous ?b))
+  (modify ?s (phase pattern) (previous ?b) (line-open TRUE))
   (assert (line (kind pattern) (origin ?x1) (direction (vec-difference ?x1 ?x0)) (best ?b) (step ?h) (state propose))))
 
 ;; No coordinate improved PI, and there is no pattern to follow: no move improves PI.
 (defrule exploratory-pass-without-progress-ends-the-search
-  ?s <- (search (phase exploring) (coordinate ?c) (base ?b) (previous ?p))
-  (not (line))
+  ?s <- (search (phase exploring) (line-open FALSE) (coordinate ?c) (base ?b) (previous ?p))
   (not (parameter (index ?n&:(= ?n (+ ?c 1)))))
   (evaluation (id ?b) (values $?x1))
   (evaluation (id ?p) (values $?x0))
@@ -245,7 +260,7 @@
   ?l <- (line (kind coordinate) (state done) (best ?best) (improved ?imp))
   =>
   (retract ?l)
-  (modify ?s (base ?best) (explore-improved (if (or (eq ?e TRUE) (eq ?imp TRUE)) then TRUE else FALSE))))
+  (modify ?s (base ?best) (line-open FALSE) (explore-improved (if (or (eq ?e TRUE) (eq ?imp TRUE)) then TRUE else FALSE))))
 
 ;; After the pattern line: explore again from the point it reached (y). Choice: when neither the last
 ;; exploratory pass nor this pattern line improved PI, the next pass would repeat the last one, so the
@@ -256,10 +271,10 @@
   =>
   (retract ?l)
   (if (and (eq ?e FALSE) (eq ?imp FALSE))
-   then (modify ?s (phase done) (base ?best))
+   then (modify ?s (phase done) (base ?best) (line-open FALSE))
         (assert (search-done (best ?best) (outcome converged)
                              (reason "converged: no coordinate or pattern move improves PI")))
-   else (modify ?s (phase exploring) (base ?best) (coordinate 0) (explore-improved FALSE))))
+   else (modify ?s (phase exploring) (base ?best) (coordinate 0) (explore-improved FALSE) (line-open FALSE))))
 
 ;;; ---- The line search (section 4.2) ---------------------------------------------------------------
 
@@ -267,8 +282,8 @@
   (declare (salience 10))
   ?s <- (search (phase ?ph&~done) (base ?b))
   (settings (max-evaluations ?max))
-  (experiments (run ?n&:(>= ?n ?max)))
   (line (state propose))
+  (test (>= ?*experiments* ?max))
   =>
   (bind ?best ?b)
   (bind ?fbest 1.0e301)
@@ -278,35 +293,32 @@
   (assert (search-done (best ?best) (outcome budget) (reason "stopped: the evaluation budget is spent"))))
 
 (defrule line-proposes-a-point
-  ?s <- (search (phase ?ph&~done) (next-id ?id))
+  (search (phase ?ph&~done))
   (settings (max-evaluations ?max))
-  (experiments (run ?n&:(< ?n ?max)))
   ?l <- (line (state propose) (kind ?k) (origin $?o) (direction $?d) (best-lambda ?bl) (step ?h))
+  (test (< ?*experiments* ?max))
   (bounds (lower $?lo) (upper $?hi))
   =>
   (bind ?lam (vec-clamp-lambda ?o ?d ?bl (+ ?bl ?h) ?lo ?hi))
   (if (= ?lam ?bl)
    then ;; Guard: already on a bound in this direction; count it as a failed trial without an experiment.
         (modify ?l (state wait) (pending -1) (pending-lambda ?bl))
-   else (assert (request (id ?id) (values (vec-point-at ?o ?d ?lam)) (purpose ?k)))
-        (modify ?s (next-id (+ ?id 1)))
-        (modify ?l (state wait) (pending ?id) (pending-lambda ?lam))))
-
-;; Guard: a metric so close to zero that its relative change overflows (an evaluator's rms = 4.9e-324)
-;; gives no sample, so the table stays finite and the frame can be stored.
-(deffunction sample-if-finite (?step ?parameter ?metric ?value)
-  (if (< (abs ?value) 1.0e300) then
-    (assert (sensitivity-sample (step ?step) (parameter ?parameter) (metric ?metric) (value ?value)))))
+   else (modify ?l (state wait) (pending (ask (vec-point-at ?o ?d ?lam) ?k)) (pending-lambda ?lam))))
 
 ;; The samples of coordinate step ?id, of parameter ?n (named ?name) from ?old to ?new, whose metrics
-;; were ?r0 ?m0 ?t0 and are ?r1 ?m1 ?t1 (the formula below).
+;; were ?r0 ?m0 ?t0 and are ?r1 ?m1 ?t1 (the formula below), as one fact; it is asserted when the
+;; parameter did not move too (no samples), and then marks the step as sampled all the same. Each
+;; metric's sample is (relative-sensitivity M0 M1 DP) (kb/README.md): ((M1 - M0) / M0) / DP, or none
+;; when M0 is 0 or the quotient overflows (an evaluator's rms = 4.9e-324), so the table stays finite
+;; and the frame can be stored.
 (deffunction sample-coordinate-step (?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1)
   (bind ?p0 (nth$ ?n ?old))
   (bind ?dp (/ (- (nth$ ?n ?new) ?p0) (if (= ?p0 0) then (nth$ ?n ?scale) else ?p0)))
-  (if (<> ?dp 0) then
-    (if (<> ?r0 0) then (sample-if-finite ?id ?name rms (/ (/ (- ?r1 ?r0) ?r0) ?dp)))
-    (if (<> ?m0 0) then (sample-if-finite ?id ?name me (/ (/ (- ?m1 ?m0) ?m0) ?dp)))
-    (if (<> ?t0 0) then (sample-if-finite ?id ?name st (/ (/ (- ?t1 ?t0) ?t0) ?dp)))))
+  (if (= ?dp 0)
+   then (assert (sensitivity-sample (step ?id) (parameter ?name)))
+   else (assert (sensitivity-sample (step ?id) (parameter ?name) (rms (relative-sensitivity ?r0 ?r1 ?dp))
+                                    (me (relative-sensitivity ?m0 ?m1 ?dp))
+                                    (st (relative-sensitivity ?t0 ?t1 ?dp))))))
 
 ;; Sensitivity at every coordinate step: for each metric m of RMS, ME, ST and the parameter p moved,
 ;;   s = ((m_new - m_old) / m_old) / ((p_new - p_old) / p_old)
@@ -320,9 +332,8 @@
   (evaluation (id ?b) (ok TRUE) (values $?old) (rms ?r0) (me ?m0) (st ?t0))
   (parameter (index ?n) (name ?name))
   (bounds (scale $?scale))
-  (not (sensitivity-sample-of ?id))
+  (not (sensitivity-sample (step ?id)))
   =>
-  (assert (sensitivity-sample-of ?id))
   (sample-coordinate-step ?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
 
 ;; PI decreased: keep the point. Three decreases in a row: the direction is right, step x10.
@@ -395,11 +406,12 @@
   (bind ?n-me 0) (bind ?sum-me 0.0) (bind ?abs-me 0.0)
   (bind ?n-st 0) (bind ?sum-st 0.0) (bind ?abs-st 0.0)
   (do-for-all-facts ((?s sensitivity-sample)) (eq ?s:parameter ?p)
-    (bind ?v ?s:value)
-    (switch ?s:metric
-      (case rms then (bind ?n-rms (+ ?n-rms 1)) (bind ?sum-rms (+ ?sum-rms ?v)) (bind ?abs-rms (+ ?abs-rms (abs ?v))))
-      (case me then (bind ?n-me (+ ?n-me 1)) (bind ?sum-me (+ ?sum-me ?v)) (bind ?abs-me (+ ?abs-me (abs ?v))))
-      (case st then (bind ?n-st (+ ?n-st 1)) (bind ?sum-st (+ ?sum-st ?v)) (bind ?abs-st (+ ?abs-st (abs ?v))))))
+    (bind ?v ?s:rms)
+    (if (numberp ?v) then (bind ?n-rms (+ ?n-rms 1)) (bind ?sum-rms (+ ?sum-rms ?v)) (bind ?abs-rms (+ ?abs-rms (abs ?v))))
+    (bind ?v ?s:me)
+    (if (numberp ?v) then (bind ?n-me (+ ?n-me 1)) (bind ?sum-me (+ ?sum-me ?v)) (bind ?abs-me (+ ?abs-me (abs ?v))))
+    (bind ?v ?s:st)
+    (if (numberp ?v) then (bind ?n-st (+ ?n-st 1)) (bind ?sum-st (+ ?sum-st ?v)) (bind ?abs-st (+ ?abs-st (abs ?v)))))
   (assert-sensitivity ?p rms ?n-rms ?sum-rms ?abs-rms)
   (assert-sensitivity ?p me ?n-me ?sum-me ?abs-me)
   (assert-sensitivity ?p st ?n-st ?sum-st ?abs-st))

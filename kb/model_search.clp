@@ -121,7 +121,7 @@
   ?s <- (search (phase model))
   ?m <- (model (state design|fit) (pending 0) (best ?b))
   (settings (max-evaluations ?max))
-  (experiments (run ?n&:(>= ?n ?max)))
+  (test (>= ?*experiments* ?max))
   =>
   (model-ends ?s ?m ?b budget "stopped: the evaluation budget is spent"))
 
@@ -142,21 +142,20 @@
   (evaluation (id ?o) (ok TRUE) (values $?old) (rms ?r0) (me ?m0) (st ?t0))
   (parameter (index ?n) (name ?name))
   (bounds (scale $?scale))
-  (not (sensitivity-sample-of ?id))
+  (not (sensitivity-sample (step ?id)))
   =>
-  (assert (sensitivity-sample-of ?id))
   (sample-coordinate-step ?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
 
 ;;; ---- 1. The design -------------------------------------------------------------------------------
 
 (defrule model-proposes-a-design-point
-  ?s <- (search (phase model) (next-id ?id))
+  (search (phase model))
   ?m <- (model (state design) (pending 0) (origin ?o) (coordinate ?c) (side ?side) (restarted ?k)
                (radius ?r))
   (evaluation (id ?o) (values $?x))
   (bounds (lower $?lo) (upper $?hi) (scale $?scale))
   (settings (initial-step ?h) (max-evaluations ?max))
-  (experiments (run ?n&:(< ?n ?max)))
+  (test (< ?*experiments* ?max))
   =>
   ;; The first design steps by the initial step x the scale; a restart's by its radius in model units.
   (bind ?unit (if (= ?k 0) then (* ?h (nth$ ?c ?scale)) else (* ?r (nth$ ?c (model-units ?x ?scale)))))
@@ -164,9 +163,7 @@
   (if (= (nth$ ?c ?p) (nth$ ?c ?x))
    then ;; Guard: a bound stops this side without an experiment
         (modify ?m (pending -1))
-   else (assert (request (id ?id) (values ?p) (purpose coordinate)))
-        (modify ?s (next-id (+ ?id 1)))
-        (modify ?m (pending ?id) (purpose coordinate))))
+   else (modify ?m (pending (ask ?p coordinate)) (purpose coordinate))))
 
 ;; The design's next step: after +1, +2 if PI fell, else -1; after +2 or -1, the next parameter; after
 ;; the last parameter, the first model. ?f is PI at the step (1.0e300: failed, or stopped by a bound).
@@ -204,7 +201,7 @@
   (evaluation (id ?b) (values $?x))
   (bounds (lower $?lo) (upper $?hi) (scale $?scale))
   (settings (max-evaluations ?max))
-  (experiments (run ?n&:(< ?n ?max)))
+  (test (< ?*experiments* ?max))
   (model-data (points $?data))
   =>
   (bind ?k (length$ ?x))
@@ -219,7 +216,7 @@
 
 ;; The model's minimum is tried when it predicts a worthwhile decrease, unless the last step failed.
 (defrule model-tries-its-minimum
-  ?s <- (search (phase model) (next-id ?id))
+  (search (phase model))
   ?m <- (model (state judge) (radius ?r) (failed FALSE))
   ?p <- (model-proposal (point $?point) (predicted ?pred) (length ?len))
   (pi-reference (value ?pref))
@@ -227,15 +224,13 @@
   (test (worth-trying ?pred ?len ?r ?pitol ?pref ?steptol))
   =>
   (retract ?p)
-  (assert (request (id ?id) (values ?point) (purpose model)))
-  (modify ?s (next-id (+ ?id 1)))
-  (modify ?m (state wait) (purpose model) (pending ?id) (predicted ?pred) (length ?len)))
+  (modify ?m (state wait) (purpose model) (pending (ask ?point model)) (predicted ?pred) (length ?len)))
 
 ;; A model the experiments near the best point do not support in every direction (after a failed
 ;; step, or when it predicts nothing worthwhile): an experiment one radius along the direction they
 ;; cover least.
 (defrule model-on-thin-ground-improves-its-geometry
-  ?s <- (search (phase model) (next-id ?id))
+  (search (phase model))
   ?m <- (model (state judge) (radius ?r) (failed ?failed) (best ?b))
   ?p <- (model-proposal (predicted ?pred) (length ?len) (coverage ?cov) (thinnest $?v))
   (evaluation (id ?b) (values $?x))
@@ -251,9 +246,7 @@
   (if (eq ?q FALSE)
    then ;; Guard: the bounds hold the point on both sides: the radius is what is left to change
         (modify ?m (state shrink) (failed FALSE) (shrink-by 2.0))
-   else (assert (request (id ?id) (values ?q) (purpose geometry)))
-        (modify ?s (next-id (+ ?id 1)))
-        (modify ?m (state wait) (purpose geometry) (pending ?id) (failed FALSE))))
+   else (modify ?m (state wait) (purpose geometry) (pending (ask ?q geometry)) (failed FALSE))))
 
 ;; A well supported model whose step failed, or that predicts nothing worthwhile: the minimum is
 ;; nearer than the radius. The radius halves after a failed step; a model that sees no worthwhile

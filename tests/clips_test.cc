@@ -504,6 +504,61 @@ TEST(ClipsEnvironment, TheVectorHelpersAreTheRulesDeffunctions) {
   EXPECT_TRUE(env.EvalTrue("(vec-all-zero (create$ 0 0.0))"));
 }
 
+// (relative-sensitivity M0 M1 DP) against the rules' sample before it was a
+// helper (a deffunction, the reference here): ((M1 - M0) / M0) / DP to the
+// bit, none where M0 is 0 or the quotient overflows, on random floats and
+// integers, zeros, tiny metrics (an evaluator's 4.9e-324) and huge ones.
+TEST(ClipsEnvironment, TheSensitivityHelperIsTheRulesSample) {
+  ClipsEnvironment env;
+  env.LoadString(R"((deffunction ref-sample (?m0 ?m1 ?dp)
+  (if (= ?m0 0) then (return none))
+  (bind ?v (/ (/ (- ?m1 ?m0) ?m0) ?dp))
+  (if (< (abs ?v) 1.0e300) then ?v else none)))",
+                 "reference.clp");
+  std::mt19937 g(23);
+  std::uniform_int_distribution<int> kind(0, 5);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  auto number = [&]() -> std::string {
+    switch (kind(g)) {
+      case 0:
+        return std::to_string(static_cast<int>(std::lround(3.0 * u(g))));
+      case 1:
+        return "0.0";
+      case 2:
+        return "4.9e-324";
+      case 3:
+        return ClipsNumber(1.0e200 * u(g));
+      default:
+        return ClipsNumber(u(g));
+    }
+  };
+  int numbers = 0, nones = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::string dp = number();
+    if (dp == "0" || dp == "0.0") dp = "0.1";  // the rules never divide by 0
+    const std::string args = number() + " " + number() + " " + dp;
+    EXPECT_TRUE(env.EvalTrue("(eq (relative-sensitivity " + args +
+                             ") (ref-sample " + args + "))"))
+        << args;
+    if (env.EvalTrue("(numberp (relative-sensitivity " + args + "))"))
+      ++numbers;
+    else
+      ++nones;
+  }
+  EXPECT_GT(numbers, 500);  // both outcomes were exercised
+  EXPECT_GT(nones, 200);
+  EXPECT_TRUE(env.EvalTrue("(= (relative-sensitivity 2.0 3.0 0.5) 1.0)"));
+  EXPECT_TRUE(env.EvalTrue("(eq (relative-sensitivity 0 3.0 0.5) none)"));
+  EXPECT_TRUE(
+      env.EvalTrue("(eq (relative-sensitivity 4.9e-324 1.0 0.1) none)"));
+  try {
+    env.EvalTrue("(relative-sensitivity 1.0 a 0.5)");
+    ADD_FAILURE() << "a symbol was accepted";
+  } catch (const RuleError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("relative-sensitivity"));
+  }
+}
+
 // A text a rule leaves to adaptune (the supervisor's change reasons) reads as
 // CLIPS's own (format nil ...) prints it, checked against CLIPS on the same
 // formats and values.
