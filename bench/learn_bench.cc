@@ -40,14 +40,20 @@ std::vector<engine::ParameterSpec> Specs(const adaptive::Region& region) {
   return specs;
 }
 
+// Arg 0: each session makes its environment and loads the rules (a
+// process's first session); arg 1: each takes the one the session before it
+// left (engine/hooke_jeeves.h, ForgetLoadedRules).
 void BM_LearnBuiltInRegionRulesOnly(benchmark::State& state) {
+  const bool kept = state.range(0) != 0;
   const auto region = adaptive::DefaultAntennaRegion();
   const auto experimenter = engine::RegionExperimenter(region);
   const auto specs = Specs(region);
   engine::HookeJeevesSummary s;
-  for (auto _ : state)
+  for (auto _ : state) {
+    if (!kept) engine::ForgetLoadedRules();
     s = engine::RunHookeJeeves(specs, engine::HookeJeevesOptions{},
                                experimenter);
+  }
   Report(state, s);
 }
 
@@ -87,6 +93,7 @@ void BM_LearnRuleLoadChecked(benchmark::State& state) {
   engine::HookeJeevesSummary s;
   const long checks = engine::ClipsEnvironment::parser_checks();
   for (auto _ : state) {
+    engine::ForgetLoadedRules();  // the rules loaded every session
     if (!keep) engine::ClipsEnvironment::ForgetVerdicts();
     s = engine::RunHookeJeeves(specs, engine::HookeJeevesOptions{},
                                experimenter);
@@ -115,7 +122,10 @@ void BM_SessionRulesFixedCost(benchmark::State& state) {
   }
 }
 
-BENCHMARK(BM_LearnBuiltInRegionRulesOnly)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LearnBuiltInRegionRulesOnly)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SessionRulesFixedCost)
     ->Arg(0)
     ->Arg(1)

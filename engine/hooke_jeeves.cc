@@ -5,7 +5,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <mutex>
 #include <set>
 #include <sstream>
 
@@ -249,13 +251,93 @@ void RunRequestLoop(
   }
 }
 
+namespace {
+
+// The rule files a session loads, in order.
+std::vector<std::string> SessionRuleFiles(const HookeJeevesOptions& options) {
+  std::vector<std::string> files = {
+      options.rules_file.empty() ? DefaultRulesFile() : options.rules_file};
+  if (std::string more = StrategyRulesFile(options.strategy); !more.empty())
+    files.push_back(std::move(more));
+  return files;
+}
+
+// Environments whose rules are loaded, kept for the next session of the same
+// rule texts in this process: making one, loading the rules and destroying
+// it cost about as much as a fifth of the rules' own run in a session
+// (BENCHMARKS.md), which a process that runs many sessions (the Python
+// module, `learn --scenario`, a campaign's worker) or checks its rules
+// before its session (CheckRules) paid every time. Only an environment whose
+// session ended cleanly comes back; (reset) at the next session's start
+// clears its facts and globals.
+class LoadedRules {
+ public:
+  // An environment with `files` loaded: one kept from before when their
+  // texts are those it was loaded with, else a new one.
+  static ClipsEnvironment Take(const std::vector<std::string>& files,
+                               std::string* key) {
+    std::vector<std::string> texts;
+    key->clear();
+    for (const std::string& path : files) {
+      std::ifstream in(path, std::ios::binary);
+      if (!in) throw RuleError(path + ": cannot open the rule file");
+      std::ostringstream text;
+      text << in.rdbuf();
+      texts.push_back(text.str());
+      key->append(path).append(1, '\0').append(texts.back()).append(1, '\0');
+    }
+    {
+      std::lock_guard<std::mutex> lock(Mutex());
+      auto& kept = Kept();
+      for (auto it = kept.begin(); it != kept.end(); ++it) {
+        if (it->first == *key) {
+          ClipsEnvironment env = std::move(it->second);
+          kept.erase(it);
+          return env;
+        }
+      }
+    }
+    ClipsEnvironment env;
+    for (size_t i = 0; i < files.size(); ++i)
+      env.LoadString(texts[i], files[i], /*keep_verdict_on_disk=*/true);
+    return env;
+  }
+
+  static void Forget() {
+    std::lock_guard<std::mutex> lock(Mutex());
+    Kept().clear();
+  }
+
+  static void Keep(std::string key, ClipsEnvironment env) {
+    std::lock_guard<std::mutex> lock(Mutex());
+    auto& kept = Kept();
+    kept.emplace_back(std::move(key), std::move(env));
+    if (kept.size() > kKept) kept.erase(kept.begin());
+  }
+
+ private:
+  static constexpr size_t kKept = 2;  // e.g. a strategy and the default
+  static std::mutex& Mutex() {
+    static std::mutex m;
+    return m;
+  }
+  // Never destroyed: the process's exit returns the memory at no cost (a
+  // destruction walks every fact), and the environments stay reachable.
+  static std::vector<std::pair<std::string, ClipsEnvironment>>& Kept() {
+    static auto* kept =
+        new std::vector<std::pair<std::string, ClipsEnvironment>>();
+    return *kept;
+  }
+};
+
+}  // namespace
+
+void ForgetLoadedRules() { LoadedRules::Forget(); }
+
 void CheckRules(const HookeJeevesOptions& options) {
-  ClipsEnvironment env;
-  env.LoadFile(options.rules_file.empty() ? DefaultRulesFile()
-                                          : options.rules_file);
-  if (const std::string more = StrategyRulesFile(options.strategy);
-      !more.empty())
-    env.LoadFile(more);
+  std::string key;
+  ClipsEnvironment env = LoadedRules::Take(SessionRuleFiles(options), &key);
+  LoadedRules::Keep(std::move(key), std::move(env));
 }
 
 std::vector<std::pair<std::string, std::string>> AtBounds(
@@ -283,13 +365,9 @@ HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
   HookeJeevesSummary summary;
   if (options.strategy == "model") summary.search = "Model search";
   const auto t0 = std::chrono::steady_clock::now();
-  ClipsEnvironment env;
-  const std::string rules =
-      options.rules_file.empty() ? DefaultRulesFile() : options.rules_file;
-  env.LoadFile(rules);
-  if (const std::string more = StrategyRulesFile(options.strategy);
-      !more.empty())
-    env.LoadFile(more);
+  std::string rules_key;
+  ClipsEnvironment env =
+      LoadedRules::Take(SessionRuleFiles(options), &rules_key);
   env.Reset();
   env.AssertString(options.SettingsFact());
   if (options.restarts > 0)
@@ -366,6 +444,8 @@ HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
       }
     }
   }
+  // The session ended cleanly: its environment serves the next one.
+  LoadedRules::Keep(std::move(rules_key), std::move(env));
   return summary;
 }
 

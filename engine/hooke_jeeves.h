@@ -151,6 +151,12 @@ HookeJeevesSummary RunHookeJeeves(const std::vector<ParameterSpec>& parameters,
 /// before anything is opened or written.
 void CheckRules(const HookeJeevesOptions& options);
 
+/// RunHookeJeeves and CheckRules keep the environment of their last rule
+/// texts (two at most) for the next session of the same texts in this process,
+/// which then loads nothing; a file whose text changed is loaded afresh. This
+/// forgets them, so that the next session makes its own (tests, benchmarks).
+void ForgetLoadedRules();
+
 /// Which parameters of `values` sit on a declared bound: name -> "lower" or
 /// "upper".
 std::vector<std::pair<std::string, std::string>> AtBounds(

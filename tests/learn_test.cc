@@ -297,6 +297,58 @@ TEST_F(Learn, AResumedSessionWhoseEndWasLostKeepsOneFrame) {
 // (7, 1). From (1.2, 0.9), unit scales, the model search ends in the near
 // valley. With two restarts, the first's design (radius 2: x = 3 or -1, y = 3
 // or -1) finds nothing better; the second's (radius 6) steps x to 7, the far
+// A session on the environment an earlier session of the same rules left
+// (kept, not loaded again) asks for exactly what a session on a new one asks
+// for, strategies taking turns; a rule file whose text changed between two
+// sessions is loaded again (the new text's reason is the one reported).
+class LoadedRules : public testing::TempDirTest {};
+TEST_F(LoadedRules, AKeptEnvironmentRunsAsANewOneAndAnEditedFileIsReloaded) {
+  const auto region = adaptive::DefaultAntennaRegion();
+  const auto parameters = RegionProblem(region).parameters;
+  const auto f = RegionExperimenter(region);
+  auto requests = [](const HookeJeevesSummary& s) {
+    std::vector<std::vector<double>> out;
+    for (const auto& [e, o] : s.history) out.push_back(e.values);
+    return out;
+  };
+  for (const char* strategy : {"gao", "model", "gao", "parabolic", "model"}) {
+    HookeJeevesOptions options;
+    options.strategy = strategy;
+    options.max_evaluations = 60;
+    ForgetLoadedRules();
+    const auto fresh = RunHookeJeeves(parameters, options, f);
+    const auto kept = RunHookeJeeves(parameters, options, f);
+    const auto again = RunHookeJeeves(parameters, options, f);
+    EXPECT_EQ(requests(kept), requests(fresh)) << strategy;
+    EXPECT_EQ(requests(again), requests(fresh)) << strategy;
+    EXPECT_EQ(kept.best.pi, fresh.best.pi) << strategy;
+    EXPECT_EQ(kept.sensitivity.size(), fresh.sensitivity.size());
+    for (size_t i = 0; i < fresh.sensitivity.size(); ++i) {
+      EXPECT_EQ(kept.sensitivity[i].magnitude, fresh.sensitivity[i].magnitude);
+      EXPECT_EQ(kept.sensitivity[i].samples, fresh.sensitivity[i].samples);
+    }
+  }
+
+  const std::string file = Path("hj.clp");
+  const std::string original = Slurp(DefaultRulesFile());
+  const std::string said =
+      "converged: no coordinate or pattern move improves PI";
+  ASSERT_NE(original.find(said), std::string::npos);
+  HookeJeevesOptions options;
+  options.rules_file = file;
+  Write(file, original);
+  const auto before = RunHookeJeeves(parameters, options, f);
+  EXPECT_EQ(before.message, said);
+  std::string edited = original;
+  for (size_t at = edited.find(said); at != std::string::npos;
+       at = edited.find(said, at))
+    edited.replace(at, said.size(), "converged (edited rules)");
+  Write(file, edited);
+  const auto after = RunHookeJeeves(parameters, options, f);
+  EXPECT_EQ(after.message, "converged (edited rules)");
+  EXPECT_EQ(requests(after), requests(before));
+}
+
 // minimum itself, and the search converges there.
 TEST(ModelSearch, RestartsFindTheFarValleyAtTheirRadii) {
   auto g = [](double t) {
