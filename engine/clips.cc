@@ -294,6 +294,11 @@ void ReadActivation(void* env, void* act, ClipsEnvironment::Activation* out) {
 }  // namespace
 
 struct ClipsEnvironment::Impl {
+  // The environment dies with its Impl, so that a ClipsEnvironment moved
+  // onto another destroys the one it replaces (a defaulted move assignment).
+  ~Impl() {
+    if (env != nullptr) DestroyEnvironment(env);
+  }
   void* env = nullptr;
   // What the environment holds, as a digest of the texts loaded and the
   // functions defined in order ("" once something else may have changed it).
@@ -741,9 +746,7 @@ ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
   if (!vectors) throw RuleError("CLIPS: cannot define the vector helpers");
 }
 
-ClipsEnvironment::~ClipsEnvironment() {
-  if (impl_ && impl_->env != nullptr) DestroyEnvironment(impl_->env);
-}
+ClipsEnvironment::~ClipsEnvironment() = default;
 
 ClipsEnvironment::ClipsEnvironment(ClipsEnvironment&&) noexcept = default;
 ClipsEnvironment& ClipsEnvironment::operator=(ClipsEnvironment&&) noexcept =

@@ -504,6 +504,26 @@ TEST(ClipsEnvironment, TheVectorHelpersAreTheRulesDeffunctions) {
   EXPECT_TRUE(env.EvalTrue("(vec-all-zero (create$ 0 0.0))"));
 }
 
+// An environment moved onto another replaces it: the one replaced is
+// destroyed (the checking build's leak sanitizer fails this test otherwise),
+// the moved one works in its new place and the moved-from one may go.
+TEST(ClipsEnvironment, AMoveAssignmentDestroysTheEnvironmentItReplaces) {
+  ClipsEnvironment kept;
+  kept.LoadString("(deftemplate old (slot x))", "old.clp");
+  {
+    ClipsEnvironment fresh;
+    fresh.LoadString(
+        "(deftemplate a (slot x)) (defrule seen (a (x 1)) => (assert (a (x "
+        "2))))",
+        "new.clp");
+    kept = std::move(fresh);
+  }
+  kept.Reset();
+  kept.AssertString("(a (x 1))");
+  EXPECT_EQ(kept.Run(), 1);
+  EXPECT_TRUE(kept.EvalTrue("(any-factp ((?f a)) (= ?f:x 2))"));
+}
+
 // (relative-sensitivity M0 M1 DP) against the rules' sample before it was a
 // helper (a deffunction, the reference here): ((M1 - M0) / M0) / DP to the
 // bit, none where M0 is 0 or the quotient overflows, on random floats and
