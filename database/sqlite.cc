@@ -68,7 +68,30 @@ SqliteConnection::SqliteConnection(const std::string& path,
 }
 
 SqliteConnection::~SqliteConnection() {
+  for (auto& [sql, stmt] : idle_) sqlite3_finalize(stmt);
   if (db_ != nullptr) sqlite3_close_v2(db_);
+}
+
+sqlite3_stmt* SqliteConnection::TakeIdle(const std::string& sql) const {
+  std::lock_guard<std::mutex> lock(idle_mutex_);
+  const auto it = idle_.find(sql);
+  if (it == idle_.end()) return nullptr;
+  sqlite3_stmt* stmt = it->second;
+  idle_.erase(it);
+  return stmt;
+}
+
+void SqliteConnection::GiveBack(const std::string& sql,
+                                sqlite3_stmt* stmt) const {
+  if (stmt == nullptr) return;
+  sqlite3_reset(stmt);  // ends its read, if it was stepped: it holds nothing
+  sqlite3_clear_bindings(stmt);
+  std::lock_guard<std::mutex> lock(idle_mutex_);
+  if (idle_.size() >= kKeptStatements) {
+    sqlite3_finalize(stmt);
+    return;
+  }
+  idle_.emplace(sql, stmt);
 }
 
 void SqliteConnection::Exec(const std::string& sql, const char* what) const {
@@ -91,12 +114,17 @@ namespace {
 class SqliteCursor final : public Cursor {
  public:
   SqliteCursor(const SqliteConnection& connection, const std::string& sql)
-      : connection_(&connection) {
+      : connection_(&connection), sql_(sql) {
+    stmt_ = connection.TakeIdle(sql);
+    if (stmt_ != nullptr) return;
     const int rc =
         sqlite3_prepare_v2(connection.get(), sql.c_str(), -1, &stmt_, nullptr);
-    if (rc != SQLITE_OK) connection.Fail(rc, "preparing a statement");
+    if (rc != SQLITE_OK) {
+      sqlite3_finalize(stmt_);
+      connection.Fail(rc, "preparing a statement");
+    }
   }
-  ~SqliteCursor() override { sqlite3_finalize(stmt_); }
+  ~SqliteCursor() override { connection_->GiveBack(sql_, stmt_); }
   SqliteCursor(const SqliteCursor&) = delete;
   SqliteCursor& operator=(const SqliteCursor&) = delete;
 
@@ -146,6 +174,7 @@ class SqliteCursor final : public Cursor {
     if (rc != SQLITE_OK) connection_->Fail(rc, "binding a value");
   }
   const SqliteConnection* connection_;
+  std::string sql_;
   sqlite3_stmt* stmt_ = nullptr;
 };
 

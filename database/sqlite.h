@@ -6,7 +6,9 @@
 #include <sqlite3.h>
 
 #include <memory>
+#include <mutex>
 #include <string>
+#include <unordered_map>
 
 #include "database/sql.h"
 
@@ -43,8 +45,21 @@ class SqliteConnection final : public Connection {
     Throw(db_, code, what, path());
   }
 
+  /// Statements are kept for their next use rather than finalized: a
+  /// learning session journals every trial by the same INSERT, whose
+  /// preparation (SQLite's parser) cost about as much as the rest of the
+  /// write (BENCHMARKS.md). A statement prepared before from the same text
+  /// and now idle (reset, its bindings cleared), or null.
+  sqlite3_stmt* TakeIdle(const std::string& sql) const;
+  /// Resets `stmt` and keeps it for the next Prepare of `sql`; finalizes it
+  /// when kKeptStatements are kept already.
+  void GiveBack(const std::string& sql, sqlite3_stmt* stmt) const;
+
  private:
+  static constexpr size_t kKeptStatements = 64;
   sqlite3* db_ = nullptr;
+  mutable std::mutex idle_mutex_;
+  mutable std::unordered_multimap<std::string, sqlite3_stmt*> idle_;
 };
 
 }  // namespace adaptune::database::sql
