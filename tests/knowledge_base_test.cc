@@ -11,6 +11,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "database/sqlite.h"  // the statements kept for reuse, tested below
 #include "test_utilities/temp_dir.h"
 
 namespace adaptune::database {
@@ -429,6 +430,46 @@ TEST(SessionStatus, NamesRoundTrip) {
   FrameStatus f;
   EXPECT_TRUE(FromString("partial", &f));
   EXPECT_FALSE(FromString("current", &f));
+}
+
+// A SQLite statement is kept for its next use (database/sqlite.h): one dropped
+// after its first row comes back from the first row, with no binding left
+// over, and an idle one holds no read lock that would keep another
+// connection's write out or this one's schema change.
+TEST_F(KnowledgeBaseTest, AKeptStatementStartsAfreshAndHoldsNothing) {
+  const std::string file = Path("kept.sqlite");
+  sql::SqliteConnection db(file, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
+                           50);
+  db.Exec("CREATE TABLE t (x INTEGER); INSERT INTO t VALUES (1), (2), (3)",
+          "making the table");
+  const std::string query = "SELECT x FROM t WHERE x >= ?1 ORDER BY x";
+  {
+    sql::Statement s(db, query);
+    s.Bind(1, int64_t{2});
+    ASSERT_TRUE(s.Step());
+    EXPECT_EQ(s.Int(0), 2);
+  }  // dropped with a row pending
+  {
+    sql::Statement s(db, query);
+    s.Bind(1, int64_t{1});
+    std::vector<int64_t> rows;
+    while (s.Step()) rows.push_back(s.Int(0));
+    EXPECT_EQ(rows, (std::vector<int64_t>{1, 2, 3}));
+  }
+  {
+    sql::Statement s(db, query);  // unbound: x >= NULL holds for no row
+    EXPECT_FALSE(s.Step());
+  }
+  {
+    sql::Statement s(db, query);
+    s.Bind(1, int64_t{1});
+    ASSERT_TRUE(s.Step());
+  }  // idle again, stepped partway before
+  sql::SqliteConnection other(file, SQLITE_OPEN_READWRITE, 50);
+  other.Begin();
+  other.Exec("DELETE FROM t WHERE x = 3", "deleting");
+  EXPECT_NO_THROW(other.Commit());
+  EXPECT_NO_THROW(db.Exec("DROP TABLE t", "dropping the table"));
 }
 
 TEST(KnowledgeBaseInMemory, OpensWithoutTouchingTheDisk) {
