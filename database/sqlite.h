@@ -1,7 +1,8 @@
 #pragma once
 // The SQLite back end of the knowledge base (database/sql.h). Internal to
 // database/: this is the only header that includes sqlite3.h, and only
-// database/*.cc include it.
+// database/*.cc include it (and tests/knowledge_base_test.cc, which tests the
+// statements it keeps).
 
 #include <sqlite3.h>
 
