@@ -341,15 +341,22 @@ RunResult ClosedLoop::RunWith(const ControllerParameters& S,
   const auto expected =
       static_cast<size_t>(options.t_final / region_.controller.sample_period) +
       2;
+  const bool fused = allow_fused && fused_ && !record_trace &&
+                     options.method != plants::SimulationMethod::kCvode;
   for (auto& h : history) {
-    for (auto* v : {&h.t, &h.e, &h.y_m, &h.y_p}) {
-      v->clear();
-      v->reserve(expected);
+    // The fused loop writes every recorded sample of a finished run in place
+    // (FusedLoop::Run), so it gets the vectors as the last run left them: of
+    // the right size, nothing is cleared or zero-filled (a tenth of a short
+    // run's time went to filling vectors it then overwrote).
+    if (!fused) {
+      for (auto* v : {&h.t, &h.e, &h.y_m, &h.y_p}) {
+        v->clear();
+        v->reserve(expected);
+      }
     }
     h.y_final = 0.0;
   }
-  if (allow_fused && fused_ && !record_trace &&
-      options.method != plants::SimulationMethod::kCvode) {
+  if (fused) {
     result.summary = fused_->Run(S, &history);
   } else {
     plants::Context context = Start(S);

@@ -206,6 +206,9 @@ plants::SimulatorSummary FusedLoop::Run(
   // Samples before measure_from are not recorded.
   long first = 0;
   while (first <= intervals_ && !(TimeAt(first) >= measure_from_)) ++first;
+  // A finished run writes all `recorded` entries of each vector, so vectors
+  // of that size already (a run before on this thread) are not filled first;
+  // a run that stops early leaves the rest as it was (and has no metrics).
   const size_t recorded = static_cast<size_t>(intervals_ + 1 - first);
   for (auto& h : *history) {
     for (auto* v : {&h.t, &h.e, &h.y_m, &h.y_p}) v->resize(recorded);

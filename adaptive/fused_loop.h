@@ -61,7 +61,9 @@ class FusedLoop {
             std::shared_ptr<const LoopSignals> signals);
 
   /// One run with the parameters S from t = 0: the summary, and each output's
-  /// error history from the region's measure_from on.
+  /// error history from the region's measure_from on (each vector resized to
+  /// the samples recorded and written in place: a run that stops early leaves
+  /// the entries after its end as they were).
   plants::SimulatorSummary Run(const ControllerParameters& S,
                                std::vector<ErrorHistory>* history) const;
 

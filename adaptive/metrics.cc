@@ -61,7 +61,10 @@ Metrics ComputeMetrics(const ErrorHistory& h,
   Metrics m;
   m.rms = RootMeanSquare(h.t, h.e);
   m.me = MaximumAbsolute(h.e);
-  std::vector<double> deviation(h.y_p.size());
+  // Every entry is written below: a vector kept on this thread is resized,
+  // not allocated and zero-filled at every experiment.
+  thread_local std::vector<double> deviation;
+  deviation.resize(h.y_p.size());
   double scale = 0.0;
   for (size_t k = 0; k < h.y_m.size(); ++k)
     scale = std::max(scale, std::abs(h.y_m[k] - h.y_final));

@@ -415,6 +415,33 @@ TEST(FusedLoop, GivesTheDiagramsNumbersOnTheShippedExamples) {
   }
 }
 
+// The fused loop writes its error histories in place into vectors kept on
+// the thread (adaptive/closed_loop.cc): a run after one that diverged early
+// (its vectors' tails left from the run before), after one of a longer or
+// shorter horizon, or after a run on the block diagram still gives the
+// diagram's numbers to the bit.
+TEST(FusedLoop, ARunAfterADivergedOrLongerOneGivesTheDiagramsNumbers) {
+  Region r = DefaultAntennaRegion();
+  const ClosedLoop loop(r);
+  ControllerParameters wild = r.parameters;
+  wild.Set("L", 1.0e9);
+  wild.Set("Ltilde", 1.0e9);
+  wild.Set("sigma1", 0.0);
+  wild.Set("sigma2", 0.0);
+  const auto diverged = loop.Run(wild);
+  ASSERT_FALSE(diverged.ok());
+  ASSERT_LT(diverged.summary.t_end, 1.0);  // stopped long before the horizon
+  ExpectTheDiagramsNumbers(r, r.parameters);
+  Region longer = r;
+  longer.simulation.horizon = 2.0 * r.simulation.horizon;
+  ASSERT_TRUE(ClosedLoop(longer).Run(longer.parameters).ok());
+  ExpectTheDiagramsNumbers(r, r.parameters);
+  Region shorter = r;
+  shorter.simulation.horizon = 0.5 * r.simulation.horizon;
+  ExpectTheDiagramsNumbers(shorter, shorter.parameters);
+  ExpectTheDiagramsNumbers(r, r.parameters);
+}
+
 TEST(FusedLoop, GivesTheDiagramsNumbersUnderDisturbancesAndScenarioSignals) {
   // The region's own disturbances: a force on the actuator (step, sinusoid)
   // and noise on the sensed output.
