@@ -346,8 +346,9 @@ RunResult ClosedLoop::RunWith(const ControllerParameters& S,
   for (auto& h : history) {
     // The fused loop writes every recorded sample of a finished run in place
     // (FusedLoop::Run), so it gets the vectors as the last run left them: of
-    // the right size, nothing is cleared or zero-filled (a tenth of a short
-    // run's time went to filling vectors it then overwrote).
+    // the right size, nothing is cleared or zero-filled (filling vectors it
+    // then overwrote was 30 M of a learning session's 643 M instructions in
+    // its experiments, BENCHMARKS.md).
     if (!fused) {
       for (auto* v : {&h.t, &h.e, &h.y_m, &h.y_p}) {
         v->clear();

@@ -264,7 +264,7 @@ std::vector<std::string> SessionRuleFiles(const HookeJeevesOptions& options) {
 
 // Environments whose rules are loaded, kept for the next session of the same
 // rule texts in this process: making one, loading the rules and destroying
-// it cost about as much as a fifth of the rules' own run in a session
+// it is about 30 M instructions, against the rules' 74 M run in a session
 // (BENCHMARKS.md), which a process that runs many sessions (the Python
 // module, `learn --scenario`, a campaign's worker) or checks its rules
 // before its session (CheckRules) paid every time. Only an environment whose
