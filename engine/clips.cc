@@ -670,6 +670,64 @@ struct ClipsEnvironment::Impl {
     SetpValue(ret, EnvAddDouble(env, v));
   }
 
+  // (sensitivity-sums P) -> (N-RMS SUM-RMS ABS-RMS N-ME SUM-ME ABS-ME N-ST
+  // SUM-ST ABS-ST): over the sensitivity-sample facts whose parameter is P,
+  // in the order (do-for-all-facts) walks them, for each metric slot the
+  // count of its numbers (an integer), their sum and the sum of their
+  // magnitudes, as CLIPS's (+ SUM V) and (+ ABS (abs V)) would accumulate
+  // them from 0.0; a slot that is not a number (none) is no sample
+  // (kb/hooke_jeeves.clp's sensitivity table).
+  static void SensitivitySums(void* env, DATA_OBJECT_PTR ret) {
+    DATA_OBJECT p;
+    EnvRtnUnknown(env, 1, &p);
+    void* tmpl = EnvFindDeftemplate(env, "sensitivity-sample");
+    if (GetType(p) != SYMBOL || tmpl == nullptr) {
+      Fail(env,
+           GetType(p) != SYMBOL
+               ? "sensitivity-sums: expects a parameter's name"
+               : "sensitivity-sums: no sensitivity-sample template is defined");
+      EnvSetMultifieldErrorValue(env, ret);
+      return;
+    }
+    long long n[3] = {0, 0, 0};
+    double sum[3] = {0.0, 0.0, 0.0}, mag[3] = {0.0, 0.0, 0.0};
+    static const char* const kSlots[3] = {"rms", "me", "st"};
+    for (void* f = EnvGetNextFactInTemplate(env, tmpl, nullptr); f != nullptr;
+         f = EnvGetNextFactInTemplate(env, tmpl, f)) {
+      DATA_OBJECT v;
+      if (!EnvGetFactSlot(env, f, const_cast<char*>("parameter"), &v) ||
+          GetType(v) != SYMBOL || GetValue(v) != GetValue(p))
+        continue;
+      for (int m = 0; m < 3; ++m) {
+        if (!EnvGetFactSlot(env, f, const_cast<char*>(kSlots[m]), &v)) continue;
+        double x;
+        if (GetType(v) == FLOAT) {
+          x = ValueToDouble(GetValue(v));
+        } else if (GetType(v) == INTEGER) {
+          x = static_cast<double>(ValueToLong(GetValue(v)));
+        } else {
+          continue;
+        }
+        ++n[m];
+        sum[m] = (0.0 + sum[m]) + x;
+        mag[m] = (0.0 + mag[m]) + std::abs(x);
+      }
+    }
+    void* mf = EnvCreateMultifield(env, 9);
+    for (int m = 0; m < 3; ++m) {
+      SetMFType(mf, 3 * m + 1, INTEGER);
+      SetMFValue(mf, 3 * m + 1, EnvAddLong(env, n[m]));
+      SetMFType(mf, 3 * m + 2, FLOAT);
+      SetMFValue(mf, 3 * m + 2, EnvAddDouble(env, sum[m]));
+      SetMFType(mf, 3 * m + 3, FLOAT);
+      SetMFValue(mf, 3 * m + 3, EnvAddDouble(env, mag[m]));
+    }
+    SetpType(ret, MULTIFIELD);
+    SetpValue(ret, mf);
+    SetpDOBegin(ret, 1);
+    SetpDOEnd(ret, 9);
+  }
+
   // (quadratic-model-step N RADIUS CENTER$ SCALE$ LOWER$ UPPER$ DATA$)
   //   -> (POINT$ PREDICTED LENGTH POINTS NEAR COVERAGE THINNEST$)
   // The model strategy's numerical step (engine/quadratic_model.h): DATA is
@@ -742,7 +800,10 @@ ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
                          "66") &&
       EnvDefineFunction2(impl_->env, "relative-sensitivity", 'u',
                          PTIEF & Impl::RelativeSensitivity,
-                         "adaptune_relative_sensitivity", "33n");
+                         "adaptune_relative_sensitivity", "33n") &&
+      EnvDefineFunction2(impl_->env, "sensitivity-sums", 'm',
+                         PTIEF & Impl::SensitivitySums,
+                         "adaptune_sensitivity_sums", "11w");
   if (!vectors) throw RuleError("CLIPS: cannot define the vector helpers");
 }
 

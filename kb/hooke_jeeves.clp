@@ -151,6 +151,9 @@
 ;;        would cross a declared bound stops on it: coordinate by coordinate in index order, each at
 ;;        the lambda the ones before it left, lambda is cut back to the value that puts that
 ;;        coordinate on its bound, so no request ever leaves the bounds. (FROM is not used.)
+;;   (sensitivity-sums P)
+;;        over the sensitivity-sample facts of parameter P: per metric the count of its numeric samples,
+;;        their sum and the sum of their magnitudes (the table's rule, at the end)
 
 ;;; ---- Start ---------------------------------------------------------------------------------------
 
@@ -292,6 +295,20 @@
   (modify ?s (phase done) (base ?best))
   (assert (search-done (best ?best) (outcome budget) (reason "stopped: the evaluation budget is spent"))))
 
+;; The next trial of a line, as (PENDING PENDING-LAMBDA STATE) for the line's modify: a line that goes
+;; on (?state propose) asks for ORIGIN + (FROM + STEP) DIRECTION at once, cut back at a declared bound
+;; (vec-clamp-lambda). Guard: already on a bound in this direction, the trial counts as a failed one
+;; without an experiment (pending -1). A line that is done, or whose budget is spent, asks nothing and
+;; keeps its state (budget-spent then ends the search). The rule that decides a trial asks for the
+;; next one itself, so a trial costs one change of the line fact, not two.
+(deffunction next-trial (?state ?kind ?o ?d ?from ?step ?lo ?hi ?max)
+  (if (or (neq ?state propose) (>= ?*experiments* ?max)) then (return (create$ 0 ?from ?state)))
+  (bind ?lam (vec-clamp-lambda ?o ?d ?from (+ ?from ?step) ?lo ?hi))
+  (if (= ?lam ?from)
+   then (create$ -1 ?from wait)
+   else (create$ (ask (vec-point-at ?o ?d ?lam) ?kind) ?lam wait)))
+
+;; A new line's first trial.
 (defrule line-proposes-a-point
   (search (phase ?ph&~done))
   (settings (max-evaluations ?max))
@@ -299,11 +316,8 @@
   (test (< ?*experiments* ?max))
   (bounds (lower $?lo) (upper $?hi))
   =>
-  (bind ?lam (vec-clamp-lambda ?o ?d ?bl (+ ?bl ?h) ?lo ?hi))
-  (if (= ?lam ?bl)
-   then ;; Guard: already on a bound in this direction; count it as a failed trial without an experiment.
-        (modify ?l (state wait) (pending -1) (pending-lambda ?bl))
-   else (modify ?l (state wait) (pending (ask (vec-point-at ?o ?d ?lam) ?k)) (pending-lambda ?lam))))
+  (bind ?next (next-trial propose ?k ?o ?d ?bl ?h ?lo ?hi ?max))
+  (modify ?l (pending (nth$ 1 ?next)) (pending-lambda (nth$ 2 ?next)) (state (nth$ 3 ?next))))
 
 ;; The samples of coordinate step ?id, of parameter ?n (named ?name) from ?old to ?new, whose metrics
 ;; were ?r0 ?m0 ?t0 and are ?r1 ?m1 ?t1 (the formula below), as one fact; it is asserted when the
@@ -341,22 +355,24 @@
 ;; (relative, so that PI in other units makes the same decisions).
 (defrule line-accepts-a-better-point
   ?l <- (line (state wait) (pending ?id&:(> ?id 0)) (best ?b) (best-lambda ?bl) (pending-lambda ?lam)
-              (step ?h) (decreases ?dec) (trials ?t) (direction $?d))
+              (step ?h) (decreases ?dec) (trials ?t) (kind ?k) (origin $?o) (direction $?d))
   (evaluation (id ?id) (pi ?f))
   (evaluation (id ?b) (pi ?fb&:(< ?f ?fb)))
-  (bounds (scale $?scale))
+  (bounds (lower $?lo) (upper $?hi) (scale $?scale))
   (pi-reference (value ?pref))
   (settings (streak ?streak) (growth ?growth) (pi-tolerance ?pitol) (step-tolerance ?steptol)
-            (max-line-trials ?maxt))
+            (max-line-trials ?maxt) (max-evaluations ?max))
   =>
   (bind ?dec (+ ?dec 1))
   (bind ?step ?h)
   (if (>= ?dec ?streak) then (bind ?step (* ?h ?growth)) (bind ?dec 0))
   (bind ?small (and (< (- ?fb ?f) (* ?pitol ?pref))
                     (< (vec-relative-change (abs (- ?lam ?bl)) ?d ?scale) ?steptol)))
+  (bind ?next (next-trial (if (or ?small (>= (+ ?t 1) ?maxt)) then done else propose)
+                          ?k ?o ?d ?lam ?step ?lo ?hi ?max))
   (modify ?l (best ?id) (best-lambda ?lam) (step ?step) (decreases ?dec) (failures 0) (improved TRUE)
-             (trials (+ ?t 1)) (pending 0)
-             (state (if (or ?small (>= (+ ?t 1) ?maxt)) then done else propose))))
+             (trials (+ ?t 1)) (pending (nth$ 1 ?next)) (pending-lambda (nth$ 2 ?next))
+             (state (nth$ 3 ?next))))
 
 ;; PI did not decrease (or the trial failed, or a bound stopped it). Choices where the text is terse:
 ;; - the first failure of a line before any improvement tries the other direction with the same
@@ -368,13 +384,13 @@
 ;; - the line ends when the next step would change the parameter by less than step-tolerance x its scale
 ;;   (the change in PI is then zero: no move was accepted).
 (defrule line-rejects-a-worse-point
-  ?l <- (line (state wait) (pending ?id&~0) (best ?b) (step ?h) (failures ?fails) (improved ?imp)
-              (trials ?t) (direction $?d))
+  ?l <- (line (state wait) (pending ?id&~0) (best ?b) (best-lambda ?bl) (step ?h) (failures ?fails)
+              (improved ?imp) (trials ?t) (kind ?k) (origin $?o) (direction $?d))
   (or (test (= ?id -1))
       (and (evaluation (id ?id) (pi ?f))
            (evaluation (id ?b) (pi ?fb&:(>= ?f ?fb)))))
-  (bounds (scale $?scale))
-  (settings (shrink ?shrink) (step-tolerance ?steptol) (max-line-trials ?maxt))
+  (bounds (lower $?lo) (upper $?hi) (scale $?scale))
+  (settings (shrink ?shrink) (step-tolerance ?steptol) (max-line-trials ?maxt) (max-evaluations ?max))
   =>
   (if (= ?fails 0)
    then (if (eq ?imp TRUE)
@@ -383,9 +399,12 @@
         (bind ?fails 1)
    else (bind ?step (/ (- 0 ?h) ?shrink))
         (bind ?fails 0))
-  (modify ?l (step ?step) (decreases 0) (failures ?fails) (trials (+ ?t 1)) (pending 0)
-             (state (if (or (< (vec-relative-change (abs ?step) ?d ?scale) ?steptol) (>= (+ ?t 1) ?maxt))
-                     then done else propose))))
+  (bind ?next (next-trial (if (or (< (vec-relative-change (abs ?step) ?d ?scale) ?steptol)
+                                  (>= (+ ?t 1) ?maxt))
+                           then done else propose)
+                          ?k ?o ?d ?bl ?step ?lo ?hi ?max))
+  (modify ?l (step ?step) (decreases 0) (failures ?fails) (trials (+ ?t 1)) (pending (nth$ 1 ?next))
+             (pending-lambda (nth$ 2 ?next)) (state (nth$ 3 ?next))))
 
 ;;; ---- The sensitivity table -----------------------------------------------------------------------
 
@@ -396,22 +415,14 @@
                        (magnitude (if (> ?n 0) then (/ ?sum-abs ?n) else 0.0))
                        (signed-mean (if (> ?n 0) then (/ ?sum ?n) else 0.0)))))
 
-;; One pass over the samples per parameter, the three metrics' counts and sums side by side.
+;; Each parameter's samples summed by (sensitivity-sums P) (kb/README.md): per metric the count of
+;; its numeric samples, their sum and the sum of their magnitudes.
 (defrule tabulate-the-sensitivity
   (search-done)
   (parameter (name ?p))
   (not (sensitivity (parameter ?p)))
   =>
-  (bind ?n-rms 0) (bind ?sum-rms 0.0) (bind ?abs-rms 0.0)
-  (bind ?n-me 0) (bind ?sum-me 0.0) (bind ?abs-me 0.0)
-  (bind ?n-st 0) (bind ?sum-st 0.0) (bind ?abs-st 0.0)
-  (do-for-all-facts ((?s sensitivity-sample)) (eq ?s:parameter ?p)
-    (bind ?v ?s:rms)
-    (if (numberp ?v) then (bind ?n-rms (+ ?n-rms 1)) (bind ?sum-rms (+ ?sum-rms ?v)) (bind ?abs-rms (+ ?abs-rms (abs ?v))))
-    (bind ?v ?s:me)
-    (if (numberp ?v) then (bind ?n-me (+ ?n-me 1)) (bind ?sum-me (+ ?sum-me ?v)) (bind ?abs-me (+ ?abs-me (abs ?v))))
-    (bind ?v ?s:st)
-    (if (numberp ?v) then (bind ?n-st (+ ?n-st 1)) (bind ?sum-st (+ ?sum-st ?v)) (bind ?abs-st (+ ?abs-st (abs ?v)))))
-  (assert-sensitivity ?p rms ?n-rms ?sum-rms ?abs-rms)
-  (assert-sensitivity ?p me ?n-me ?sum-me ?abs-me)
-  (assert-sensitivity ?p st ?n-st ?sum-st ?abs-st))
+  (bind ?s (sensitivity-sums ?p))
+  (assert-sensitivity ?p rms (nth$ 1 ?s) (nth$ 2 ?s) (nth$ 3 ?s))
+  (assert-sensitivity ?p me (nth$ 4 ?s) (nth$ 5 ?s) (nth$ 6 ?s))
+  (assert-sensitivity ?p st (nth$ 7 ?s) (nth$ 8 ?s) (nth$ 9 ?s)))

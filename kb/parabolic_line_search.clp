@@ -36,12 +36,13 @@
 
 (defrule line-accepts-a-better-point
   ?l <- (line (state wait) (pending ?id&:(> ?id 0)) (best ?b) (best-lambda ?bl) (pending-lambda ?lam)
-              (trials ?t) (direction $?d) (bracketed ?br) (lambda-a ?la) (f-a ?fa) (lambda-c ?lc) (f-c ?fc))
+              (trials ?t) (kind ?k) (origin $?o) (direction $?d) (bracketed ?br) (lambda-a ?la) (f-a ?fa)
+              (lambda-c ?lc) (f-c ?fc))
   (evaluation (id ?id) (pi ?f))
   (evaluation (id ?b) (pi ?fb&:(< ?f ?fb)))
-  (bounds (scale $?scale))
+  (bounds (lower $?lo) (upper $?hi) (scale $?scale))
   (pi-reference (value ?pref))
-  (settings (pi-tolerance ?pitol) (step-tolerance ?steptol) (max-line-trials ?maxt))
+  (settings (pi-tolerance ?pitol) (step-tolerance ?steptol) (max-line-trials ?maxt) (max-evaluations ?max))
   =>
   (bind ?pitol (* ?pitol ?pref))
   (if (eq ?br FALSE)
@@ -55,12 +56,14 @@
          else (bind ?la2 ?bl) (bind ?fa2 ?fb) (bind ?lc2 ?lc) (bind ?fc2 ?fc))
         (bind ?step (- (parabola-vertex ?la2 ?fa2 ?lam ?f ?lc2 ?fc2) ?lam))
         (bind ?small (or (< (- ?fb ?f) ?pitol) (< (vec-relative-change (abs ?step) ?d ?scale) ?steptol))))
+  (bind ?next (next-trial (if (or ?small (>= (+ ?t 1) ?maxt)) then done else propose)
+                          ?k ?o ?d ?lam ?step ?lo ?hi ?max))
   (modify ?l (best ?id) (best-lambda ?lam) (step ?step) (improved TRUE) (failures 0) (trials (+ ?t 1))
-             (pending 0) (lambda-a ?la2) (f-a ?fa2) (lambda-c ?lc2) (f-c ?fc2)
-             (state (if (or ?small (>= (+ ?t 1) ?maxt)) then done else propose))))
+             (pending (nth$ 1 ?next)) (pending-lambda (nth$ 2 ?next)) (lambda-a ?la2) (f-a ?fa2)
+             (lambda-c ?lc2) (f-c ?fc2) (state (nth$ 3 ?next))))
 
 ;; A point no better than the best (?fx = 1.0e300 for a failed one or one a bound stopped).
-(deffunction reject-point (?l ?fx ?fb ?scale ?steptol ?maxt)
+(deffunction reject-point (?l ?fx ?fb ?lo ?hi ?scale ?steptol ?maxt ?max)
   (bind ?bl (fact-slot-value ?l best-lambda)) (bind ?lam (fact-slot-value ?l pending-lambda))
   (bind ?h (fact-slot-value ?l step)) (bind ?t (fact-slot-value ?l trials))
   (bind ?d (fact-slot-value ?l direction)) (bind ?br (fact-slot-value ?l bracketed))
@@ -82,25 +85,28 @@
                else ;; both sides failed: they bracket the origin
                     (bind ?la2 ?lam) (bind ?fa2 ?fx) (bind ?br2 TRUE)
                     (bind ?step (- (parabola-vertex ?la2 ?fa2 ?bl ?fb ?lc2 ?fc2) ?bl)))))
-  (modify ?l (step ?step) (failures ?fails2) (trials (+ ?t 1)) (pending 0) (bracketed ?br2)
-             (lambda-a ?la2) (f-a ?fa2) (lambda-c ?lc2) (f-c ?fc2)
-             (state (if (or (< (vec-relative-change (abs ?step) ?d ?scale) ?steptol) (>= (+ ?t 1) ?maxt))
-                     then done else propose))))
+  (bind ?next (next-trial (if (or (< (vec-relative-change (abs ?step) ?d ?scale) ?steptol)
+                                  (>= (+ ?t 1) ?maxt))
+                           then done else propose)
+                          (fact-slot-value ?l kind) (fact-slot-value ?l origin) ?d ?bl ?step ?lo ?hi ?max))
+  (modify ?l (step ?step) (failures ?fails2) (trials (+ ?t 1)) (pending (nth$ 1 ?next))
+             (pending-lambda (nth$ 2 ?next)) (bracketed ?br2) (lambda-a ?la2) (f-a ?fa2) (lambda-c ?lc2)
+             (f-c ?fc2) (state (nth$ 3 ?next))))
 
 (defrule line-rejects-a-worse-point
   ?l <- (line (state wait) (pending ?id&:(> ?id 0)) (best ?b))
   (evaluation (id ?id) (pi ?f))
   (evaluation (id ?b) (pi ?fb&:(>= ?f ?fb)))
-  (bounds (scale $?scale))
-  (settings (step-tolerance ?steptol) (max-line-trials ?maxt))
+  (bounds (lower $?lo) (upper $?hi) (scale $?scale))
+  (settings (step-tolerance ?steptol) (max-line-trials ?maxt) (max-evaluations ?max))
   =>
-  (reject-point ?l ?f ?fb ?scale ?steptol ?maxt))
+  (reject-point ?l ?f ?fb ?lo ?hi ?scale ?steptol ?maxt ?max))
 
 ;; Guard: a bound stopped the move before any experiment; it counts as a failed point at the bound.
 (defrule line-is-stopped-by-a-bound
   ?l <- (line (state wait) (pending -1) (best ?b))
   (evaluation (id ?b) (pi ?fb))
-  (bounds (scale $?scale))
-  (settings (step-tolerance ?steptol) (max-line-trials ?maxt))
+  (bounds (lower $?lo) (upper $?hi) (scale $?scale))
+  (settings (step-tolerance ?steptol) (max-line-trials ?maxt) (max-evaluations ?max))
   =>
-  (reject-point ?l 1.0e300 ?fb ?scale ?steptol ?maxt))
+  (reject-point ?l 1.0e300 ?fb ?lo ?hi ?scale ?steptol ?maxt ?max))

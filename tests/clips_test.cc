@@ -21,6 +21,27 @@ namespace {
 
 using ::testing::HasSubstr;
 
+// A number the rules' arithmetic finds awkward, as CLIPS reads it: a small
+// integer, 0.0 or -0.0, the smallest subnormal (an evaluator's rms of
+// 4.9e-324), a huge float, or an ordinary one.
+std::string AwkwardNumber(std::mt19937& g) {
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  switch (std::uniform_int_distribution<int>(0, 6)(g)) {
+    case 0:
+      return std::to_string(static_cast<int>(std::lround(3.0 * u(g))));
+    case 1:
+      return "0.0";
+    case 2:
+      return "-0.0";
+    case 3:
+      return "4.9e-324";
+    case 4:
+      return ClipsNumber(1.0e200 * u(g));
+    default:
+      return ClipsNumber(u(g));
+  }
+}
+
 TEST(ClipsEnvironment, ASyntaxErrorNamesTheFileAndLine) {
   ClipsEnvironment env;
   const std::string rules =
@@ -536,26 +557,12 @@ TEST(ClipsEnvironment, TheSensitivityHelperIsTheRulesSample) {
   (if (< (abs ?v) 1.0e300) then ?v else none)))",
                  "reference.clp");
   std::mt19937 g(23);
-  std::uniform_int_distribution<int> kind(0, 5);
-  std::uniform_real_distribution<double> u(-2.0, 2.0);
-  auto number = [&]() -> std::string {
-    switch (kind(g)) {
-      case 0:
-        return std::to_string(static_cast<int>(std::lround(3.0 * u(g))));
-      case 1:
-        return "0.0";
-      case 2:
-        return "4.9e-324";
-      case 3:
-        return ClipsNumber(1.0e200 * u(g));
-      default:
-        return ClipsNumber(u(g));
-    }
-  };
+  auto number = [&] { return AwkwardNumber(g); };
   int numbers = 0, nones = 0;
   for (int trial = 0; trial < 2000; ++trial) {
     std::string dp = number();
-    if (dp == "0" || dp == "0.0") dp = "0.1";  // the rules never divide by 0
+    if (dp == "0" || dp == "0.0" || dp == "-0.0")
+      dp = "0.1";  // the rules never divide by 0
     const std::string args = number() + " " + number() + " " + dp;
     EXPECT_TRUE(env.EvalTrue("(eq (relative-sensitivity " + args +
                              ") (ref-sample " + args + "))"))
@@ -576,6 +583,63 @@ TEST(ClipsEnvironment, TheSensitivityHelperIsTheRulesSample) {
     ADD_FAILURE() << "a symbol was accepted";
   } catch (const RuleError& e) {
     EXPECT_THAT(e.what(), HasSubstr("relative-sensitivity"));
+  }
+}
+
+// (sensitivity-sums P) is the pass over the samples the table's rule made in
+// CLIPS before it (kb/hooke_jeeves.clp): the same counts and the same sums to
+// the bit, over samples of several parameters mixing numbers (integers, -0.0,
+// tiny and huge ones) and none.
+TEST(ClipsEnvironment, TheSensitivitySumsAreTheRulesPass) {
+  ClipsEnvironment env;
+  env.LoadString(R"((deftemplate sensitivity-sample (slot step) (slot parameter)
+  (slot rms (default none)) (slot me (default none)) (slot st (default none)))
+(deffunction ref-sums (?p)
+  (bind ?n-rms 0) (bind ?sum-rms 0.0) (bind ?abs-rms 0.0)
+  (bind ?n-me 0) (bind ?sum-me 0.0) (bind ?abs-me 0.0)
+  (bind ?n-st 0) (bind ?sum-st 0.0) (bind ?abs-st 0.0)
+  (do-for-all-facts ((?s sensitivity-sample)) (eq ?s:parameter ?p)
+    (bind ?v ?s:rms)
+    (if (numberp ?v) then (bind ?n-rms (+ ?n-rms 1)) (bind ?sum-rms (+ ?sum-rms ?v)) (bind ?abs-rms (+ ?abs-rms (abs ?v))))
+    (bind ?v ?s:me)
+    (if (numberp ?v) then (bind ?n-me (+ ?n-me 1)) (bind ?sum-me (+ ?sum-me ?v)) (bind ?abs-me (+ ?abs-me (abs ?v))))
+    (bind ?v ?s:st)
+    (if (numberp ?v) then (bind ?n-st (+ ?n-st 1)) (bind ?sum-st (+ ?sum-st ?v)) (bind ?abs-st (+ ?abs-st (abs ?v)))))
+  (create$ ?n-rms ?sum-rms ?abs-rms ?n-me ?sum-me ?abs-me ?n-st ?sum-st ?abs-st)))",
+                 "reference.clp");
+  std::mt19937 g(29);
+  auto value = [&]() -> std::string {  // a sample, or none one time in six
+    return std::uniform_int_distribution<int>(0, 5)(g) == 0 ? "none"
+                                                            : AwkwardNumber(g);
+  };
+  for (int round = 0; round < 20; ++round) {
+    env.Reset();
+    const int samples = round * 7;  // none at first: the counts are 0
+    for (int i = 0; i < samples; ++i) {
+      const char* p = (i % 3 == 0) ? "a" : (i % 3 == 1) ? "b" : "c";
+      env.EvalTrue("(progn (assert (sensitivity-sample (step " +
+                   std::to_string(i) + ") (parameter " + p + ") (rms " +
+                   value() + ") (me " + value() + ") (st " + value() +
+                   "))) TRUE)");
+    }
+    for (const char* p : {"a", "b", "c", "unsampled"}) {
+      const std::string q = std::string(" ") + p + ")";
+      EXPECT_TRUE(
+          env.EvalTrue("(eq (sensitivity-sums" + q + " (ref-sums" + q + ")"))
+          << "round " << round << ", parameter " << p;
+      EXPECT_TRUE(
+          env.EvalTrue("(integerp (nth$ 1 (sensitivity-sums" + q + ")))"));
+    }
+  }
+  EXPECT_TRUE(env.EvalTrue(
+      "(progn (reset) (assert (sensitivity-sample (step 1) (parameter a) "
+      "(rms -2.0) (me none) (st 3))) (eq (sensitivity-sums a) (create$ 1 "
+      "-2.0 2.0 0 0.0 0.0 1 3.0 3.0)))"));
+  try {
+    env.EvalTrue("(sensitivity-sums 1.0)");
+    ADD_FAILURE() << "a number was accepted as a parameter's name";
+  } catch (const RuleError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("sensitivity-sums"));
   }
 }
 
