@@ -9,6 +9,7 @@
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 
@@ -28,6 +29,8 @@ void Report(benchmark::State& state, const engine::HookeJeevesSummary& s) {
   state.counters["experiments_s"] = s.experiment_seconds;
   state.counters["clips_share_%"] =
       100.0 * s.rules_seconds / (s.rules_seconds + s.experiment_seconds);
+  state.counters["clips_us_per_experiment"] =
+      1e6 * s.rules_seconds / std::max(1, s.evaluations + s.cached);
 }
 
 // S of the built-in region as the rules' coordinates.
@@ -122,10 +125,61 @@ void BM_SessionRulesFixedCost(benchmark::State& state) {
   }
 }
 
+// The floor under any rulebase that speaks the session's protocol: one rule
+// that answers each (result) by asserting the next (request), 387 of them
+// (the built-in session's count, each a new point near S0), through the
+// session's request loop. Arg 0: an experiment that costs nothing (CLIPS's
+// memory stays in the caches); arg 1: the built-in region's antenna
+// experiment between two firings, as in a session. Its time in CLIPS per
+// experiment is what a session's rules cannot go below with one firing and one
+// assertion per experiment; against the experiments' time it is the smallest
+// CLIPS share the protocol allows.
+void BM_RequestLoopFloor(benchmark::State& state) {
+  engine::ClipsEnvironment env;
+  env.LoadString(
+      R"((deftemplate request (slot id) (multislot values) (slot purpose))
+(deftemplate result (slot id) (slot status) (slot pi) (slot rms) (slot me) (slot st)
+  (slot cached))
+(deftemplate search-done (slot best) (slot outcome) (slot reason))
+(deftemplate bounds (multislot lower) (multislot upper) (multislot scale))
+(defrule ask-the-first (not (request)) =>
+  (assert (request (id 1) (values 0.5 6.0 50.0 50.0) (purpose initial))))
+(defrule ask-the-next (result (id ?id&:(< ?id 387))) =>
+  (assert (request (id (+ ?id 1)) (values (+ 0.5 (* ?id 0.001)) 6.0 50.0 50.0)
+                   (purpose coordinate))))
+(defrule stop (result (id 387)) =>
+  (assert (search-done (best 1) (outcome converged) (reason "floor")))))",
+      "floor.clp");
+  engine::ExperimentOutcome outcome;
+  outcome.ok = true;
+  outcome.status = "ok";
+  outcome.pi = 3.0;
+  outcome.rms = 0.01;
+  outcome.me = 0.1;
+  outcome.st = 2.0;
+  const engine::Experimenter free = [&](const engine::Experiment&) {
+    return outcome;
+  };
+  const engine::Experimenter answer =
+      state.range(0) == 0
+          ? free
+          : engine::RegionExperimenter(adaptive::DefaultAntennaRegion());
+  engine::HookeJeevesSummary s;
+  for (auto _ : state) {
+    env.Reset();
+    s = engine::HookeJeevesSummary{};
+    engine::RunRequestLoop(&env, answer, {1000, 1000}, &s.rules_seconds,
+                           &s.experiment_seconds, &s.history);
+    s.evaluations = static_cast<int>(s.history.size());
+  }
+  Report(state, s);
+}
+
 BENCHMARK(BM_LearnBuiltInRegionRulesOnly)
     ->Arg(0)
     ->Arg(1)
     ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RequestLoopFloor)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SessionRulesFixedCost)
     ->Arg(0)
     ->Arg(1)

@@ -659,15 +659,74 @@ struct ClipsEnvironment::Impl {
       SetpValue(ret, EnvAddSymbol(env, "none"));
       return;
     }
-    const double m0 = w.a[0], m1 = w.b[0], dp = w.c[0];
-    const double v = m0 == 0.0 ? 0.0 : ((m1 - m0) / m0) / dp;
-    if (m0 == 0.0 || !(std::abs(v) < 1.0e300)) {
+    double v;
+    if (!Sample(w.a[0], w.b[0], w.c[0], &v)) {
       SetpType(ret, SYMBOL);
       SetpValue(ret, EnvAddSymbol(env, "none"));
       return;
     }
     SetpType(ret, FLOAT);
     SetpValue(ret, EnvAddDouble(env, v));
+  }
+
+  // One metric's sample: false (no sample) when M0 is 0 or the quotient
+  // ((M1 - M0) / M0) / DP is not below 1e300 in magnitude.
+  static bool Sample(double m0, double m1, double dp, double* v) {
+    if (m0 == 0.0) return false;
+    *v = ((m1 - m0) / m0) / dp;
+    return std::abs(*v) < 1.0e300;
+  }
+
+  // (coordinate-sensitivity N OLD$ NEW$ SCALE$ R0 R1 M0 M1 T0 T1)
+  //   -> (RMS ME ST): a coordinate step of parameter N from OLD to NEW, its
+  // relative change DP = (NEW_N - OLD_N) / OLD_N (SCALE_N in place of OLD_N
+  // where that is 0), and each metric's (relative-sensitivity M0 M1 DP);
+  // (none none none) when the parameter did not move.
+  static void CoordinateSensitivity(void* env, DATA_OBJECT_PTR ret) {
+    Scratch& w = Work();
+    double x[6];
+    bool ok = EnvRtnArgCount(env) == 10 &&
+              Numbers(env, 1, "coordinate-sensitivity", &w.c) &&
+              Numbers(env, 2, "coordinate-sensitivity", &w.a) &&
+              Numbers(env, 3, "coordinate-sensitivity", &w.b) &&
+              Numbers(env, 4, "coordinate-sensitivity", &w.d);
+    for (int i = 0; ok && i < 6; ++i) {
+      ok = Numbers(env, 5 + i, "coordinate-sensitivity", &w.e) &&
+           w.e.size() == 1;
+      if (ok) x[i] = w.e[0];
+    }
+    const bool index_ok = ok && w.c.size() == 1 && w.c[0] >= 1.0 &&
+                          w.c[0] == std::floor(w.c[0]) &&
+                          w.c[0] <= static_cast<double>(w.a.size()) &&
+                          w.a.size() == w.b.size() &&
+                          w.d.size() >= w.a.size();
+    if (!index_ok) {
+      if (!GetEvaluationError(env))
+        Fail(env,
+             "coordinate-sensitivity: expects a parameter index N, the "
+             "points before and after the step and the scales (vectors of "
+             "one length, N within them), then six numbers");
+      EnvSetMultifieldErrorValue(env, ret);
+      return;
+    }
+    const auto n = static_cast<size_t>(w.c[0]) - 1;
+    const double p0 = w.a[n];
+    const double dp = (w.b[n] - p0) / (p0 == 0.0 ? w.d[n] : p0);
+    void* mf = EnvCreateMultifield(env, 3);
+    for (int m = 0; m < 3; ++m) {
+      double v;
+      if (dp != 0.0 && Sample(x[2 * m], x[2 * m + 1], dp, &v)) {
+        SetMFType(mf, m + 1, FLOAT);
+        SetMFValue(mf, m + 1, EnvAddDouble(env, v));
+      } else {
+        SetMFType(mf, m + 1, SYMBOL);
+        SetMFValue(mf, m + 1, EnvAddSymbol(env, "none"));
+      }
+    }
+    SetpType(ret, MULTIFIELD);
+    SetpValue(ret, mf);
+    SetpDOBegin(ret, 1);
+    SetpDOEnd(ret, 3);
   }
 
   // (sensitivity-sums P) -> (N-RMS SUM-RMS ABS-RMS N-ME SUM-ME ABS-ME N-ST
@@ -801,6 +860,9 @@ ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
       EnvDefineFunction2(impl_->env, "relative-sensitivity", 'u',
                          PTIEF & Impl::RelativeSensitivity,
                          "adaptune_relative_sensitivity", "33n") &&
+      EnvDefineFunction2(impl_->env, "coordinate-sensitivity", 'm',
+                         PTIEF & Impl::CoordinateSensitivity,
+                         "adaptune_coordinate_sensitivity", nullptr) &&
       EnvDefineFunction2(impl_->env, "sensitivity-sums", 'm',
                          PTIEF & Impl::SensitivitySums,
                          "adaptune_sensitivity_sums", "11w");

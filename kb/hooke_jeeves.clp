@@ -85,6 +85,7 @@
 (deftemplate line
   (slot kind (type SYMBOL))                           ; coordinate or pattern
   (slot parameter (type INTEGER) (default 0))
+  (slot parameter-name (type SYMBOL) (default nil))   ; a coordinate line's parameter, by name
   (multislot origin)
   (multislot direction)
   (slot best (type INTEGER))                          ; evaluation id at best-lambda
@@ -151,6 +152,8 @@
 ;;        would cross a declared bound stops on it: coordinate by coordinate in index order, each at
 ;;        the lambda the ones before it left, lambda is cut back to the value that puts that
 ;;        coordinate on its bound, so no request ever leaves the bounds. (FROM is not used.)
+;;   (coordinate-sensitivity N OLD$ NEW$ SCALE$ R0 R1 M0 M1 T0 T1)
+;;        a coordinate step's three samples, (RMS ME ST), each a number or none (sample-coordinate-step)
 ;;   (sensitivity-sums P)
 ;;        over the sensitivity-sample facts of parameter P: per metric the count of its numeric samples,
 ;;        their sum and the sum of their magnitudes (the table's rule, at the end)
@@ -224,7 +227,7 @@
 
 (defrule explore-the-next-coordinate
   ?s <- (search (phase exploring) (line-open FALSE) (coordinate ?c) (base ?b))
-  (parameter (index ?n&:(= ?n (+ ?c 1))))
+  (parameter (index ?n&:(= ?n (+ ?c 1))) (name ?name))
   (evaluation (id ?b) (values $?x))
   (bounds (scale $?scale))
   (settings (initial-step ?h))
@@ -233,7 +236,7 @@
   (loop-for-count (?i 1 (length$ ?x)) do
     (bind ?d (create$ ?d (if (= ?i ?n) then (nth$ ?n ?scale) else 0.0))))
   (modify ?s (coordinate ?n) (line-open TRUE))
-  (assert (line (kind coordinate) (parameter ?n) (origin ?x) (direction ?d) (best ?b) (step ?h) (state propose))))
+  (assert (line (kind coordinate) (parameter ?n) (parameter-name ?name) (origin ?x) (direction ?d) (best ?b) (step ?h) (state propose))))
 
 ;; End of an exploratory pass: the pattern direction is x(k+1) - x(k).
 (defrule exploratory-pass-ends-with-a-pattern-move
@@ -321,48 +324,39 @@
 
 ;; The samples of coordinate step ?id, of parameter ?n (named ?name) from ?old to ?new, whose metrics
 ;; were ?r0 ?m0 ?t0 and are ?r1 ?m1 ?t1 (the formula below), as one fact; it is asserted when the
-;; parameter did not move too (no samples), and then marks the step as sampled all the same. Each
-;; metric's sample is (relative-sensitivity M0 M1 DP) (kb/README.md): ((M1 - M0) / M0) / DP, or none
+;; parameter did not move too (no samples), and then marks the step as sampled all the same. The
+;; numbers are (coordinate-sensitivity ...) (kb/README.md): each metric's ((M1 - M0) / M0) / DP, or none
 ;; when M0 is 0 or the quotient overflows (an evaluator's rms = 4.9e-324), so the table stays finite
 ;; and the frame can be stored.
 (deffunction sample-coordinate-step (?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1)
-  (bind ?p0 (nth$ ?n ?old))
-  (bind ?dp (/ (- (nth$ ?n ?new) ?p0) (if (= ?p0 0) then (nth$ ?n ?scale) else ?p0)))
-  (if (= ?dp 0)
-   then (assert (sensitivity-sample (step ?id) (parameter ?name)))
-   else (assert (sensitivity-sample (step ?id) (parameter ?name) (rms (relative-sensitivity ?r0 ?r1 ?dp))
-                                    (me (relative-sensitivity ?m0 ?m1 ?dp))
-                                    (st (relative-sensitivity ?t0 ?t1 ?dp))))))
+  (bind ?s (coordinate-sensitivity ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
+  (assert (sensitivity-sample (step ?id) (parameter ?name) (rms (nth$ 1 ?s)) (me (nth$ 2 ?s))
+                              (st (nth$ 3 ?s)))))
 
 ;; Sensitivity at every coordinate step: for each metric m of RMS, ME, ST and the parameter p moved,
 ;;   s = ((m_new - m_old) / m_old) / ((p_new - p_old) / p_old)
 ;; the relative change of the metric per relative change of the parameter, "old" being the point the
 ;; step started from (the line's best point). p_old = 0 uses the parameter's scale instead; a metric
 ;; that is 0 at the old point, or a failed experiment at either end, gives no sample for that metric.
-(defrule sample-the-sensitivity
-  (declare (salience 20))
-  (line (kind coordinate) (state wait) (parameter ?n) (pending ?id&:(> ?id 0)) (best ?b))
-  (evaluation (id ?id) (ok TRUE) (values $?new) (rms ?r1) (me ?m1) (st ?t1))
-  (evaluation (id ?b) (ok TRUE) (values $?old) (rms ?r0) (me ?m0) (st ?t0))
-  (parameter (index ?n) (name ?name))
-  (bounds (scale $?scale))
-  (not (sensitivity-sample (step ?id)))
-  =>
-  (sample-coordinate-step ?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
+;; The rules that accept or reject a coordinate trial take its samples (below): they already match
+;; both ends of the step, and a rule of its own for the samples cost a quarter of the rules' run.
 
 ;; PI decreased: keep the point. Three decreases in a row: the direction is right, step x10.
 ;; A decrease smaller than pi-tolerance x |PI(S0)| over a move smaller than step-tolerance ends the line
 ;; (relative, so that PI in other units makes the same decisions).
 (defrule line-accepts-a-better-point
   ?l <- (line (state wait) (pending ?id&:(> ?id 0)) (best ?b) (best-lambda ?bl) (pending-lambda ?lam)
-              (step ?h) (decreases ?dec) (trials ?t) (kind ?k) (origin $?o) (direction $?d))
-  (evaluation (id ?id) (pi ?f))
-  (evaluation (id ?b) (pi ?fb&:(< ?f ?fb)))
+              (step ?h) (decreases ?dec) (trials ?t) (kind ?k) (parameter ?n) (parameter-name ?name)
+              (origin $?o) (direction $?d))
+  (evaluation (id ?id) (pi ?f) (ok ?ok1) (values $?new) (rms ?r1) (me ?m1) (st ?t1))
+  (evaluation (id ?b) (pi ?fb&:(< ?f ?fb)) (ok ?ok0) (values $?old) (rms ?r0) (me ?m0) (st ?t0))
   (bounds (lower $?lo) (upper $?hi) (scale $?scale))
   (pi-reference (value ?pref))
   (settings (streak ?streak) (growth ?growth) (pi-tolerance ?pitol) (step-tolerance ?steptol)
             (max-line-trials ?maxt) (max-evaluations ?max))
   =>
+  (if (and (eq ?k coordinate) (eq ?ok1 TRUE) (eq ?ok0 TRUE))
+   then (sample-coordinate-step ?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
   (bind ?dec (+ ?dec 1))
   (bind ?step ?h)
   (if (>= ?dec ?streak) then (bind ?step (* ?h ?growth)) (bind ?dec 0))
@@ -383,15 +377,7 @@
 ;;   again (and turned back to the side tried first);
 ;; - the line ends when the next step would change the parameter by less than step-tolerance x its scale
 ;;   (the change in PI is then zero: no move was accepted).
-(defrule line-rejects-a-worse-point
-  ?l <- (line (state wait) (pending ?id&~0) (best ?b) (best-lambda ?bl) (step ?h) (failures ?fails)
-              (improved ?imp) (trials ?t) (kind ?k) (origin $?o) (direction $?d))
-  (or (test (= ?id -1))
-      (and (evaluation (id ?id) (pi ?f))
-           (evaluation (id ?b) (pi ?fb&:(>= ?f ?fb)))))
-  (bounds (lower $?lo) (upper $?hi) (scale $?scale))
-  (settings (shrink ?shrink) (step-tolerance ?steptol) (max-line-trials ?maxt) (max-evaluations ?max))
-  =>
+(deffunction reject-trial (?l ?k ?o ?d ?bl ?h ?fails ?imp ?t ?lo ?hi ?scale ?shrink ?steptol ?maxt ?max)
   (if (= ?fails 0)
    then (if (eq ?imp TRUE)
          then (bind ?step (/ (- 0 ?h) ?shrink))
@@ -405,6 +391,28 @@
                           ?k ?o ?d ?bl ?step ?lo ?hi ?max))
   (modify ?l (step ?step) (decreases 0) (failures ?fails) (trials (+ ?t 1)) (pending (nth$ 1 ?next))
              (pending-lambda (nth$ 2 ?next)) (state (nth$ 3 ?next))))
+
+(defrule line-rejects-a-worse-point
+  ?l <- (line (state wait) (pending ?id&:(> ?id 0)) (best ?b) (best-lambda ?bl) (step ?h) (failures ?fails)
+              (improved ?imp) (trials ?t) (kind ?k) (parameter ?n) (parameter-name ?name) (origin $?o)
+              (direction $?d))
+  (evaluation (id ?id) (pi ?f) (ok ?ok1) (values $?new) (rms ?r1) (me ?m1) (st ?t1))
+  (evaluation (id ?b) (pi ?fb&:(>= ?f ?fb)) (ok ?ok0) (values $?old) (rms ?r0) (me ?m0) (st ?t0))
+  (bounds (lower $?lo) (upper $?hi) (scale $?scale))
+  (settings (shrink ?shrink) (step-tolerance ?steptol) (max-line-trials ?maxt) (max-evaluations ?max))
+  =>
+  (if (and (eq ?k coordinate) (eq ?ok1 TRUE) (eq ?ok0 TRUE))
+   then (sample-coordinate-step ?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
+  (reject-trial ?l ?k ?o ?d ?bl ?h ?fails ?imp ?t ?lo ?hi ?scale ?shrink ?steptol ?maxt ?max))
+
+;; Guard: a bound stopped the move before any experiment (pending -1); it counts as a failed trial.
+(defrule line-is-stopped-by-a-bound
+  ?l <- (line (state wait) (pending -1) (best-lambda ?bl) (step ?h) (failures ?fails) (improved ?imp)
+              (trials ?t) (kind ?k) (origin $?o) (direction $?d))
+  (bounds (lower $?lo) (upper $?hi) (scale $?scale))
+  (settings (shrink ?shrink) (step-tolerance ?steptol) (max-line-trials ?maxt) (max-evaluations ?max))
+  =>
+  (reject-trial ?l ?k ?o ?d ?bl ?h ?fails ?imp ?t ?lo ?hi ?scale ?shrink ?steptol ?maxt ?max))
 
 ;;; ---- The sensitivity table -----------------------------------------------------------------------
 

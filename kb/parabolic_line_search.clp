@@ -13,8 +13,9 @@
 ;;;      a vertex improves PI by less than pi-tolerance x |PI(S0)|.
 ;;; A failed experiment (PI = 1.0e300) at an end of the bracket gives no parabola: the next point is the
 ;;; midpoint between b and that end instead.
-;;; Loading a defrule with the name of an existing one replaces it (CLIPS), which is how the two rules
-;;; below take the place of the 10 % / x10 ones.
+;;; Loading a defrule with the name of an existing one replaces it (CLIPS), which is how the three rules
+;;; below take the place of the 10 % / x10 ones; like them, the two that decide a coordinate trial take
+;;; its sensitivity samples.
 
 ;; Vertex of the parabola through (a, fa), (b, fb), (c, fc), kept strictly inside the bracket.
 (deffunction parabola-vertex (?a ?fa ?b ?fb ?c ?fc)
@@ -36,14 +37,16 @@
 
 (defrule line-accepts-a-better-point
   ?l <- (line (state wait) (pending ?id&:(> ?id 0)) (best ?b) (best-lambda ?bl) (pending-lambda ?lam)
-              (trials ?t) (kind ?k) (origin $?o) (direction $?d) (bracketed ?br) (lambda-a ?la) (f-a ?fa)
-              (lambda-c ?lc) (f-c ?fc))
-  (evaluation (id ?id) (pi ?f))
-  (evaluation (id ?b) (pi ?fb&:(< ?f ?fb)))
+              (trials ?t) (kind ?k) (parameter ?n) (parameter-name ?name) (origin $?o) (direction $?d)
+              (bracketed ?br) (lambda-a ?la) (f-a ?fa) (lambda-c ?lc) (f-c ?fc))
+  (evaluation (id ?id) (pi ?f) (ok ?ok1) (values $?new) (rms ?r1) (me ?m1) (st ?t1))
+  (evaluation (id ?b) (pi ?fb&:(< ?f ?fb)) (ok ?ok0) (values $?old) (rms ?r0) (me ?m0) (st ?t0))
   (bounds (lower $?lo) (upper $?hi) (scale $?scale))
   (pi-reference (value ?pref))
   (settings (pi-tolerance ?pitol) (step-tolerance ?steptol) (max-line-trials ?maxt) (max-evaluations ?max))
   =>
+  (if (and (eq ?k coordinate) (eq ?ok1 TRUE) (eq ?ok0 TRUE))
+   then (sample-coordinate-step ?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
   (bind ?pitol (* ?pitol ?pref))
   (if (eq ?br FALSE)
    then ;; still expanding: the old best falls behind, the step doubles
@@ -94,12 +97,15 @@
              (f-c ?fc2) (state (nth$ 3 ?next))))
 
 (defrule line-rejects-a-worse-point
-  ?l <- (line (state wait) (pending ?id&:(> ?id 0)) (best ?b))
-  (evaluation (id ?id) (pi ?f))
-  (evaluation (id ?b) (pi ?fb&:(>= ?f ?fb)))
+  ?l <- (line (state wait) (pending ?id&:(> ?id 0)) (best ?b) (kind ?k) (parameter ?n)
+              (parameter-name ?name))
+  (evaluation (id ?id) (pi ?f) (ok ?ok1) (values $?new) (rms ?r1) (me ?m1) (st ?t1))
+  (evaluation (id ?b) (pi ?fb&:(>= ?f ?fb)) (ok ?ok0) (values $?old) (rms ?r0) (me ?m0) (st ?t0))
   (bounds (lower $?lo) (upper $?hi) (scale $?scale))
   (settings (step-tolerance ?steptol) (max-line-trials ?maxt) (max-evaluations ?max))
   =>
+  (if (and (eq ?k coordinate) (eq ?ok1 TRUE) (eq ?ok0 TRUE))
+   then (sample-coordinate-step ?id ?name ?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1))
   (reject-point ?l ?f ?fb ?lo ?hi ?scale ?steptol ?maxt ?max))
 
 ;; Guard: a bound stopped the move before any experiment; it counts as a failed point at the bound.

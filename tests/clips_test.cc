@@ -586,6 +586,68 @@ TEST(ClipsEnvironment, TheSensitivityHelperIsTheRulesSample) {
   }
 }
 
+// (coordinate-sensitivity ...) is the coordinate step's samples as the rules
+// computed them before it (the deffunction below, the reference): the
+// parameter's relative change (its scale in place of a zero start), each
+// metric's relative-sensitivity, none for all three where the parameter did
+// not move; on random steps with awkward numbers.
+TEST(ClipsEnvironment, TheCoordinateSensitivityIsTheRulesSample) {
+  ClipsEnvironment env;
+  env.LoadString(
+      R"((deffunction ref-step (?n ?old ?new ?scale ?r0 ?r1 ?m0 ?m1 ?t0 ?t1)
+  (bind ?p0 (nth$ ?n ?old))
+  (bind ?dp (/ (- (nth$ ?n ?new) ?p0) (if (= ?p0 0) then (nth$ ?n ?scale) else ?p0)))
+  (if (= ?dp 0)
+   then (create$ none none none)
+   else (create$ (relative-sensitivity ?r0 ?r1 ?dp) (relative-sensitivity ?m0 ?m1 ?dp)
+                 (relative-sensitivity ?t0 ?t1 ?dp)))))",
+      "reference.clp");
+  std::mt19937 g(31);
+  std::uniform_int_distribution<int> length(1, 4), pick(0, 3);
+  std::uniform_real_distribution<double> u(0.1, 3.0);
+  int unmoved = 0, zero_starts = 0;
+  for (int trial = 0; trial < 1000; ++trial) {
+    const int n = length(g);
+    const int c = std::uniform_int_distribution<int>(1, n)(g);
+    std::string old_v, new_v, scale;
+    for (int i = 1; i <= n; ++i) {
+      const std::string o = AwkwardNumber(g);
+      // the moved coordinate: unmoved, or a new value
+      const std::string x = (i == c && pick(g) == 0) ? o : AwkwardNumber(g);
+      if (i == c && x == o) ++unmoved;
+      if (i == c && (o == "0.0" || o == "-0.0" || o == "0")) ++zero_starts;
+      old_v += " " + o;
+      new_v += " " + x;
+      scale += " " + ClipsNumber(u(g));
+    }
+    std::string metrics;
+    for (int i = 0; i < 6; ++i) metrics += " " + AwkwardNumber(g);
+    const std::string args = std::to_string(c) + " (create$" + old_v +
+                             ") (create$" + new_v + ") (create$" + scale + ")" +
+                             metrics;
+    EXPECT_TRUE(env.EvalTrue("(eq (coordinate-sensitivity " + args +
+                             ") (ref-step " + args + "))"))
+        << args;
+  }
+  EXPECT_GT(unmoved, 100);  // each case was exercised
+  EXPECT_GT(zero_starts, 50);
+  EXPECT_TRUE(env.EvalTrue(
+      "(eq (coordinate-sensitivity 2 (create$ 1.0 2.0) (create$ 1.0 3.0) "
+      "(create$ 1.0 1.0) 1.0 2.0 2.0 2.0 4.0 2.0) (create$ 2.0 0.0 -1.0))"));
+  for (const char* bad :
+       {"(coordinate-sensitivity 3 (create$ 1.0 2.0) (create$ 1.0 3.0) "
+        "(create$ 1.0 1.0) 1.0 2.0 2.0 2.0 4.0 2.0)",
+        "(coordinate-sensitivity 1 (create$ 1.0) (create$ 2.0) (create$ 1.0) "
+        "1.0 2.0)"}) {
+    try {
+      env.EvalTrue(bad);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const RuleError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("coordinate-sensitivity")) << bad;
+    }
+  }
+}
+
 // (sensitivity-sums P) is the pass over the samples the table's rule made in
 // CLIPS before it (kb/hooke_jeeves.clp): the same counts and the same sums to
 // the bit, over samples of several parameters mixing numbers (integers, -0.0,
