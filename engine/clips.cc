@@ -698,8 +698,7 @@ struct ClipsEnvironment::Impl {
     const bool index_ok = ok && w.c.size() == 1 && w.c[0] >= 1.0 &&
                           w.c[0] == std::floor(w.c[0]) &&
                           w.c[0] <= static_cast<double>(w.a.size()) &&
-                          w.a.size() == w.b.size() &&
-                          w.d.size() >= w.a.size();
+                          w.a.size() == w.b.size() && w.d.size() >= w.a.size();
     if (!index_ok) {
       if (!GetEvaluationError(env))
         Fail(env,
@@ -787,14 +786,62 @@ struct ClipsEnvironment::Impl {
     SetpDOEnd(ret, 9);
   }
 
-  // (quadratic-model-step N RADIUS CENTER$ SCALE$ LOWER$ UPPER$ DATA$)
+  // The session's successful experiments as quadratic-model-step's DATA:
+  // every (evaluation) fact whose ok slot is TRUE, its N values and then its
+  // pi, in fact order. Read from the facts' fields, not through CLIPS values:
+  // a session asks for them at every fit, and they grow with every experiment.
+  static void AppendEvaluations(void* env, size_t n, std::vector<double>* out) {
+    void* tmpl = EnvFindDeftemplate(env, "evaluation");
+    if (tmpl == nullptr)
+      throw std::invalid_argument(
+          "quadratic-model-step: without DATA it reads the evaluation facts, "
+          "and no evaluation template is defined");
+    int ok_at = -1, values_at = -1, pi_at = -1, i = 0;
+    for (const templateSlot* slot =
+             static_cast<const deftemplate*>(tmpl)->slotList;
+         slot != nullptr; slot = slot->next, ++i) {
+      const std::string name = ValueToString(slot->slotName);
+      if (name == "ok") ok_at = i;
+      if (name == "values" && slot->multislot) values_at = i;
+      if (name == "pi") pi_at = i;
+    }
+    if (ok_at < 0 || values_at < 0 || pi_at < 0)
+      throw std::invalid_argument(
+          "quadratic-model-step: the evaluation template needs the slots ok, "
+          "pi and the multislot values");
+    auto number = [](const field& f) {
+      if (f.type == FLOAT) return ValueToDouble(f.value);
+      if (f.type == INTEGER) return static_cast<double>(ValueToLong(f.value));
+      throw std::invalid_argument(
+          "quadratic-model-step: an evaluation holds a value that is not a "
+          "number");
+    };
+    void* true_symbol = EnvTrueSymbol(env);
+    for (void* f = EnvGetNextFactInTemplate(env, tmpl, nullptr); f != nullptr;
+         f = EnvGetNextFactInTemplate(env, tmpl, f)) {
+      const field* fields =
+          static_cast<const fact*>(f)->theProposition.theFields;
+      if (fields[ok_at].value != true_symbol) continue;
+      const auto* values =
+          static_cast<const multifield*>(fields[values_at].value);
+      if (static_cast<size_t>(values->multifieldLength) != n)
+        throw std::invalid_argument(
+            "quadratic-model-step: an evaluation's values are not N numbers");
+      for (long j = 0; j < values->multifieldLength; ++j)
+        out->push_back(number(values->theFields[j]));
+      out->push_back(number(fields[pi_at]));
+    }
+  }
+
+  // (quadratic-model-step N RADIUS CENTER$ SCALE$ LOWER$ UPPER$ [DATA$])
   //   -> (POINT$ PREDICTED LENGTH POINTS NEAR COVERAGE THINNEST$)
   // The model strategy's numerical step (engine/quadratic_model.h): DATA is
-  // the successful experiments, each N values and its PI.
+  // the successful experiments, each N values and its PI; without it, the
+  // session's successful evaluations (AppendEvaluations).
   static void CallModelStep(void* env, DATA_OBJECT_PTR ret) {
     try {
-      const std::vector<double> a =
-          NumberArguments(env, "quadratic-model-step");
+      std::vector<double> a = NumberArguments(env, "quadratic-model-step");
+      const bool from_evaluations = EnvRtnArgCount(env) == 6;
       if (a.empty() || !(a[0] >= 1.0) || a[0] != std::floor(a[0]))
         throw std::invalid_argument(
             "quadratic-model-step: the first argument is the number of "
@@ -804,6 +851,13 @@ struct ClipsEnvironment::Impl {
         throw std::invalid_argument(
             "quadratic-model-step: expects N, the radius, then the center, "
             "scales, lower and upper bounds (N values each) and the data");
+      if (from_evaluations) {
+        if (a.size() != 2 + 4 * n)
+          throw std::invalid_argument(
+              "quadratic-model-step: the center, scales, lower and upper "
+              "bounds are N values each");
+        AppendEvaluations(env, n, &a);
+      }
       auto part = [&a, n](size_t k) {
         return std::vector<double>(a.begin() + 2 + k * n,
                                    a.begin() + 2 + (k + 1) * n);

@@ -8,7 +8,7 @@
 ;;;      that when PI fell, else by the same step the other way: 2n + 1 experiments, the coordinate steps
 ;;;      of Gao et al.'s exploration, and the first samples of the sensitivity table;
 ;;;   2. fit: the user function quadratic-model-step (engine/quadratic_model.h) fits a quadratic model to
-;;;      the experiments nearest the best point and returns the point that minimises it within the trust
+;;;      the successful experiments nearest the best point (it reads the evaluation facts) and returns the point that minimises it within the trust
 ;;;      region and the declared bounds, with the decrease it predicts; the region's radius is measured in
 ;;;      model units, each parameter's the larger of its step scale and its current |value| (model-units);
 ;;;   3. the rules judge the proposal: a worthwhile predicted decrease is tried; a model that predicts
@@ -60,10 +60,6 @@
   (slot points (type NUMBER)) (slot near (type NUMBER)) (slot coverage (type NUMBER))
   (multislot thinnest))
 
-;; The successful experiments as quadratic-model-step takes them, kept as they arrive (one copy per
-;; experiment, not one per fit).
-(deftemplate model-data (multislot points))
-
 ;; ?x with its ?c-th value moved by ?delta, stopped on the declared bounds.
 (deffunction coordinate-point (?x ?c ?delta ?lower ?upper)
   (replace$ ?x ?c ?c (max (nth$ ?c ?lower) (min (nth$ ?c ?upper) (+ (nth$ ?c ?x) ?delta)))))
@@ -112,7 +108,6 @@
   =>
   (assert (pi-reference (value (abs ?pi))))
   (if (not (any-factp ((?ms model-settings)) TRUE)) then (assert (model-settings)))
-  (assert (model-data))
   (modify ?s (phase model) (base 1) (previous 1))
   (assert (model (state design) (best 1) (radius ?h) (origin 1) (coordinate 1) (side 1.0))))
 
@@ -124,15 +119,6 @@
   (test (>= ?*experiments* ?max))
   =>
   (model-ends ?s ?m ?b budget "stopped: the evaluation budget is spent"))
-
-(defrule model-remembers-an-experiment
-  (declare (salience 40))
-  (evaluation (id ?id) (ok TRUE) (values $?v) (pi ?pi))
-  (not (model-remembers ?id))
-  ?d <- (model-data (points $?p))
-  =>
-  (assert (model-remembers ?id))
-  (modify ?d (points ?p ?v ?pi)))
 
 ;; Sensitivity at every coordinate step (design and geometry), as in kb/hooke_jeeves.clp.
 (defrule model-samples-the-sensitivity
@@ -202,10 +188,10 @@
   (bounds (lower $?lo) (upper $?hi) (scale $?scale))
   (settings (max-evaluations ?max))
   (test (< ?*experiments* ?max))
-  (model-data (points $?data))
   =>
   (bind ?k (length$ ?x))
-  (bind ?out (quadratic-model-step ?k ?r ?x (model-units ?x ?scale) ?lo ?hi ?data))
+  ;; no DATA: the helper reads the successful evaluations themselves (kb/README.md)
+  (bind ?out (quadratic-model-step ?k ?r ?x (model-units ?x ?scale) ?lo ?hi))
   (assert (model-proposal (point (subseq$ ?out 1 ?k)) (predicted (nth$ (+ ?k 1) ?out))
                           (length (nth$ (+ ?k 2) ?out)) (points (nth$ (+ ?k 3) ?out))
                           (near (nth$ (+ ?k 4) ?out)) (coverage (nth$ (+ ?k 5) ?out))

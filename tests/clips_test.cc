@@ -648,6 +648,80 @@ TEST(ClipsEnvironment, TheCoordinateSensitivityIsTheRulesSample) {
   }
 }
 
+// (quadratic-model-step ...) without DATA reads the successful evaluations
+// itself: the same step, to the bit, as with DATA gathered from the same facts
+// by the rules (the reference below), over random evaluations, failed ones and
+// repeats among them, after a retraction and a modify too; a malformed
+// evaluation is an error naming the function.
+TEST(ClipsEnvironment, TheModelStepReadsTheSuccessfulEvaluations) {
+  {
+    ClipsEnvironment bare;  // no evaluation template
+    try {
+      bare.EvalTrue(
+          "(quadratic-model-step 1 1.0 (create$ 0.0) (create$ 1.0) (create$ "
+          "-1.0e300) (create$ 1.0e300))");
+      ADD_FAILURE() << "a step without data or evaluations was made";
+    } catch (const RuleError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("quadratic-model-step"));
+    }
+  }
+  ClipsEnvironment env;
+  env.LoadString(
+      R"((deftemplate evaluation (slot id) (multislot values) (slot ok) (slot pi)
+  (slot rms (default 0.0)) (slot me (default 0.0)) (slot st (default 0.0)))
+(deffunction ref-data ()
+  (bind ?d (create$))
+  (do-for-all-facts ((?e evaluation)) (eq ?e:ok TRUE) (bind ?d (create$ ?d ?e:values ?e:pi)))
+  ?d))",
+      "reference.clp");
+  std::mt19937 g(37);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  std::uniform_int_distribution<int> pick(0, 4);
+  const std::string args =
+      "2 0.5 (create$ 0.1 -0.2) (create$ 1.0 2.0) (create$ -1.0e300 -1.5) "
+      "(create$ 1.0e300 1.0e300)";
+  auto same = [&](const std::string& when) {
+    EXPECT_TRUE(env.EvalTrue("(eq (quadratic-model-step " + args +
+                             ") (quadratic-model-step " + args +
+                             " (ref-data)))"))
+        << when;
+  };
+  for (int round = 0; round < 10; ++round) {
+    env.Reset();
+    std::string last;
+    for (int id = 1; id <= 4 + 6 * round; ++id) {
+      std::string values = ClipsNumber(u(g)) + " " + ClipsNumber(u(g));
+      if (pick(g) == 0 && !last.empty()) values = last;  // a repeated point
+      if (pick(g) == 1) values = "1 -1";                 // integers
+      last = values;
+      const bool ok = pick(g) != 2;
+      env.EvalTrue("(progn (assert (evaluation (id " + std::to_string(id) +
+                   ") (values " + values + ") (ok " + (ok ? "TRUE" : "FALSE") +
+                   ") (pi " +
+                   (ok ? ClipsNumber(1.0 + u(g) * u(g)) : "1.0e300") +
+                   "))) TRUE)");
+    }
+    same("round " + std::to_string(round));
+  }
+  env.EvalTrue(
+      "(progn (do-for-fact ((?e evaluation)) (eq ?e:ok TRUE) (retract ?e)) "
+      "TRUE)");
+  same("after a retraction");
+  env.EvalTrue(
+      "(progn (do-for-fact ((?e evaluation)) (eq ?e:ok TRUE) (modify ?e (pi "
+      "0.5))) TRUE)");
+  same("after a modify");
+  env.EvalTrue(
+      "(progn (assert (evaluation (id 99) (values 1.0 2.0 3.0) (ok TRUE) (pi "
+      "1.0))) TRUE)");
+  try {
+    env.EvalTrue("(quadratic-model-step " + args + ")");
+    ADD_FAILURE() << "an evaluation of three values was read as two";
+  } catch (const RuleError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("quadratic-model-step"));
+  }
+}
+
 // (sensitivity-sums P) is the pass over the samples the table's rule made in
 // CLIPS before it (kb/hooke_jeeves.clp): the same counts and the same sums to
 // the bit, over samples of several parameters mixing numbers (integers, -0.0,
