@@ -851,20 +851,25 @@ struct ClipsEnvironment::Impl {
         throw std::invalid_argument(
             "quadratic-model-step: expects N, the radius, then the center, "
             "scales, lower and upper bounds (N values each) and the data");
+      // The session's data read into a vector kept on the thread (it grows
+      // with every experiment and is read at every fit).
+      thread_local std::vector<double> data;
+      data.clear();
       if (from_evaluations) {
         if (a.size() != 2 + 4 * n)
           throw std::invalid_argument(
               "quadratic-model-step: the center, scales, lower and upper "
               "bounds are N values each");
-        AppendEvaluations(env, n, &a);
+        AppendEvaluations(env, n, &data);
+      } else {
+        data.assign(a.begin() + 2 + 4 * n, a.end());
       }
       auto part = [&a, n](size_t k) {
         return std::vector<double>(a.begin() + 2 + k * n,
                                    a.begin() + 2 + (k + 1) * n);
       };
-      const ModelStep s = QuadraticModelStep(
-          part(0), a[1], part(1), part(2), part(3),
-          std::vector<double>(a.begin() + 2 + 4 * n, a.end()));
+      const ModelStep s =
+          QuadraticModelStep(part(0), a[1], part(1), part(2), part(3), data);
       std::vector<double> values = s.point;
       values.insert(values.end(),
                     {s.predicted, s.length, static_cast<double>(s.points),

@@ -53,6 +53,36 @@ TEST(QuadraticModel, SixPointsOfAQuadraticGiveItsMinimumExactly) {
   EXPECT_NEAR(s.length, std::hypot(0.2, -0.2), 1e-12);
 }
 
+// The model takes the nearest distinct experiments; a session repeats points
+// (cached answers), and many repeats of the nearest one, more than the model
+// takes, change nothing in the model: the same step to the bit as without
+// them (coverage aside, which counts every experiment near the center).
+TEST(QuadraticModel, RepeatsOfTheNearestPointChangeNothingInTheModel) {
+  const Vector center = {0.8, -0.3};
+  std::vector<Vector> points;
+  for (int i = 0; i < 40; ++i)
+    points.push_back(
+        {0.8 + 0.3 * std::sin(1.7 * i), -0.3 + 0.25 * std::cos(2.3 * i)});
+  const Vector nearest = {0.81, -0.29};
+  points.push_back(nearest);
+  const Vector without = Data(points, Bowl);
+  for (int i = 0; i < 60; ++i) points.push_back(nearest);
+  const Vector with = Data(points, Bowl);
+  const ModelStep a = QuadraticModelStep(center, 0.2, {1.0, 1.0},
+                                         {-kInf, -kInf}, {kInf, kInf}, without);
+  const ModelStep b = QuadraticModelStep(center, 0.2, {1.0, 1.0},
+                                         {-kInf, -kInf}, {kInf, kInf}, with);
+  EXPECT_EQ(a.points, 7);  // (n+1)(n+2)/2 + n/2 of them
+  EXPECT_EQ(b.points, a.points);
+  EXPECT_EQ(b.near, a.near);
+  EXPECT_EQ(b.point, a.point);
+  EXPECT_EQ(b.predicted, a.predicted);
+  EXPECT_EQ(b.length, a.length);
+  // and the quadratic itself: its minimum (1, -0.5) lies 0.28 from the
+  // center, outside the radius 0.2, so the step goes to the edge.
+  EXPECT_NEAR(a.length, 1.0, 1e-12);
+}
+
 TEST(QuadraticModel, TheLeastFrobeniusInterpolantOfASeparableQuadraticIsIt) {
   // Five points (the design: the center and a step each way per parameter)
   // fix c, g and the diagonal; the least-norm Hessian has no cross term,
