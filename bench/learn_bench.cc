@@ -125,6 +125,27 @@ void BM_SessionRulesFixedCost(benchmark::State& state) {
   }
 }
 
+// The model strategy (kb/model_search.clp) on the built-in region, its
+// environment kept: arg 0 with the default settings (120 experiments), arg 1
+// as BENCHMARKS.md's antenna table runs it, four restarts and tight
+// tolerances (621 experiments), where the model's data grows the longest.
+void BM_LearnModelStrategy(benchmark::State& state) {
+  const auto region = adaptive::DefaultAntennaRegion();
+  const auto experimenter = engine::RegionExperimenter(region);
+  const auto specs = Specs(region);
+  engine::HookeJeevesOptions options;
+  options.strategy = "model";
+  if (state.range(0) != 0) {
+    options.restarts = 4;
+    options.pi_tolerance = 1e-14;
+    options.step_tolerance = 1e-10;
+    options.max_evaluations = 1000;
+  }
+  engine::HookeJeevesSummary s;
+  for (auto _ : state) s = engine::RunHookeJeeves(specs, options, experimenter);
+  Report(state, s);
+}
+
 // The floor under any rulebase that speaks the session's protocol: one rule
 // that answers each (result) by asserting the next (request), 387 of them
 // (the built-in session's count, each a new point near S0), through the
@@ -179,6 +200,7 @@ BENCHMARK(BM_LearnBuiltInRegionRulesOnly)
     ->Arg(0)
     ->Arg(1)
     ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LearnModelStrategy)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RequestLoopFloor)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SessionRulesFixedCost)
     ->Arg(0)
