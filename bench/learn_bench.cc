@@ -1,10 +1,11 @@
 // The whole built-in learning session (Hooke-Jeeves rules in CLIPS, antenna
 // experiments on the exact path), with and without journaling into a database
-// file.
+// file; the model strategy's session; and the floor under any rulebase that
+// speaks the session's protocol.
 //   build/bench/learn_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
-// Counters: evaluations, and the seconds per session spent in CLIPS and in
-// experiments.
+// Counters: evaluations, the seconds per session spent in CLIPS and in
+// experiments, CLIPS's share of the two and its time per experiment.
 
 #include <benchmark/benchmark.h>
 #include <unistd.h>
