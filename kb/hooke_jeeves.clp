@@ -236,7 +236,8 @@
   (loop-for-count (?i 1 (length$ ?x)) do
     (bind ?d (create$ ?d (if (= ?i ?n) then (nth$ ?n ?scale) else 0.0))))
   (modify ?s (coordinate ?n) (line-open TRUE))
-  (assert (line (kind coordinate) (parameter ?n) (parameter-name ?name) (origin ?x) (direction ?d) (best ?b) (step ?h) (state propose))))
+  (assert (line (kind coordinate) (parameter ?n) (parameter-name ?name) (origin ?x) (direction ?d)
+                (best ?b) (step ?h) (state propose))))
 
 ;; End of an exploratory pass: the pattern direction is x(k+1) - x(k).
 (defrule exploratory-pass-ends-with-a-pattern-move

@@ -8,9 +8,10 @@
 ;;;      that when PI fell, else by the same step the other way: 2n + 1 experiments, the coordinate steps
 ;;;      of Gao et al.'s exploration, and the first samples of the sensitivity table;
 ;;;   2. fit: the user function quadratic-model-step (engine/quadratic_model.h) fits a quadratic model to
-;;;      the successful experiments nearest the best point (it reads the evaluation facts) and returns the point that minimises it within the trust
-;;;      region and the declared bounds, with the decrease it predicts; the region's radius is measured in
-;;;      model units, each parameter's the larger of its step scale and its current |value| (model-units);
+;;;      the successful experiments nearest the best point (it reads the evaluation facts) and returns
+;;;      the point that minimises it within the trust region and the declared bounds, with the decrease
+;;;      it predicts; the region's radius is measured in model units, each parameter's the larger of its
+;;;      step scale and its current |value| (model-units);
 ;;;   3. the rules judge the proposal: a worthwhile predicted decrease is tried; a model that predicts
 ;;;      none, or whose step failed, is either improved (an experiment one radius along the direction
 ;;;      the experiments near the best point cover least) when they do not surround it well enough, or
