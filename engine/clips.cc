@@ -649,18 +649,14 @@ struct ClipsEnvironment::Impl {
   // (kb/hooke_jeeves.clp's sensitivity samples).
   static void RelativeSensitivity(void* env, DATA_OBJECT_PTR ret) {
     Scratch& w = Work();
-    if (!Numbers(env, 1, "relative-sensitivity", &w.a) ||
-        !Numbers(env, 2, "relative-sensitivity", &w.b) ||
-        !Numbers(env, 3, "relative-sensitivity", &w.c) || w.a.size() != 1 ||
-        w.b.size() != 1 || w.c.size() != 1) {
-      if (!GetEvaluationError(env))
-        Fail(env, "relative-sensitivity: expects three numbers");
-      SetpType(ret, SYMBOL);
-      SetpValue(ret, EnvAddSymbol(env, "none"));
-      return;
-    }
+    const bool numbers = Numbers(env, 1, "relative-sensitivity", &w.a) &&
+                         Numbers(env, 2, "relative-sensitivity", &w.b) &&
+                         Numbers(env, 3, "relative-sensitivity", &w.c) &&
+                         w.a.size() == 1 && w.b.size() == 1 && w.c.size() == 1;
+    if (!numbers && !GetEvaluationError(env))
+      Fail(env, "relative-sensitivity: expects three numbers");
     double v;
-    if (!Sample(w.a[0], w.b[0], w.c[0], &v)) {
+    if (!numbers || !Sample(w.a[0], w.b[0], w.c[0], &v)) {
       SetpType(ret, SYMBOL);
       SetpValue(ret, EnvAddSymbol(env, "none"));
       return;
@@ -934,13 +930,17 @@ ClipsEnvironment::ClipsEnvironment(ClipsEnvironment&&) noexcept = default;
 ClipsEnvironment& ClipsEnvironment::operator=(ClipsEnvironment&&) noexcept =
     default;
 
-void ClipsEnvironment::LoadFile(const std::string& path,
-                                const std::string& display_name) {
+std::string ReadRuleFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw RuleError(path + ": cannot open the rule file");
   std::ostringstream text;
   text << in.rdbuf();
-  Load(text.str(), display_name.empty() ? path : display_name, true);
+  return text.str();
+}
+
+void ClipsEnvironment::LoadFile(const std::string& path,
+                                const std::string& display_name) {
+  Load(ReadRuleFile(path), display_name.empty() ? path : display_name, true);
 }
 
 void ClipsEnvironment::LoadString(const std::string& text,

@@ -224,6 +224,9 @@ class ClipsEnvironment {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The text of a rule file; RuleError naming it when it cannot be read.
+std::string ReadRuleFile(const std::string& path);
+
 /// Formats a number so that CLIPS reads it back as the same float (shortest
 /// round trip; inf as a large sentinel is the caller's business).
 std::string ClipsNumber(double value);

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <mutex>
 #include <set>
@@ -279,11 +278,7 @@ class LoadedRules {
     std::vector<std::string> texts;
     key->clear();
     for (const std::string& path : files) {
-      std::ifstream in(path, std::ios::binary);
-      if (!in) throw RuleError(path + ": cannot open the rule file");
-      std::ostringstream text;
-      text << in.rdbuf();
-      texts.push_back(text.str());
+      texts.push_back(ReadRuleFile(path));
       key->append(path).append(1, '\0').append(texts.back()).append(1, '\0');
     }
     {

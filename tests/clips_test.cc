@@ -21,6 +21,19 @@ namespace {
 
 using ::testing::HasSubstr;
 
+// `expression` is refused, as a helper refuses wrong arguments: a RuleError
+// naming `function`.
+void ExpectRefusedNaming(ClipsEnvironment& env,
+                         const std::string& expression,
+                         const std::string& function) {
+  try {
+    env.EvalTrue(expression);
+    ADD_FAILURE() << expression << " was accepted";
+  } catch (const RuleError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(function)) << expression;
+  }
+}
+
 // A number the rules' arithmetic finds awkward, as CLIPS reads it: a small
 // integer, 0.0 or -0.0, the smallest subnormal (an evaluator's rms of
 // 4.9e-324), a huge float, or an ordinary one.
@@ -513,14 +526,8 @@ TEST(ClipsEnvironment, TheVectorHelpersAreTheRulesDeffunctions) {
         "(vec-difference (create$ 1 a) (create$ 1 2))",
         "(vec-relative-change (create$ 1 2) (create$ 1) (create$ 1))",
         "(vec-clamp-lambda (create$ 1) (create$ 1) 0 1 (create$) (create$))"}) {
-    try {
-      env.EvalTrue(bad);
-      ADD_FAILURE() << bad << " was accepted";
-    } catch (const RuleError& e) {
-      const std::string name =
-          std::string(bad).substr(1, std::string(bad).find(' ') - 1);
-      EXPECT_THAT(e.what(), HasSubstr(name)) << bad;
-    }
+    const std::string call = bad;
+    ExpectRefusedNaming(env, call, call.substr(1, call.find(' ') - 1));
   }
   EXPECT_TRUE(env.EvalTrue("(vec-all-zero (create$ 0 0.0))"));
 }
@@ -578,12 +585,8 @@ TEST(ClipsEnvironment, TheSensitivityHelperIsTheRulesSample) {
   EXPECT_TRUE(env.EvalTrue("(eq (relative-sensitivity 0 3.0 0.5) none)"));
   EXPECT_TRUE(
       env.EvalTrue("(eq (relative-sensitivity 4.9e-324 1.0 0.1) none)"));
-  try {
-    env.EvalTrue("(relative-sensitivity 1.0 a 0.5)");
-    ADD_FAILURE() << "a symbol was accepted";
-  } catch (const RuleError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("relative-sensitivity"));
-  }
+  ExpectRefusedNaming(env, "(relative-sensitivity 1.0 a 0.5)",
+                      "relative-sensitivity");
 }
 
 // (coordinate-sensitivity ...) is the coordinate step's samples as the rules
@@ -616,12 +619,12 @@ TEST(ClipsEnvironment, TheCoordinateSensitivityIsTheRulesSample) {
       const std::string x = (i == c && pick(g) == 0) ? o : AwkwardNumber(g);
       if (i == c && x == o) ++unmoved;
       if (i == c && (o == "0.0" || o == "-0.0" || o == "0")) ++zero_starts;
-      old_v += " " + o;
-      new_v += " " + x;
-      scale += " " + ClipsNumber(u(g));
+      old_v.append(" ").append(o);  // (append: GCC 12 warns, wrongly, on
+      new_v.append(" ").append(x);  // " " + o here, -Wrestrict)
+      scale.append(" ").append(ClipsNumber(u(g)));
     }
     std::string metrics;
-    for (int i = 0; i < 6; ++i) metrics += " " + AwkwardNumber(g);
+    for (int i = 0; i < 6; ++i) metrics.append(" ").append(AwkwardNumber(g));
     const std::string args = std::to_string(c) + " (create$" + old_v +
                              ") (create$" + new_v + ") (create$" + scale + ")" +
                              metrics;
@@ -638,14 +641,8 @@ TEST(ClipsEnvironment, TheCoordinateSensitivityIsTheRulesSample) {
        {"(coordinate-sensitivity 3 (create$ 1.0 2.0) (create$ 1.0 3.0) "
         "(create$ 1.0 1.0) 1.0 2.0 2.0 2.0 4.0 2.0)",
         "(coordinate-sensitivity 1 (create$ 1.0) (create$ 2.0) (create$ 1.0) "
-        "1.0 2.0)"}) {
-    try {
-      env.EvalTrue(bad);
-      ADD_FAILURE() << bad << " was accepted";
-    } catch (const RuleError& e) {
-      EXPECT_THAT(e.what(), HasSubstr("coordinate-sensitivity")) << bad;
-    }
-  }
+        "1.0 2.0)"})
+    ExpectRefusedNaming(env, bad, "coordinate-sensitivity");
 }
 
 // (quadratic-model-step ...) without DATA reads the successful evaluations
@@ -655,15 +652,11 @@ TEST(ClipsEnvironment, TheCoordinateSensitivityIsTheRulesSample) {
 // evaluation is an error naming the function.
 TEST(ClipsEnvironment, TheModelStepReadsTheSuccessfulEvaluations) {
   {
-    ClipsEnvironment bare;  // no evaluation template
-    try {
-      bare.EvalTrue(
-          "(quadratic-model-step 1 1.0 (create$ 0.0) (create$ 1.0) (create$ "
-          "-1.0e300) (create$ 1.0e300))");
-      ADD_FAILURE() << "a step without data or evaluations was made";
-    } catch (const RuleError& e) {
-      EXPECT_THAT(e.what(), HasSubstr("quadratic-model-step"));
-    }
+    ClipsEnvironment bare;  // no evaluation template: no data to fit
+    ExpectRefusedNaming(bare,
+                        "(quadratic-model-step 1 1.0 (create$ 0.0) (create$ "
+                        "1.0) (create$ -1.0e300) (create$ 1.0e300))",
+                        "quadratic-model-step");
   }
   ClipsEnvironment env;
   env.LoadString(
@@ -714,12 +707,9 @@ TEST(ClipsEnvironment, TheModelStepReadsTheSuccessfulEvaluations) {
   env.EvalTrue(
       "(progn (assert (evaluation (id 99) (values 1.0 2.0 3.0) (ok TRUE) (pi "
       "1.0))) TRUE)");
-  try {
-    env.EvalTrue("(quadratic-model-step " + args + ")");
-    ADD_FAILURE() << "an evaluation of three values was read as two";
-  } catch (const RuleError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("quadratic-model-step"));
-  }
+  // an evaluation of three values is not read as two
+  ExpectRefusedNaming(env, "(quadratic-model-step " + args + ")",
+                      "quadratic-model-step");
 }
 
 // (sensitivity-sums P) is the pass over the samples the table's rule made in
@@ -771,12 +761,8 @@ TEST(ClipsEnvironment, TheSensitivitySumsAreTheRulesPass) {
       "(progn (reset) (assert (sensitivity-sample (step 1) (parameter a) "
       "(rms -2.0) (me none) (st 3))) (eq (sensitivity-sums a) (create$ 1 "
       "-2.0 2.0 0 0.0 0.0 1 3.0 3.0)))"));
-  try {
-    env.EvalTrue("(sensitivity-sums 1.0)");
-    ADD_FAILURE() << "a number was accepted as a parameter's name";
-  } catch (const RuleError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("sensitivity-sums"));
-  }
+  // a number is not a parameter's name
+  ExpectRefusedNaming(env, "(sensitivity-sums 1.0)", "sensitivity-sums");
 }
 
 // A text a rule leaves to adaptune (the supervisor's change reasons) reads as
