@@ -1,7 +1,8 @@
 // The whole built-in learning session (Hooke-Jeeves rules in CLIPS, antenna
 // experiments on the exact path), with and without journaling into a database
-// file; the model strategy's session; and the floor under any rulebase that
-// speaks the session's protocol.
+// file, and with its answers replayed (CLIPS's caches kept warm); the model
+// strategy's session; and the floor under any rulebase that speaks the
+// session's protocol.
 //   build/bench/learn_bench --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
 // Counters: evaluations, the seconds per session spent in CLIPS and in
@@ -13,6 +14,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 
 #include "adaptive/region.h"
 #include "database/knowledge_base.h"
@@ -81,6 +83,31 @@ void BM_LearnBuiltInRegionJournaled(benchmark::State& state) {
   for (const char* suffix : {"", "-wal", "-shm"})
     std::filesystem::remove(path + suffix);
   Report(state, r.summary);
+}
+
+// The built-in session with its answers replayed: the session is run once with
+// the antenna's experiments, then again with each answer looked up from the
+// first run (the same requests in the same order, the same decisions), so no
+// simulation runs between two firings and CLIPS's memory stays in the caches.
+// Its time in CLIPS is the rules' own work, cache misses aside; against
+// BM_LearnBuiltInRegionRulesOnly/1 it shows what the experiments' eviction of
+// CLIPS's memory adds.
+void BM_LearnBuiltInRegionReplayed(benchmark::State& state) {
+  const auto region = adaptive::DefaultAntennaRegion();
+  const auto experimenter = engine::RegionExperimenter(region);
+  const auto specs = Specs(region);
+  std::map<std::vector<double>, engine::ExperimentOutcome> answers;
+  const engine::Experimenter record = [&](const engine::Experiment& e) {
+    return answers[e.values] = experimenter(e);
+  };
+  engine::RunHookeJeeves(specs, engine::HookeJeevesOptions{}, record);
+  const engine::Experimenter replay = [&](const engine::Experiment& e) {
+    return answers.at(e.values);
+  };
+  engine::HookeJeevesSummary s;
+  for (auto _ : state)
+    s = engine::RunHookeJeeves(specs, engine::HookeJeevesOptions{}, replay);
+  Report(state, s);
 }
 
 // The rules' load with the crash-safe check every session (arg 0: the
@@ -201,6 +228,7 @@ BENCHMARK(BM_LearnBuiltInRegionRulesOnly)
     ->Arg(0)
     ->Arg(1)
     ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LearnBuiltInRegionReplayed)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LearnModelStrategy)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RequestLoopFloor)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SessionRulesFixedCost)

@@ -64,8 +64,9 @@ void WriteFileAtomically(const std::string& path, const std::string& text) {
   }
   fs::path dir = fs::path(target).parent_path();
   if (dir.empty()) dir = ".";
-  std::string temp =
-      (dir / ("." + fs::path(target).filename().string() + ".XXXXXX")).string();
+  std::string leaf = ".";  // appended, not "." + ...: GCC 12's -Wrestrict
+  leaf.append(fs::path(target).filename().string()).append(".XXXXXX");
+  std::string temp = (dir / leaf).string();
   std::vector<char> name(temp.begin(), temp.end());
   name.push_back('\0');
   const int fd = ::mkstemp(name.data());

@@ -35,9 +35,13 @@ int Inside(const std::vector<double>& ticks, double lo, double hi) {
 
 TEST(LogTicks, LabelsAtLeastThreeTicksWithinAnyRange) {
   // Many decades, one decade, less than a decade, a few per cent.
-  for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{
-           {1e-27, 10.0}, {0.1, 1.0}, {0.04, 3.0}, {0.34, 0.51},
-           {2.0, 2.1}, {7e-5, 9e-5}}) {
+  for (const auto& [lo, hi] :
+       std::vector<std::pair<double, double>>{{1e-27, 10.0},
+                                              {0.1, 1.0},
+                                              {0.04, 3.0},
+                                              {0.34, 0.51},
+                                              {2.0, 2.1},
+                                              {7e-5, 9e-5}}) {
     const auto t = LogTicks(lo, hi);
     EXPECT_GE(Inside(t, lo, hi), 3) << lo << " .. " << hi;
     EXPECT_LE(t.size(), 16u) << lo << " .. " << hi;
@@ -97,8 +101,11 @@ TEST(RenderSvg, GivesEverySeriesOfAPanelItsOwnColour) {
   Figure f;
   Panel p{"y", {}, false};
   for (int k = 0; k < 14; ++k)
-    p.series.push_back({"s" + std::to_string(k), {0, 1}, {0.0 + k, 1.0 + k},
-                        k < 3 ? "#1f77b4" : "", false});
+    p.series.push_back({std::string("s").append(std::to_string(k)),
+                        {0, 1},
+                        {0.0 + k, 1.0 + k},
+                        k < 3 ? "#1f77b4" : "",
+                        false});
   f.panels.push_back(p);
   test::ExpectReportReady(RenderSvg(f));
 }
