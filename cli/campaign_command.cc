@@ -230,7 +230,7 @@ Action RegisterCampaign(CLI::App* app, GlobalOptions* global) {
          config::SearchStrategyChoices() + ", over the regions' [search]")
       ->check(CLI::IsMember(config::SearchStrategies()));
   app->add_option("--max-evals", o->max_evals, "experiment budget per region")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositiveFinite);
   app->add_option("--plot", o->plot_file,
                   "S_opt against the first varied key (SVG)");
   app->add_flag("--json", global->json, "one JSON document on stdout");

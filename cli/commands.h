@@ -4,6 +4,7 @@
 // action returns the exit status (0, 1 or 2).
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <functional>
 #include <string>
 
@@ -20,6 +21,18 @@ struct GlobalOptions {
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+/// A positive, finite number. CLI11's PositiveNumber lets "nan" and "inf"
+/// through and, refusing 0, prints the largest double in full; this one names
+/// what it wants ("--horizon: 0 is not a positive finite number").
+inline const CLI::Validator kPositiveFinite(
+    [](std::string& text) -> std::string {
+      double x = 0.0;
+      if (!CLI::detail::lexical_cast(text, x) || !std::isfinite(x) || x <= 0.0)
+        return text + " is not a positive finite number";
+      return std::string();
+    },
+    "POSITIVE");
 
 using Action = std::function<int()>;
 

@@ -330,7 +330,7 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
       ->check(CLI::Range(1, 2000));
   app->add_option("--horizon", o->horizon,
                   "the task's duration in s; sample time = horizon / p")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositiveFinite);
   app->add_option("--method", o->options.method,
                   "secant, p-type, inverse, direct-search, bfgs-fd, "
                   "powell, rosenbrock, era")
@@ -373,7 +373,7 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
                   "--p0 self-tuning: the initial covariance of the "
                   "regulator's least-squares estimate (x I; its b1 starts at "
                   "--p0-scale)")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositiveFinite);
   app->add_option("--plot", o->plot_file,
                   "SSE against repetition (log) and the final tracking (SVG)");
   app->add_option("--process", o->process,
@@ -386,7 +386,7 @@ Action RegisterIlc(CLI::App* app, GlobalOptions* global) {
                   "desired outputs (CSV: t = h .. p h, then q columns)")
       ->check(CLI::ExistingFile);
   app->add_option("--timeout", o->timeout_s, "s per repetition of a process")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositiveFinite);
   app->add_flag("--store", o->store,
                 "store the repetitions, the learned input and P as a frame");
   app->add_flag("--json", global->json,

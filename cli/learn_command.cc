@@ -182,8 +182,12 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
   Target target;
   engine::LearnOptions options;
   std::optional<database::KnowledgeBase> kb;
+  // A session to resume is in a knowledge base that exists: a missing file
+  // is refused, not made.
+  database::OpenOptions resuming;
+  resuming.existing = o.resume != 0;
   if (by_id) {
-    kb.emplace(database::KnowledgeBase::Open(g.db));
+    kb.emplace(database::KnowledgeBase::Open(g.db, resuming));
     const auto stored = engine::LoadStoredSession(*kb, o.resume);
     if (stored.evaluator &&
         engine::IsCallableCommand(stored.evaluator->command)) {
@@ -216,7 +220,7 @@ int RunLearn(const LearnCliOptions& o, const GlobalOptions& g) {
     if (o.Given(o.max_evals_option)) options.budget = o.max_evals;
   }
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
-  if (!kb) kb.emplace(database::KnowledgeBase::Open(g.db));
+  if (!kb) kb.emplace(database::KnowledgeBase::Open(g.db, resuming));
   if (o.resume != 0 && !by_id) {
     // --region with --resume must name the session's own region and start
     // (a session stored before sessions kept their parameters needs it).
@@ -555,16 +559,16 @@ Action RegisterLearn(CLI::App* app, GlobalOptions* global) {
   o->search_options.push_back(
       app->add_option("--initial-step", o->initial_step,
                       "first step of every line, x the parameter's scale")
-          ->check(CLI::PositiveNumber));
+          ->check(kPositiveFinite));
   o->search_options.push_back(
       app->add_option("--pi-tolerance", o->pi_tolerance,
                       "a line ends when PI improves by less than this x |PI "
                       "at the start| ...")
-          ->check(CLI::PositiveNumber));
+          ->check(kPositiveFinite));
   o->search_options.push_back(
       app->add_option("--step-tolerance", o->step_tolerance,
                       "... over a step below this x the parameter's scale")
-          ->check(CLI::PositiveNumber));
+          ->check(kPositiveFinite));
   o->search_options.push_back(
       app->add_option("--restarts", o->restarts,
                       "model strategy: after converging, up to N new designs "

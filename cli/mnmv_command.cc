@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -116,8 +117,12 @@ int RunMnmvCommand(const MnmvCliOptions& o, const GlobalOptions& g) {
     data = uncertainty::LoadFrequencyDataFile(o.frequency_data);
   }
   std::optional<database::KnowledgeBase> kb;
-  if (!o.region.empty()) {
-    kb.emplace(database::KnowledgeBase::Open(g.db));
+  if (!o.region.empty()) {  // a region of a knowledge base that exists
+    std::error_code ec;
+    if (!database::IsServerAddress(g.db) && !std::filesystem::exists(g.db, ec))
+      throw UsageError("--region: '" + o.region + "' is not in " + g.db +
+                       ": there is no knowledge database there");
+    kb.emplace(database::KnowledgeBase::Open(g.db, {.existing = true}));
     if (!kb->FindRegion(o.region)) {
       throw database::DatabaseError(
           database::ErrorKind::kBadInput,
@@ -196,7 +201,7 @@ Action RegisterMnmv(CLI::App* app, GlobalOptions* global) {
   app->add_option("--excitation", o->excitation,
                   "a bin is excited when |R(k)| exceeds this share of the "
                   "largest")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositiveFinite);
   app->add_option("--example", o->example,
                   "print a shipped example and stop: open-loop, closed-loop "
                   "(frequency data), plant, time-history")

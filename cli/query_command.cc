@@ -2,6 +2,7 @@
 // session); export and import.
 
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -516,6 +517,11 @@ int Import(const GlobalOptions& g, const QueryOptions& o) {
   if (!in) throw UsageError(o.file + ": cannot open the file for reading");
   std::ostringstream text;
   text << in.rdbuf();
+  // Into a file that is not there yet: first into an empty knowledge base
+  // in memory, as the new file would be, so that a bad file makes none.
+  std::error_code ec;
+  if (!database::IsServerAddress(g.db) && !std::filesystem::exists(g.db, ec))
+    KnowledgeBase::Open(":memory:").ImportJson(text.str(), o.file);
   auto kb = KnowledgeBase::Open(g.db);
   const auto summary = kb.ImportJson(text.str(), o.file);
   Json out = Json::array();

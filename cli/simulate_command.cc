@@ -437,7 +437,7 @@ Action RegisterSimulate(CLI::App* app, GlobalOptions* global) {
       ->check(CLI::IsMember({"auto", "exact", "cvode"}));
   app->add_option("--horizon", o->horizon,
                   "simulated time, s (overrides the region's)")
-      ->check(CLI::PositiveNumber)
+      ->check(kPositiveFinite)
       ->default_str("");
   app->add_flag("--record", o->record,
                 "store the run in the knowledge database (--db) as a one-trial "

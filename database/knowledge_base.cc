@@ -668,7 +668,7 @@ KnowledgeBase KnowledgeBase::Open(const std::string& path,
              ": not a regular file (a device, FIFO or socket cannot hold a "
              "knowledge base)");
   }
-  if (options.read_only && !exists) {
+  if ((options.read_only || options.existing) && !exists) {
     BadInput(path +
              ": no knowledge database here (a learning session or `simulate "
              "--record` creates one)");

@@ -140,6 +140,10 @@ struct FrameRecord {
 
 struct OpenOptions {
   bool read_only = false;  // queries: never creates, never writes
+  // A writer that continues what is there (a resume, a store into a learned
+  // region): a missing file is bad input, never created. (A server's
+  // database is made by its administrator, never by adaptune.)
+  bool existing = false;
   int busy_timeout_ms =
       5000;  // how long a writer waits for another writer's lock
 };

@@ -389,7 +389,7 @@ py::tuple Learn(const std::optional<RegionInput>& in,
                        "max_evals may change (" +
                        py::str(k).cast<std::string>() + " was given)");
     }
-    kb.emplace(database::KnowledgeBase::Open(db));
+    kb.emplace(database::KnowledgeBase::Open(db, {.existing = true}));
     const auto stored = engine::LoadStoredSession(*kb, resume);
     problem = stored.problem;
     options.search = stored.search;
@@ -759,8 +759,8 @@ std::string Mnmv(const std::string& text,
                  const std::string& region) {
   const auto data = uncertainty::ParseFrequencyData(text, source);
   std::optional<database::KnowledgeBase> kb;
-  if (!region.empty()) {
-    kb.emplace(database::KnowledgeBase::Open(db));
+  if (!region.empty()) {  // a region of a knowledge base that exists
+    kb.emplace(database::KnowledgeBase::Open(db, {.existing = true}));
     if (!kb->FindRegion(region))
       throw database::DatabaseError(database::ErrorKind::kBadInput,
                                     "region: '" + region + "' is not in " + db);

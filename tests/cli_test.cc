@@ -104,6 +104,22 @@ TEST_F(Cli, BadInputExitsWithStatusTwoNamingWhatIsWrong) {
   EXPECT_EQ(r.status, 2);
 }
 
+TEST_F(Cli, ANumberThatMustBePositiveIsRefusedNamingTheOption) {
+  for (const char* bad : {"0", "-1", "nan", "inf", "1e999", "fast"}) {
+    for (const std::string& command :
+         {std::string("learn --initial-step "), std::string("ilc --horizon "),
+          std::string("simulate --horizon ")}) {
+      const Result r = Run(command + bad);
+      EXPECT_EQ(r.status, 2) << command << bad;
+      const std::string option = command.substr(command.find("--"));
+      EXPECT_THAT(r.err, HasSubstr(option.substr(0, option.size() - 1) + ": " +
+                                   bad + " is not a positive finite number"))
+          << command << bad;
+    }
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "adaptune.sqlite"));
+}
+
 TEST_F(Cli, AnOutputIntoAMissingFolderIsBadUsageAndWritesNothing) {
   const Result r = Run("simulate --trace nowhere/trace.csv");
   EXPECT_EQ(r.status, 2);
@@ -246,8 +262,13 @@ TEST_F(Cli, ABadImportIsExitTwoAndWritesNothing) {
   auto doc = nlohmann::json::parse(kExport);
   doc["frames"][0]["sensitivity"]["L"]["me"] = -0.26;
   std::ofstream(dir_ / "bad.json") << doc.dump();
+  // Into a knowledge base not there yet: none is made.
+  Result r = Run("query import bad.json --db new.sqlite");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("bad.json.frames[0].sensitivity.L.me"));
+  EXPECT_FALSE(fs::exists(dir_ / "new.sqlite"));
   ASSERT_EQ(Run("simulate --record --db k.sqlite").status, 0);
-  const Result r = Run("query import bad.json --db k.sqlite");
+  r = Run("query import bad.json --db k.sqlite");
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.err, HasSubstr("bad.json.frames[0].sensitivity.L.me"));
   EXPECT_EQ(nlohmann::json::parse(Run("query regions --db k.sqlite --json").out)
@@ -333,8 +354,20 @@ TEST_F(Cli, TheParabolicStrategyLearnsAsWellWithFarFewerEvaluations) {
 }
 
 TEST_F(Cli, ResumingAnUnknownOrFinishedSessionIsBadUsage) {
-  EXPECT_EQ(Run("learn --db k.sqlite --resume 7").status, 2);
+  // No knowledge base yet: refused, and none is made.
+  Result missing = Run("learn --db k.sqlite --resume 7");
+  EXPECT_EQ(missing.status, 2);
+  EXPECT_THAT(missing.err, HasSubstr("k.sqlite: no knowledge database here"));
+  EXPECT_FALSE(fs::exists(dir_ / "k.sqlite"));
+  missing = Run(
+      "learn --db k.sqlite --resume 7 --region " +
+      (fs::path(KB_DIR).parent_path() / "examples/fopdt-pid.toml").string());
+  EXPECT_EQ(missing.status, 2);
+  EXPECT_FALSE(fs::exists(dir_ / "k.sqlite"));
   ASSERT_EQ(Run("learn --db k.sqlite --max-evals 5").status, 0);
+  missing = Run("learn --db k.sqlite --resume 7");  // no such session
+  EXPECT_EQ(missing.status, 2);
+  EXPECT_THAT(missing.err, HasSubstr("no session 7"));
   // Stopped by its budget: it continues only with a larger one.
   Result r = Run("learn --db k.sqlite --resume 1");
   EXPECT_EQ(r.status, 2);
@@ -603,6 +636,16 @@ TEST_F(Cli, MnmvRejectsBadDataNamingThePath) {
   EXPECT_THAT(r.err, HasSubstr("bad.json: frequencies[0]"));
   EXPECT_EQ(Run("mnmv --frequency-data nothing.json").status, 2);
   EXPECT_EQ(Run("mnmv").status, 2);
+  // A region to store into, of a knowledge base that is not there: refused,
+  // and none is made.
+  const Result no_base =
+      Run("mnmv --frequency-data " +
+          (fs::path(KB_DIR).parent_path() / "examples/mnmv-open-loop.json")
+              .string() +
+          " --region antenna --db none.sqlite");
+  EXPECT_EQ(no_base.status, 2);
+  EXPECT_THAT(no_base.err, HasSubstr("'antenna' is not in none.sqlite"));
+  EXPECT_FALSE(fs::exists(dir_ / "none.sqlite"));
 }
 
 TEST_F(Cli, MnmvWorksFromAStateSpaceModelAndATimeHistory) {

@@ -418,6 +418,18 @@ TEST_F(KnowledgeBaseTest, ADirectoryOrAMissingFileIsBadInput) {
             ErrorKind::kBadInput);
   EXPECT_FALSE(std::filesystem::exists(
       Path("missing.sqlite")));  // a reader never creates
+  OpenOptions existing;  // nor does a writer that continues what is there
+  existing.existing = true;
+  EXPECT_EQ(
+      KindOf([&] { KnowledgeBase::Open(Path("missing.sqlite"), existing); },
+             &message),
+      ErrorKind::kBadInput);
+  EXPECT_THAT(message, HasSubstr("missing.sqlite: no knowledge database"));
+  EXPECT_FALSE(std::filesystem::exists(Path("missing.sqlite")));
+  KnowledgeBase::Open(Path("made.sqlite")).EnsureRegion(Region("antenna"));
+  EXPECT_EQ(
+      KnowledgeBase::Open(Path("made.sqlite"), existing).ListRegions().size(),
+      1u);
 }
 
 TEST(SessionStatus, NamesRoundTrip) {

@@ -261,6 +261,13 @@ def test_learn_bad_input_writes_nothing(tmp_path):
         adaptune.learn({**QUAD, "bogus": 1}, quad_rig.rig, db=db)
     with pytest.raises(TypeError):
         adaptune.learn(QUAD, 42, db=db)
+    # A session to resume, or a region to store bounds in, of a knowledge base
+    # that is not there: refused, and none is made.
+    with pytest.raises(ValueError, match="no knowledge database"):
+        adaptune.learn(resume=3, evaluator=quad_rig.rig, db=db)
+    with pytest.raises(ValueError, match="no knowledge database"):
+        adaptune.mnmv(os.path.join(SOURCE, "examples", "mnmv-open-loop.json"), db=db,
+                      region="antenna-initial-deflection")
     assert not os.path.exists(db)
 
 
