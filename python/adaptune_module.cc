@@ -963,6 +963,17 @@ py::dict DecisionDict(const engine::Decision& d) {
   return out;
 }
 
+// A supervision's knowledge base, opened once its scenario file reads: one
+// that starts in a learned region needs the base to exist; a bad file or a
+// missing base makes none.
+database::KnowledgeBase OpenSupervisionBase(const std::string& db,
+                                            const std::string& region,
+                                            const std::string& scenario) {
+  if (!scenario.empty() && scenario != "builtin")
+    adaptive::LoadScenarioFile(scenario);
+  return database::KnowledgeBase::Open(db, {.existing = !region.empty()});
+}
+
 // The online supervisor for a loop the Python program runs itself: one step
 // per finished window (engine::OnlineSupervisor).
 class SupervisorView {
@@ -972,7 +983,7 @@ class SupervisorView {
                  const std::string& scenario,
                  const std::string& rules,
                  bool tuning_rules)
-      : kb_(database::KnowledgeBase::Open(db)) {
+      : kb_(OpenSupervisionBase(db, region, scenario)) {
     engine::LiveSupervisionOptions options;
     options.supervisor.rules_file = rules;
     options.supervisor.tuning_rules = tuning_rules;

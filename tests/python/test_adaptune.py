@@ -525,6 +525,17 @@ def test_supervisor_refuses_a_late_window_and_fails_on_an_exception(db):
         adaptune.Supervisor(db, region="nowhere")
 
 
+def test_a_supervisor_refused_makes_no_knowledge_base(tmp_path):
+    db = str(tmp_path / "kb.sqlite")
+    with pytest.raises(ValueError, match="no knowledge database"):
+        adaptune.Supervisor(db, region="fopdt-pid")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("bogus = 1\n")
+    with pytest.raises(ValueError, match="bad.toml:1"):
+        adaptune.Supervisor(db, scenario=str(bad))
+    assert not os.path.exists(db)
+
+
 def test_help_documents_the_functions():
     for f in (adaptune.simulate, adaptune.learn, adaptune.ilc, adaptune.mnmv):
         assert f.__doc__ and len(f.__doc__) > 200
