@@ -5,8 +5,11 @@
 
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <string>
+
+#include "database/knowledge_base.h"
 
 namespace adaptune::cli {
 
@@ -33,6 +36,17 @@ inline const CLI::Validator kPositiveFinite(
       return std::string();
     },
     "POSITIVE");
+
+/// For an option that names something stored (`what`, e.g. "--region:
+/// 'a'"): refused as bad usage, before anything is made, when `db` is a
+/// file that is not there.
+inline void RequireKnowledgeBase(const std::string& db,
+                                 const std::string& what) {
+  std::error_code ec;
+  if (!database::IsServerAddress(db) && !std::filesystem::exists(db, ec))
+    throw UsageError(what + " is not in " + db +
+                     ": there is no knowledge database there");
+}
 
 using Action = std::function<int()>;
 

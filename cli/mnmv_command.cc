@@ -5,7 +5,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -118,10 +117,7 @@ int RunMnmvCommand(const MnmvCliOptions& o, const GlobalOptions& g) {
   }
   std::optional<database::KnowledgeBase> kb;
   if (!o.region.empty()) {  // a region of a knowledge base that exists
-    std::error_code ec;
-    if (!database::IsServerAddress(g.db) && !std::filesystem::exists(g.db, ec))
-      throw UsageError("--region: '" + o.region + "' is not in " + g.db +
-                       ": there is no knowledge database there");
+    RequireKnowledgeBase(g.db, "--region: '" + o.region + "'");
     kb.emplace(database::KnowledgeBase::Open(g.db, {.existing = true}));
     if (!kb->FindRegion(o.region)) {
       throw database::DatabaseError(

@@ -132,7 +132,10 @@ int RunLive(const SuperviseCliOptions& o,
             const GlobalOptions& g,
             const adaptive::Scenario& scenario) {
   if (!(o.timeout > 0.0)) throw UsageError("--timeout must be positive");
-  auto kb = database::KnowledgeBase::Open(g.db);
+  if (!o.region.empty())
+    RequireKnowledgeBase(g.db, "--region: '" + o.region + "'");
+  auto kb =
+      database::KnowledgeBase::Open(g.db, {.existing = !o.region.empty()});
   engine::LiveSupervisionOptions options;
   options.command = o.process;
   options.timeout_s = o.timeout;
@@ -206,8 +209,6 @@ int RunSupervise(const SuperviseCliOptions& o, const GlobalOptions& g) {
   if (!o.process.empty()) return RunLive(o, g, scenario);
   if (!o.region.empty()) throw UsageError("--region needs --process");
   if (!o.plot_file.empty()) report::CheckWritable(o.plot_file, "--plot");
-  if (!o.rules.empty() && !std::filesystem::is_regular_file(o.rules))
-    throw UsageError("--rules: no such file: " + o.rules);
 
   std::vector<std::string> notes;
   std::vector<engine::KnownRegion> known;

@@ -504,6 +504,13 @@ TEST_F(Cli, SuperviseWithoutAKnowledgeBaseSaysSoAndKeepsTheStartingS) {
       fs::exists(dir_ / "adaptune.sqlite"));  // supervise writes nothing
   const Result human = Run("supervise");
   EXPECT_THAT(human.err, HasSubstr("keeps the starting S"));
+  // A live loop that is to start in a learned region: refused before the
+  // process starts, and no knowledge base made.
+  const Result live = Run("supervise --process cat --region antenna");
+  EXPECT_EQ(live.status, 2);
+  EXPECT_THAT(live.err, HasSubstr("--region: 'antenna' is not in "
+                                  "adaptune.sqlite"));
+  EXPECT_FALSE(fs::exists(dir_ / "adaptune.sqlite"));
 }
 
 TEST_F(Cli, LearnAScenarioThenSuperviseItBetterThanFixedS) {
