@@ -500,6 +500,14 @@ struct ClipsEnvironment::Impl {
     SetHaltExecution(env, TRUE);
   }
 
+  // The multifield `mf` of `n` fields as a function's value.
+  static void ReturnMultifield(DATA_OBJECT_PTR ret, void* mf, long n) {
+    SetpType(ret, MULTIFIELD);
+    SetpValue(ret, mf);
+    SetpDOBegin(ret, 1);
+    SetpDOEnd(ret, n);
+  }
+
   static void ReturnNumbers(void* env,
                             DATA_OBJECT_PTR ret,
                             const std::vector<double>& values) {
@@ -508,10 +516,7 @@ struct ClipsEnvironment::Impl {
       SetMFType(mf, static_cast<long>(i + 1), FLOAT);
       SetMFValue(mf, static_cast<long>(i + 1), EnvAddDouble(env, values[i]));
     }
-    SetpType(ret, MULTIFIELD);
-    SetpValue(ret, mf);
-    SetpDOBegin(ret, 1);
-    SetpDOEnd(ret, static_cast<long>(values.size()));
+    ReturnMultifield(ret, mf, static_cast<long>(values.size()));
   }
 
   // Scratch vectors: CLIPS runs one function at a time per environment, and
@@ -543,9 +548,21 @@ struct ClipsEnvironment::Impl {
     ReturnNumbers(env, ret, w.a);
   }
 
-  // (vec-difference A$ B$) -> A - B, field by field; an integer where both
-  // fields are (CLIPS's (- int int)), else a float.
-  static void Difference(void* env, DATA_OBJECT_PTR ret) {
+  // A number field's value as a double.
+  static double Real(int type, void* value) {
+    return type == INTEGER ? static_cast<double>(ValueToLong(value))
+                           : ValueToDouble(value);
+  }
+
+  // A field-by-field function of two multifields of numbers of one length,
+  // taken as they are (each field keeps its type): `field(mf, i, ta, va, tb,
+  // vb)` sets field i of the result from field i of each. Other arguments
+  // are an evaluation error naming `function`.
+  template <typename Field>
+  static void FieldByField(void* env,
+                           const char* function,
+                           DATA_OBJECT_PTR ret,
+                           Field field) {
     DATA_OBJECT a, b;
     EnvRtnUnknown(env, 1, &a);
     EnvRtnUnknown(env, 2, &b);
@@ -556,35 +573,59 @@ struct ClipsEnvironment::Impl {
       ok = numeric(GetMFType(GetValue(a), GetDOBegin(a) + i)) &&
            numeric(GetMFType(GetValue(b), GetDOBegin(b) + i));
     if (!ok) {
-      Fail(env,
-           "vec-difference: expects two multifields of numbers, of one "
-           "length");
+      Fail(env, std::string(function) +
+                    ": expects two multifields of numbers, of one length");
       EnvSetMultifieldErrorValue(env, ret);
       return;
     }
     void* mf = EnvCreateMultifield(env, n);
-    for (long i = 0; i < n; ++i) {
-      const int ta = GetMFType(GetValue(a), GetDOBegin(a) + i);
-      const int tb = GetMFType(GetValue(b), GetDOBegin(b) + i);
-      void* va = GetMFValue(GetValue(a), GetDOBegin(a) + i);
-      void* vb = GetMFValue(GetValue(b), GetDOBegin(b) + i);
-      if (ta == INTEGER && tb == INTEGER) {
-        SetMFType(mf, i + 1, INTEGER);
-        SetMFValue(mf, i + 1,
-                   EnvAddLong(env, ValueToLong(va) - ValueToLong(vb)));
-      } else {
-        const double x = ta == INTEGER ? static_cast<double>(ValueToLong(va))
-                                       : ValueToDouble(va);
-        const double y = tb == INTEGER ? static_cast<double>(ValueToLong(vb))
-                                       : ValueToDouble(vb);
-        SetMFType(mf, i + 1, FLOAT);
-        SetMFValue(mf, i + 1, EnvAddDouble(env, x - y));
-      }
-    }
-    SetpType(ret, MULTIFIELD);
-    SetpValue(ret, mf);
-    SetpDOBegin(ret, 1);
-    SetpDOEnd(ret, n);
+    for (long i = 0; i < n; ++i)
+      field(mf, i + 1, GetMFType(GetValue(a), GetDOBegin(a) + i),
+            GetMFValue(GetValue(a), GetDOBegin(a) + i),
+            GetMFType(GetValue(b), GetDOBegin(b) + i),
+            GetMFValue(GetValue(b), GetDOBegin(b) + i));
+    ReturnMultifield(ret, mf, n);
+  }
+
+  // (vec-difference A$ B$) -> A - B, field by field; an integer where both
+  // fields are (CLIPS's (- int int)), else a float.
+  static void Difference(void* env, DATA_OBJECT_PTR ret) {
+    FieldByField(
+        env, "vec-difference", ret,
+        [env](void* mf, long i, int ta, void* va, int tb, void* vb) {
+          if (ta == INTEGER && tb == INTEGER) {
+            SetMFType(mf, i, INTEGER);
+            SetMFValue(mf, i,
+                       EnvAddLong(env, ValueToLong(va) - ValueToLong(vb)));
+          } else {
+            SetMFType(mf, i, FLOAT);
+            SetMFValue(mf, i, EnvAddDouble(env, Real(ta, va) - Real(tb, vb)));
+          }
+        });
+  }
+
+  // (vec-max-abs X$ FLOOR$) -> field by field the larger of |X_i| and
+  // FLOOR_i, as CLIPS's (max FLOOR_i (abs X_i)) gives it: FLOOR_i where the
+  // two are equal, each value keeping its type, and |-0.0| is -0.0 (CLIPS's
+  // abs negates only what is below 0).
+  static void MaxAbs(void* env, DATA_OBJECT_PTR ret) {
+    FieldByField(env, "vec-max-abs", ret,
+                 [env](void* mf, long i, int tx, void* vx, int tf, void* vf) {
+                   const double value = Real(tx, vx);
+                   const bool negative = value < 0.0;
+                   if ((negative ? -value : value) > Real(tf, vf)) {
+                     SetMFType(mf, i, tx);
+                     if (!negative)
+                       SetMFValue(mf, i, vx);
+                     else if (tx == INTEGER)
+                       SetMFValue(mf, i, EnvAddLong(env, -ValueToLong(vx)));
+                     else
+                       SetMFValue(mf, i, EnvAddDouble(env, -value));
+                   } else {
+                     SetMFType(mf, i, tf);
+                     SetMFValue(mf, i, vf);
+                   }
+                 });
   }
 
   // (vec-all-zero V$) -> TRUE when every field is 0
@@ -718,10 +759,7 @@ struct ClipsEnvironment::Impl {
         SetMFValue(mf, m + 1, EnvAddSymbol(env, "none"));
       }
     }
-    SetpType(ret, MULTIFIELD);
-    SetpValue(ret, mf);
-    SetpDOBegin(ret, 1);
-    SetpDOEnd(ret, 3);
+    ReturnMultifield(ret, mf, 3);
   }
 
   // (sensitivity-sums P) -> (N-RMS SUM-RMS ABS-RMS N-ME SUM-ME ABS-ME N-ST
@@ -776,10 +814,7 @@ struct ClipsEnvironment::Impl {
       SetMFType(mf, 3 * m + 3, FLOAT);
       SetMFValue(mf, 3 * m + 3, EnvAddDouble(env, mag[m]));
     }
-    SetpType(ret, MULTIFIELD);
-    SetpValue(ret, mf);
-    SetpDOBegin(ret, 1);
-    SetpDOEnd(ret, 9);
+    ReturnMultifield(ret, mf, 9);
   }
 
   // The session's successful experiments as quadratic-model-step's DATA:
@@ -904,6 +939,8 @@ ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
       EnvDefineFunction2(impl_->env, "vec-difference", 'm',
                          PTIEF & Impl::Difference, "adaptune_difference",
                          "22") &&
+      EnvDefineFunction2(impl_->env, "vec-max-abs", 'm', PTIEF & Impl::MaxAbs,
+                         "adaptune_max_abs", "22") &&
       EnvDefineFunction2(impl_->env, "vec-all-zero", 'b', PTIEF & Impl::AllZero,
                          "adaptune_all_zero", "11") &&
       EnvDefineFunction2(impl_->env, "vec-relative-change", 'd',

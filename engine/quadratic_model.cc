@@ -214,28 +214,56 @@ ModelStep QuadraticModelStep(const std::vector<double>& center,
     f(static_cast<Eigen::Index>(k)) = row[n];
     distance[k] = z.row(static_cast<Eigen::Index>(k)).norm();
   }
-  std::vector<size_t> order(m);
-  std::iota(order.begin(), order.end(), size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return distance[a] < distance[b];
-  });
   // A full quadratic has (n+1)(n+2)/2 coefficients; the model goes through
   // n/2 more experiments than that once there are enough, by least squares
   // (smoother along curved valleys than interpolation: bench/data_profile).
   const size_t full = (n + 1) * (n + 2) / 2;
   const size_t most = full + n / 2;
+  // Nearest first, ties in the experiments' order (a stable sort's order; a
+  // NaN distance, which finite data cannot give, counts as infinite so that
+  // the order stays strict).
+  std::vector<double> key(distance);
+  for (double& d : key)
+    if (std::isnan(d)) d = std::numeric_limits<double>::infinity();
+  const auto nearer = [&key](size_t a, size_t b) {
+    return key[a] < key[b] || (key[a] == key[b] && a < b);
+  };
+  // The model takes the nearest `most`, skipping repeats: the nearest
+  // 2 x most are kept in order in one pass over the experiments, the latest
+  // first (the nearest to the best point are mostly the latest, so that most
+  // older ones take one comparison), and all are put in order only when
+  // repeats use those up. (Sorting them all at every fit was a quarter of
+  // the fit's work in a long session.)
+  const size_t keep = std::min(m, 2 * most);
+  std::vector<size_t> order;
+  order.reserve(keep + 1);
+  for (size_t k = m; k-- > 0;) {
+    if (order.size() == keep && !nearer(k, order.back())) continue;
+    order.insert(std::upper_bound(order.begin(), order.end(), k, nearer), k);
+    if (order.size() > keep) order.pop_back();
+  }
   std::vector<size_t> used;
-  for (size_t k : order) {
-    if (used.size() == most) break;
-    // A point the model already goes through (a repeated request) adds
-    // nothing but a singular system.
-    bool repeat = false;
-    for (size_t u : used)
-      if ((z.row(static_cast<Eigen::Index>(k)) -
-           z.row(static_cast<Eigen::Index>(u)))
-              .norm() <= 1e-9)
-        repeat = true;
-    if (!repeat) used.push_back(k);
+  auto take = [&] {
+    used.clear();
+    for (size_t k : order) {
+      if (used.size() == most) break;
+      // A point the model already goes through (a repeated request) adds
+      // nothing but a singular system.
+      bool repeat = false;
+      for (size_t u : used)
+        if ((z.row(static_cast<Eigen::Index>(k)) -
+             z.row(static_cast<Eigen::Index>(u)))
+                .norm() <= 1e-9)
+          repeat = true;
+      if (!repeat) used.push_back(k);
+    }
+  };
+  take();
+  if (used.size() < most && keep < m) {
+    order.resize(m);
+    std::iota(order.begin(), order.end(), size_t{0});
+    std::sort(order.begin(), order.end(), nearer);
+    take();
   }
   ModelStep out;
   out.points = static_cast<int>(used.size());

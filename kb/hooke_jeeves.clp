@@ -144,6 +144,7 @@
 ;;   (vec-point-at ORIGIN$ DIRECTION$ LAMBDA)     ORIGIN + LAMBDA x DIRECTION
 ;;   (vec-difference A$ B$)                        A - B
 ;;   (vec-all-zero V$)                             TRUE when every field is 0
+;;   (vec-max-abs X$ FLOOR$)                       field by field max(FLOOR_i, |X_i|), as CLIPS's max
 ;;   (vec-relative-change DLAMBDA DIRECTION$ SCALE$)
 ;;        the largest relative parameter change of a move of DLAMBDA along DIRECTION:
 ;;        max_i |DLAMBDA d_i| / scale_i

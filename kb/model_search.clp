@@ -11,7 +11,7 @@
 ;;;      the successful experiments nearest the best point (it reads the evaluation facts) and returns
 ;;;      the point that minimises it within the trust region and the declared bounds, with the decrease
 ;;;      it predicts; the region's radius is measured in model units, each parameter's the larger of its
-;;;      step scale and its current |value| (model-units);
+;;;      step scale and its current |value| (vec-max-abs);
 ;;;   3. the rules judge the proposal: a worthwhile predicted decrease is tried; a model that predicts
 ;;;      none, or whose step failed, is either improved (an experiment one radius along the direction
 ;;;      the experiments near the best point cover least) when they do not surround it well enough, or
@@ -65,14 +65,11 @@
 (deffunction coordinate-point (?x ?c ?delta ?lower ?upper)
   (replace$ ?x ?c ?c (max (nth$ ?c ?lower) (min (nth$ ?c ?upper) (+ (nth$ ?c ?x) ?delta)))))
 
-;; The model's unit of each parameter at the point ?x: the larger of its step scale and |x_i|, so
-;; that the trust region is relative to the parameter's size as it grows (a parameter that must go
-;; from 1 to 1e6 takes steps that grow with it) and never finer than the scale near zero.
-(deffunction model-units (?x ?scale)
-  (bind ?u (create$))
-  (loop-for-count (?i 1 (length$ ?x)) do
-    (bind ?u (create$ ?u (max (nth$ ?i ?scale) (abs (nth$ ?i ?x))))))
-  ?u)
+;; The model's unit of each parameter at the point ?x, (vec-max-abs ?x ?scale) (kb/README.md): the
+;; larger of its step scale and |x_i|, so that the trust region is relative to the parameter's size
+;; as it grows (a parameter that must go from 1 to 1e6 takes steps that grow with it) and never finer
+;; than the scale near zero. (A C++ helper: as a deffunction its loop was 6.7 to 8.5 % of the run
+;; in CLIPS.)
 
 ;; One radius from ?x along the unit direction ?v (in the model units ?scale), or the other way when a
 ;; bound is in the way; FALSE when both are.
@@ -145,7 +142,7 @@
   (test (< ?*experiments* ?max))
   =>
   ;; The first design steps by the initial step x the scale; a restart's by its radius in model units.
-  (bind ?unit (if (= ?k 0) then (* ?h (nth$ ?c ?scale)) else (* ?r (nth$ ?c (model-units ?x ?scale)))))
+  (bind ?unit (if (= ?k 0) then (* ?h (nth$ ?c ?scale)) else (* ?r (nth$ ?c (vec-max-abs ?x ?scale)))))
   (bind ?p (coordinate-point ?x ?c (* ?side ?unit) ?lo ?hi))
   (if (= (nth$ ?c ?p) (nth$ ?c ?x))
    then ;; Guard: a bound stops this side without an experiment
@@ -192,7 +189,7 @@
   =>
   (bind ?k (length$ ?x))
   ;; no DATA: the helper reads the successful evaluations themselves (kb/README.md)
-  (bind ?out (quadratic-model-step ?k ?r ?x (model-units ?x ?scale) ?lo ?hi))
+  (bind ?out (quadratic-model-step ?k ?r ?x (vec-max-abs ?x ?scale) ?lo ?hi))
   (assert (model-proposal (point (subseq$ ?out 1 ?k)) (predicted (nth$ (+ ?k 1) ?out))
                           (length (nth$ (+ ?k 2) ?out)) (points (nth$ (+ ?k 3) ?out))
                           (near (nth$ (+ ?k 4) ?out)) (coverage (nth$ (+ ?k 5) ?out))
@@ -229,7 +226,7 @@
   (test (< ?cov ?mincov))
   =>
   (retract ?p)
-  (bind ?q (geometry-point ?x ?v ?r (model-units ?x ?scale) ?lo ?hi))
+  (bind ?q (geometry-point ?x ?v ?r (vec-max-abs ?x ?scale) ?lo ?hi))
   (if (eq ?q FALSE)
    then ;; Guard: the bounds hold the point on both sides: the radius is what is left to change
         (modify ?m (state shrink) (failed FALSE) (shrink-by 2.0))

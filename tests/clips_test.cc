@@ -460,6 +460,10 @@ TEST(ClipsEnvironment, TheVectorHelpersAreTheRulesDeffunctions) {
   (bind ?out (create$))
   (loop-for-count (?i 1 (length$ ?a)) do (bind ?out (create$ ?out (- (nth$ ?i ?a) (nth$ ?i ?b)))))
   ?out)
+(deffunction ref-max-abs (?x ?floor)
+  (bind ?u (create$))
+  (loop-for-count (?i 1 (length$ ?x)) do (bind ?u (create$ ?u (max (nth$ ?i ?floor) (abs (nth$ ?i ?x))))))
+  ?u)
 (deffunction ref-all-zero (?v)
   (loop-for-count (?i 1 (length$ ?v)) do (if (<> (nth$ ?i ?v) 0) then (return FALSE)))
   TRUE)
@@ -510,7 +514,8 @@ TEST(ClipsEnvironment, TheVectorHelpersAreTheRulesDeffunctions) {
     const std::string scale = vector(n, positive);
     for (const std::string& call :
          {"point-at " + a + " " + b + " " + lambda, "difference " + a + " " + b,
-          "all-zero " + a,
+          "all-zero " + a, "max-abs " + a + " " + b,
+          "max-abs " + a + " " + scale,
           "all-zero " + vector(n, [] { return std::string("-0.0"); }),
           "relative-change " + lambda + " " + a + " " + scale,
           "clamp-lambda " + a + " " + b + " 0.0 " + lambda + " " + lower + " " +
@@ -524,6 +529,7 @@ TEST(ClipsEnvironment, TheVectorHelpersAreTheRulesDeffunctions) {
   for (const char* bad :
        {"(vec-point-at (create$ 1 2) (create$ 1) 0.5)",
         "(vec-difference (create$ 1 a) (create$ 1 2))",
+        "(vec-max-abs (create$ 1 2) (create$ 1))",
         "(vec-relative-change (create$ 1 2) (create$ 1) (create$ 1))",
         "(vec-clamp-lambda (create$ 1) (create$ 1) 0 1 (create$) (create$))"}) {
     const std::string call = bad;
