@@ -821,54 +821,103 @@ struct ClipsEnvironment::Impl {
   // every (evaluation) fact whose ok slot is TRUE, its N values and then its
   // pi, in fact order. Read from the facts' fields, not through CLIPS values:
   // a session asks for them at every fit, and they grow with every experiment.
-  static void AppendEvaluations(void* env, size_t n, std::vector<double>* out) {
+  // The successful evaluations as quadratic-model-step reads them without
+  // DATA, kept between its calls: the index of every evaluation fact read,
+  // in the template's order, and each successful one's N values and PI, so
+  // that a fit reads only the facts asserted since the one before (reading
+  // all of them at every fit was a tenth of a long session's time in CLIPS).
+  // A fact is never changed in place (a modify is a new fact, with a new
+  // index), so the facts read are those whose indices are still there in
+  // the same order; from the first that is not, the rest is read again.
+  // (reset) and (clear) forget it all.
+  struct Evaluations {
+    const void* tmpl = nullptr;
+    size_t n = 0;
+    int ok_at = -1, values_at = -1, pi_at = -1;
+    std::vector<long long> facts;  // index of each fact read, in list order
+    std::vector<size_t> ends;      // data.size() once each was read
+    std::vector<double> data;      // N values and PI per successful one
+  } evaluations;
+
+  static void ForgetEvaluations(void* env) {
+    static_cast<Impl*>(GetEnvironmentContext(env))->evaluations = Evaluations{};
+  }
+
+  static const std::vector<double>& ReadEvaluations(void* env, size_t n) {
+    Evaluations& e =
+        static_cast<Impl*>(GetEnvironmentContext(env))->evaluations;
     void* tmpl = EnvFindDeftemplate(env, "evaluation");
     if (tmpl == nullptr)
       throw std::invalid_argument(
           "quadratic-model-step: without DATA it reads the evaluation facts, "
           "and no evaluation template is defined");
-    int ok_at = -1, values_at = -1, pi_at = -1, i = 0;
-    for (const templateSlot* slot =
-             static_cast<const deftemplate*>(tmpl)->slotList;
-         slot != nullptr; slot = slot->next, ++i) {
-      const std::string name = ValueToString(slot->slotName);
-      if (name == "ok") ok_at = i;
-      if (name == "values" && slot->multislot) values_at = i;
-      if (name == "pi") pi_at = i;
+    if (tmpl != e.tmpl || n != e.n) {
+      e = Evaluations{};
+      int i = 0;
+      for (const templateSlot* slot =
+               static_cast<const deftemplate*>(tmpl)->slotList;
+           slot != nullptr; slot = slot->next, ++i) {
+        const std::string name = ValueToString(slot->slotName);
+        if (name == "ok") e.ok_at = i;
+        if (name == "values" && slot->multislot) e.values_at = i;
+        if (name == "pi") e.pi_at = i;
+      }
+      if (e.ok_at < 0 || e.values_at < 0 || e.pi_at < 0)
+        throw std::invalid_argument(
+            "quadratic-model-step: the evaluation template needs the slots "
+            "ok, pi and the multislot values");
+      e.tmpl = tmpl;
+      e.n = n;
     }
-    if (ok_at < 0 || values_at < 0 || pi_at < 0)
-      throw std::invalid_argument(
-          "quadratic-model-step: the evaluation template needs the slots ok, "
-          "pi and the multislot values");
-    auto number = [](const field& f) {
-      if (f.type == FLOAT) return ValueToDouble(f.value);
-      if (f.type == INTEGER) return static_cast<double>(ValueToLong(f.value));
+    // The facts read before that are still there, in order.
+    size_t kept = 0;
+    void* f = EnvGetNextFactInTemplate(env, tmpl, nullptr);
+    while (f != nullptr && kept < e.facts.size() &&
+           static_cast<const fact*>(f)->factIndex == e.facts[kept]) {
+      ++kept;
+      f = EnvGetNextFactInTemplate(env, tmpl, f);
+    }
+    e.facts.resize(kept);
+    e.ends.resize(kept);
+    e.data.resize(kept == 0 ? 0 : e.ends.back());
+    auto number = [](const field& v) {
+      if (v.type == FLOAT) return ValueToDouble(v.value);
+      if (v.type == INTEGER) return static_cast<double>(ValueToLong(v.value));
       throw std::invalid_argument(
           "quadratic-model-step: an evaluation holds a value that is not a "
           "number");
     };
     void* true_symbol = EnvTrueSymbol(env);
-    for (void* f = EnvGetNextFactInTemplate(env, tmpl, nullptr); f != nullptr;
-         f = EnvGetNextFactInTemplate(env, tmpl, f)) {
-      const field* fields =
-          static_cast<const fact*>(f)->theProposition.theFields;
-      if (fields[ok_at].value != true_symbol) continue;
-      const auto* values =
-          static_cast<const multifield*>(fields[values_at].value);
-      if (static_cast<size_t>(values->multifieldLength) != n)
-        throw std::invalid_argument(
-            "quadratic-model-step: an evaluation's values are not N numbers");
-      for (long j = 0; j < values->multifieldLength; ++j)
-        out->push_back(number(values->theFields[j]));
-      out->push_back(number(fields[pi_at]));
+    try {
+      for (; f != nullptr; f = EnvGetNextFactInTemplate(env, tmpl, f)) {
+        const fact* ef = static_cast<const fact*>(f);
+        const field* fields = ef->theProposition.theFields;
+        if (fields[e.ok_at].value == true_symbol) {
+          const auto* values =
+              static_cast<const multifield*>(fields[e.values_at].value);
+          if (static_cast<size_t>(values->multifieldLength) != n)
+            throw std::invalid_argument(
+                "quadratic-model-step: an evaluation's values are not N "
+                "numbers");
+          for (size_t j = 0; j < n; ++j)
+            e.data.push_back(number(values->theFields[j]));
+          e.data.push_back(number(fields[e.pi_at]));
+        }
+        e.facts.push_back(ef->factIndex);
+        e.ends.push_back(e.data.size());
+      }
+    } catch (...) {
+      e = Evaluations{};  // a fact half read is not kept
+      throw;
     }
+    return e.data;
   }
 
   // (quadratic-model-step N RADIUS CENTER$ SCALE$ LOWER$ UPPER$ [DATA$])
   //   -> (POINT$ PREDICTED LENGTH POINTS NEAR COVERAGE THINNEST$)
   // The model strategy's numerical step (engine/quadratic_model.h): DATA is
   // the successful experiments, each N values and its PI; without it, the
-  // session's successful evaluations (AppendEvaluations).
+  // session's successful evaluations (ReadEvaluations).
   static void CallModelStep(void* env, DATA_OBJECT_PTR ret) {
     try {
       std::vector<double> a = NumberArguments(env, "quadratic-model-step");
@@ -882,19 +931,16 @@ struct ClipsEnvironment::Impl {
         throw std::invalid_argument(
             "quadratic-model-step: expects N, the radius, then the center, "
             "scales, lower and upper bounds (N values each) and the data");
-      // The session's data read into a vector kept on the thread (it grows
-      // with every experiment and is read at every fit).
-      thread_local std::vector<double> data;
-      data.clear();
-      if (from_evaluations) {
-        if (a.size() != 2 + 4 * n)
-          throw std::invalid_argument(
-              "quadratic-model-step: the center, scales, lower and upper "
-              "bounds are N values each");
-        AppendEvaluations(env, n, &data);
-      } else {
-        data.assign(a.begin() + 2 + 4 * n, a.end());
-      }
+      if (from_evaluations && a.size() != 2 + 4 * n)
+        throw std::invalid_argument(
+            "quadratic-model-step: the center, scales, lower and upper "
+            "bounds are N values each");
+      const std::vector<double> given =
+          from_evaluations
+              ? std::vector<double>()
+              : std::vector<double>(a.begin() + 2 + 4 * n, a.end());
+      const std::vector<double>& data =
+          from_evaluations ? ReadEvaluations(env, n) : given;
       auto part = [&a, n](size_t k) {
         return std::vector<double>(a.begin() + 2 + k * n,
                                    a.begin() + 2 + (k + 1) * n);
@@ -924,6 +970,11 @@ ClipsEnvironment::ClipsEnvironment() : impl_(std::make_unique<Impl>()) {
   if (impl_->env == nullptr)
     throw RuleError("CLIPS: cannot create an environment");
   SetEnvironmentContext(impl_->env, impl_.get());  // for the firing hooks
+  if (!EnvAddResetFunction(impl_->env, "adaptune-evaluations",
+                           &Impl::ForgetEvaluations, 0) ||
+      !EnvAddClearFunction(impl_->env, "adaptune-evaluations",
+                           &Impl::ForgetEvaluations, 0))
+    throw RuleError("CLIPS: cannot register the model step's reset");
   EnvAddRouterWithContext(impl_->env, "adaptune", 40, &Impl::Query,
                           &Impl::Print, nullptr, nullptr, &Impl::Exit,
                           impl_.get());

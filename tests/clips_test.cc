@@ -699,6 +699,12 @@ TEST(ClipsEnvironment, TheModelStepReadsTheSuccessfulEvaluations) {
                    ") (pi " +
                    (ok ? ClipsNumber(1.0 + u(g) * u(g)) : "1.0e300") +
                    "))) TRUE)");
+      // The helper keeps what it read for the next fit (as a session calls
+      // it, after each experiment), and after a reset (the fact indices
+      // start again) reads the new facts, not the old.
+      if (round % 2 == 1 && id >= 2)
+        same("round " + std::to_string(round) + ", after " +
+             std::to_string(id));
     }
     same("round " + std::to_string(round));
   }
@@ -706,6 +712,10 @@ TEST(ClipsEnvironment, TheModelStepReadsTheSuccessfulEvaluations) {
       "(progn (do-for-fact ((?e evaluation)) (eq ?e:ok TRUE) (retract ?e)) "
       "TRUE)");
   same("after a retraction");
+  env.EvalTrue(
+      "(progn (assert (evaluation (id 100) (values 0.3 0.4) (ok TRUE) (pi "
+      "2.5))) TRUE)");
+  same("after a retraction and an assertion");
   env.EvalTrue(
       "(progn (do-for-fact ((?e evaluation)) (eq ?e:ok TRUE) (modify ?e (pi "
       "0.5))) TRUE)");
