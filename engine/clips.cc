@@ -817,19 +817,16 @@ struct ClipsEnvironment::Impl {
     ReturnMultifield(ret, mf, 9);
   }
 
-  // The session's successful experiments as quadratic-model-step's DATA:
-  // every (evaluation) fact whose ok slot is TRUE, its N values and then its
-  // pi, in fact order. Read from the facts' fields, not through CLIPS values:
-  // a session asks for them at every fit, and they grow with every experiment.
-  // The successful evaluations as quadratic-model-step reads them without
-  // DATA, kept between its calls: the index of every evaluation fact read,
-  // in the template's order, and each successful one's N values and PI, so
+  // The session's successful experiments as quadratic-model-step's DATA
+  // when it is given none: every (evaluation) fact whose ok slot is TRUE, its
+  // N values and then its pi, in fact order, read from the facts' fields.
+  // Kept between its calls, with the index of every evaluation fact read, so
   // that a fit reads only the facts asserted since the one before (reading
-  // all of them at every fit was a tenth of a long session's time in CLIPS).
-  // A fact is never changed in place (a modify is a new fact, with a new
-  // index), so the facts read are those whose indices are still there in
-  // the same order; from the first that is not, the rest is read again.
-  // (reset) and (clear) forget it all.
+  // all of them at every fit was a tenth of a long session's instructions in
+  // CLIPS). A fact is never changed in place (a modify is a new fact with a
+  // new index), so the facts read are those whose indices are still there
+  // in the same order; from the first that is not, the rest is read again.
+  // (reset) and (clear) forget it all (fact indices start again at a reset).
   struct Evaluations {
     const void* tmpl = nullptr;
     size_t n = 0;
