@@ -963,17 +963,6 @@ py::dict DecisionDict(const engine::Decision& d) {
   return out;
 }
 
-// A supervision's knowledge base, opened once its scenario file reads: one
-// that starts in a learned region needs the base to exist; a bad file or a
-// missing base makes none.
-database::KnowledgeBase OpenSupervisionBase(const std::string& db,
-                                            const std::string& region,
-                                            const std::string& scenario) {
-  if (!scenario.empty() && scenario != "builtin")
-    adaptive::LoadScenarioFile(scenario);
-  return database::KnowledgeBase::Open(db, {.existing = !region.empty()});
-}
-
 // The online supervisor for a loop the Python program runs itself: one step
 // per finished window (engine::OnlineSupervisor).
 class SupervisorView {
@@ -983,14 +972,34 @@ class SupervisorView {
                  const std::string& scenario,
                  const std::string& rules,
                  bool tuning_rules)
-      : kb_(OpenSupervisionBase(db, region, scenario)) {
+      : SupervisorView(db,
+                       region,
+                       IsBuiltin(scenario),
+                       IsBuiltin(scenario)
+                           ? adaptive::BuiltinScenario()
+                           : adaptive::LoadScenarioFile(scenario),
+                       rules,
+                       tuning_rules) {}
+
+ private:
+  static bool IsBuiltin(const std::string& scenario) {
+    return scenario.empty() || scenario == "builtin";
+  }
+
+  // The scenario is read before the knowledge base is opened, so that a bad
+  // file makes none; one that starts in a learned region needs the base to
+  // exist.
+  SupervisorView(const std::string& db,
+                 const std::string& region,
+                 bool builtin,
+                 const adaptive::Scenario& s,
+                 const std::string& rules,
+                 bool tuning_rules)
+      : kb_(database::KnowledgeBase::Open(db, {.existing = !region.empty()})) {
     engine::LiveSupervisionOptions options;
     options.supervisor.rules_file = rules;
     options.supervisor.tuning_rules = tuning_rules;
     options.supervisor.explain_facts = false;
-    const bool builtin = scenario.empty() || scenario == "builtin";
-    const adaptive::Scenario s = builtin ? adaptive::BuiltinScenario()
-                                         : adaptive::LoadScenarioFile(scenario);
     if (!region.empty()) {
       const auto record = kb_.FindRegion(region);
       if (!record)
@@ -1008,6 +1017,8 @@ class SupervisorView {
     supervisor_ = std::make_unique<engine::OnlineSupervisor>(
         &kb_, options, nlohmann::json{{"from", "python"}}.dump());
   }
+
+ public:
   py::dict Start() const { return DecisionDict(Live().start()); }
   py::dict Step(double t,
                 double rms,
